@@ -1,0 +1,99 @@
+"""C code generation of CasADi Functions, compiled once and cached on disk.
+
+A Function is generated to C, hashed (source, compiler, flags, CasADi version), compiled with
+the system compiler into ``<cache>/<name>_<hash>.so`` and loaded with ``casadi.external``.
+The hash keys the cache, so a changed model is recompiled and an unchanged one is loaded from
+disk by every later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else
+``$XDG_CACHE_HOME/gaitopt``, else ``~/.cache/gaitopt``.
+
+When no C compiler is found (or compiling fails) the Function is evaluated by CasADi's own
+virtual machine instead, with one warning per process.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import casadi as ca
+
+CFLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
+_loaded: dict[str, ca.Function] = {}
+_warned = False
+
+
+def cache_dir() -> Path:
+    """Directory of compiled model libraries (created on demand)."""
+    env = os.environ.get("GAITOPT_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "gaitopt"
+
+
+def find_compiler() -> str | None:
+    """Path of the C compiler to use (``$CC``, else cc, gcc or clang), or None."""
+    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+def _fallback(fun: ca.Function, reason: str) -> ca.Function:
+    global _warned
+    if not _warned:
+        warnings.warn(f"gaitopt: {reason}; using CasADi's evaluator (slower, same results)",
+                      RuntimeWarning, stacklevel=3)
+        _warned = True
+    return fun
+
+
+def compiled(fun: ca.Function) -> ca.Function:
+    """Return a compiled, disk-cached equivalent of a code-generatable CasADi Function.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        Function to compile; its name names the library.
+
+    Returns
+    -------
+    casadi.Function
+        An external Function with the same inputs and outputs, or ``fun`` itself when no
+        compiler is available (a warning says so once) or ``GAITOPT_NO_COMPILE=1`` is set.
+    """
+    if os.environ.get("GAITOPT_NO_COMPILE") == "1":
+        return fun
+    cc = find_compiler()
+    if cc is None:
+        return _fallback(fun, "no C compiler found")
+    name = fun.name()
+    with tempfile.TemporaryDirectory() as tmp:
+        cfile = f"{name}.c"
+        gen = ca.CodeGenerator(cfile, {"with_header": False})
+        gen.add(fun)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp, cfile).read_bytes()
+    key = hashlib.sha256(source + repr((cc, CFLAGS, ca.__version__)).encode()).hexdigest()[:16]
+    if key in _loaded:
+        return _loaded[key]
+    lib = cache_dir() / f"{name}_{key}.so"
+    if not lib.exists():
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            src = Path(tmp, f"{name}.c")
+            src.write_bytes(source)
+            out = Path(tmp, lib.name)
+            proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                return _fallback(fun, f"compiling {name} failed ({proc.stderr.strip()[:200]})")
+            os.replace(out, lib)  # atomic: concurrent processes never see a partial library
+    ext = ca.external(name, str(lib))
+    _loaded[key] = ext
+    return ext

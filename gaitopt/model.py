@@ -1,0 +1,196 @@
+"""The hybrid two-arm climbing model of Ko et al. (2016) as CasADi expressions.
+
+Everything here is symbolic: the gait parameters (Am, Om, phim, tp) and the physical
+parameters (m, Rg, a, alpha, ln, l1, l2, g, F, C, eps) are inputs of the CasADi Functions,
+so the same expressions serve forward simulation, sensitivities and optimisation.
+Time derivatives of the prescribed motion are taken by CasADi's AD, never by finite
+differences. Equation numbers refer to the paper; signs follow ``shared/spec/model.md``.
+
+Sides are encoded as ``LEFT = +1`` and ``RIGHT = -1``; the right-hand equations are the
+mirror images of the left-hand ones.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+
+#: Names of the gait parameters in the parameter vector (rad, rad, rad, s).
+GAIT_NAMES: tuple[str, ...] = ("Am", "Om", "phim", "tp")
+#: Names of the physical parameters in the parameter vector (SI units, alpha in rad).
+PHYS_NAMES: tuple[str, ...] = ("m", "Rg", "a", "alpha", "ln", "l1", "l2", "g", "F", "C", "eps")
+#: Full parameter vector layout: gait parameters, then physical parameters.
+PARAM_NAMES: tuple[str, ...] = GAIT_NAMES + PHYS_NAMES
+N_PARAM = len(PARAM_NAMES)
+
+LEFT = 1
+RIGHT = -1
+
+
+def _unpack(p: ca.SX) -> dict[str, ca.SX]:
+    return {name: p[i] for i, name in enumerate(PARAM_NAMES)}
+
+
+def sprawl(t: ca.SX, q: dict[str, ca.SX]) -> ca.SX:
+    """Sprawl angle theta_m(t) = Am cos(w t + phim) + Om, rad (eq. 13)."""
+    w = 2 * ca.pi / q["tp"]
+    return q["Am"] * ca.cos(w * t + q["phim"]) + q["Om"]  # (13)
+
+
+def crank_slider(c: ca.SX, q: dict[str, ca.SX]) -> ca.SX:
+    """Arm length u(c) = ln + l1 cos c + sqrt(l2^2 - l1^2 sin^2 c), m (crank-slider)."""
+    return q["ln"] + q["l1"] * ca.cos(c) + ca.sqrt(q["l2"] ** 2 - q["l1"] ** 2 * ca.sin(c) ** 2)
+
+
+def arm_lengths(t: ca.SX, q: dict[str, ca.SX]) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """Left and right arm lengths uL, uR (m) and sprawl theta_m (rad) at time t (eq. 14)."""
+    w = 2 * ca.pi / q["tp"]
+    thm = sprawl(t, q)
+    c_left = w * t - (thm - q["Om"])  # (14) left crank
+    c_right = w * t + ca.pi - (thm - q["Om"])  # (14) right crank, half a turn later
+    return crank_slider(c_left, q), crank_slider(c_right, q), thm
+
+
+def hand_geometry(u: ca.SX, thm: ca.SX, q: dict[str, ca.SX]) -> tuple[ca.SX, ca.SX]:
+    """Hand-COM distance r (m, eq. 1) and hand angle psi (rad, eq. 4) for one arm."""
+    a = q["a"]
+    r = ca.sqrt(a**2 + u**2 - 2 * a * u * ca.cos(thm + q["alpha"] + ca.pi / 2))  # (1)
+    psi = ca.acos((u**2 + r**2 - a**2) / (2 * u * r))  # (4)
+    return r, psi
+
+
+@lru_cache(maxsize=None)
+def kinematics() -> ca.Function:
+    """CasADi Function of the prescribed motion and its AD time derivatives.
+
+    Returns
+    -------
+    casadi.Function
+        ``kin(t, p) -> (uL, uR, thm, rL, rR, psiL, psiR, rdL, rdR, psiddL, psiddR, thmdd)``
+        with t in s and p the parameter vector (:data:`PARAM_NAMES`); lengths in m, angles
+        in rad, rates in m/s, accelerations in rad/s^2.
+    """
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", N_PARAM)
+    q = _unpack(p)
+    u_l, u_r, thm = arm_lengths(t, q)
+    r_l, psi_l = hand_geometry(u_l, thm, q)
+    r_r, psi_r = hand_geometry(u_r, thm, q)
+
+    def d(e: ca.SX) -> ca.SX:
+        return ca.jacobian(e, t)  # exact time derivative by AD
+
+    outs = [u_l, u_r, thm, r_l, r_r, psi_l, psi_r,
+            d(r_l), d(r_r), d(d(psi_l)), d(d(psi_r)), d(d(thm))]
+    names = ["uL", "uR", "thm", "rL", "rR", "psiL", "psiR",
+             "rdL", "rdR", "psiddL", "psiddR", "thmdd"]
+    return ca.Function("kinematics", [t, p], outs, ["t", "p"], names)
+
+
+def _side_terms(side: int, t: ca.SX, p: ca.SX) -> dict[str, ca.SX]:
+    k = kinematics()(t=t, p=p)
+    s = "L" if side == LEFT else "R"
+    o = "R" if side == LEFT else "L"
+    return {"r": k["r" + s], "rd": k["rd" + s], "psi": k["psi" + s], "psidd": k["psidd" + s],
+            "r_o": k["r" + o], "rd_o": k["rd" + o], "psi_o": k["psi" + o],
+            "thm": k["thm"], "thmdd": k["thmdd"]}
+
+
+def stance_acceleration(side: int, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+    """Stance angular acceleration theta_dd (rad/s^2) from eqs. (2), (3), (5)-(8).
+
+    ``m (r^2 + Rg^2) th_dd + 2 m r rd th_d + m g r cos th = side * m Rg^2 (psi_dd + thm_dd) + Q``
+    with ``Q = -F r^2 th_d / sqrt(rd^2 + r^2 th_d^2 + eps^2) - C r^2 th_d`` (Coulomb term
+    regularised by eps, m/s).
+    """
+    q = _unpack(p)
+    k = _side_terms(side, t, p)
+    th, thd = x[0], x[1]
+    r, rd = k["r"], k["rd"]
+    m, rg = q["m"], q["Rg"]
+    speed = ca.sqrt(rd**2 + r**2 * thd**2 + q["eps"] ** 2)  # regularised |v_COM rel. hand|
+    gen_force = -q["F"] * r**2 * thd / speed - q["C"] * r**2 * thd  # (7), (8)
+    rhs = side * m * rg**2 * (k["psidd"] + k["thmdd"]) + gen_force \
+        - 2 * m * r * rd * thd - m * q["g"] * r * ca.cos(th)  # (5) left, (6) right
+    return rhs / (m * (r**2 + rg**2))
+
+
+@lru_cache(maxsize=None)
+def stance_ode(side: int) -> dict[str, ca.SX]:
+    """The stance ODE of one side on a normalised interval, as a CasADi DAE dict.
+
+    The interval [ta, ta + h] of absolute time is mapped to tau in [0, 1], t = ta + tau h,
+    so one integrator serves a whole stance phase (ta = phase start, h = tp/2) and any
+    multiple-shooting sub-interval. Parameters: ``vertcat(p, ta, h)``.
+    """
+    tau = ca.SX.sym("tau")
+    x = ca.SX.sym("x", 2)  # (theta rad, theta_dot rad/s)
+    pp = ca.SX.sym("pp", N_PARAM + 2)
+    p, ta, h = pp[:N_PARAM], pp[N_PARAM], pp[N_PARAM + 1]
+    t = ta + tau * h
+    ode = h * ca.vertcat(x[1], stance_acceleration(side, t, x, p))
+    return {"t": tau, "x": x, "p": pp, "ode": ode}
+
+
+@lru_cache(maxsize=None)
+def reset_map(side: int) -> ca.Function:
+    """Hand switch from ``side`` to the other hand at time ts (eqs. 9-12).
+
+    Returns
+    -------
+    casadi.Function
+        ``reset(ts, x, hand, p) -> (x_new, hand_new)``: x = (theta, theta_dot) of the old
+        stance at ts, hand = old foothold (m); x_new in the new hand's frame, hand_new the
+        new foothold (m).
+    """
+    ts = ca.SX.sym("ts")
+    x = ca.SX.sym("x", 2)
+    hand = ca.SX.sym("hand", 2)
+    p = ca.SX.sym("p", N_PARAM)
+    k = _side_terms(side, ts, p)
+    th_f, thd_f = x[0], x[1]
+    th_i = th_f - side * (2 * k["thm"] + k["psi"] + k["psi_o"])  # (10) and its mirror
+    dth = th_f - th_i
+    thd_i = (k["rd"] * ca.sin(dth) + k["r"] * thd_f * ca.cos(dth)) / k["r_o"]  # (11)
+    hand_new = hand + k["r"] * ca.vertcat(ca.cos(th_f), ca.sin(th_f)) \
+        - k["r_o"] * ca.vertcat(ca.cos(th_i), ca.sin(th_i))  # (9)
+    return ca.Function("reset", [ts, x, hand, p], [ca.vertcat(th_i, thd_i), hand_new],
+                       ["ts", "x", "hand", "p"], ["x_new", "hand_new"])
+
+
+@lru_cache(maxsize=None)
+def pose() -> ca.Function:
+    """COM position (m) and body orientation theta_b (rad, 0 = upright) in stance.
+
+    ``pose(side, t, x, hand, p) -> (com, thb)`` with side = +1 (left) or -1 (right).
+    theta_b = theta_L - psi_L - theta_m + pi/2 (left), theta_R + psi_R + theta_m + pi/2
+    (right) (section 3).
+    """
+    side = ca.SX.sym("side")
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 2)
+    hand = ca.SX.sym("hand", 2)
+    p = ca.SX.sym("p", N_PARAM)
+    k = kinematics()(t=t, p=p)
+    is_left = (side + 1) / 2
+    r = is_left * k["rL"] + (1 - is_left) * k["rR"]
+    psi = is_left * k["psiL"] + (1 - is_left) * k["psiR"]
+    com = hand + r * ca.vertcat(ca.cos(x[0]), ca.sin(x[0]))
+    thb = x[0] - side * (psi + k["thm"]) + ca.pi / 2
+    return ca.Function("pose", [side, t, x, hand, p], [com, thb],
+                       ["side", "t", "x", "hand", "p"], ["com", "thb"])
+
+
+@lru_cache(maxsize=None)
+def initial_stance_angle() -> ca.Function:
+    """Left-stance angle theta_L (rad) that gives body orientation thb0 at time t0.
+
+    ``theta_L = thb0 + psi_L + theta_m - pi/2`` (inverse of the section 3 relation).
+    """
+    t = ca.SX.sym("t")
+    thb0 = ca.SX.sym("thb0")
+    p = ca.SX.sym("p", N_PARAM)
+    k = kinematics()(t=t, p=p)
+    return ca.Function("theta_L0", [t, thb0, p], [thb0 + k["psiL"] + k["thm"] - ca.pi / 2],
+                       ["t", "thb0", "p"], ["theta_L"])

@@ -1,0 +1,1 @@
+"""Robot descriptions (TOML) of the climbing robot; later also the simulated controller side."""
