@@ -163,8 +163,9 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
         done = int(np.argmax(bad_step))
         status = FAILED
         message = (f"integration failed in step {done + 1} (t = {done * gait.tp / 2:.3f}.."
-                   f"{(done + 1) * gait.tp / 2:.3f} s): non-finite state (the arm geometry "
-                   "became degenerate or the motion diverged)")
+                   f"{(done + 1) * gait.tp / 2:.3f} s): non-finite state, the motion diverged"
+                   + (" (fixed-step RK4 on stiff settings: try method 'cvodes')"
+                      if method == "rk4" else ""))
     n = done * per_step
     data = {"X": X[:, :n], "com": com[:, :n].T, "thb": thb[0, :n], "footholds": footholds[:, :done + 1].T}
     return _assemble(gait, robot, steps, theta_b0, samples, data, status, message)

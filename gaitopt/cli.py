@@ -1,0 +1,132 @@
+"""The ``gaitopt`` command line. Angles in degrees, times in seconds, the paper's names.
+
+Exit status: 0 success, 1 the simulation or solver failed, 2 bad input (one line on stderr),
+3 target unreachable (optimisation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import InputError
+from .fileio import check_output_path, write_atomic, write_text_atomic
+from .gait import Gait
+from .robot import RobotParams, load_robot
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _add_robot_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("robot")
+    g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
+                   "robot, robot/ko2016.toml)")
+    g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N "
+                   "(default: the robot file's, 2.5 N)")
+    g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
+                   "N s/m (default: the robot file's, 17.5 N s/m)")
+
+
+def _robot_from_args(args: argparse.Namespace) -> RobotParams:
+    robot = load_robot(args.robot)
+    changes = {}
+    for name, unit in (("F", "N"), ("C", "N s/m")):
+        v = getattr(args, name)
+        if v is not None:
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(f"--{name} = {v} must be a finite number >= 0 ({unit})")
+            changes[name] = float(v)
+    return robot.replace(**changes) if changes else robot
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``gaitopt`` command."""
+    parser = _Parser(prog="gaitopt", description="Gait design for the two-arm dynamic climbing "
+                     "robot of Ko et al. (2016).")
+    parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="forward-simulate a gait",
+                         description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
+                         "left hand attached at the origin and print its climbing velocity.")
+    gg = sim.add_argument_group("gait")
+    gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
+                    help="sprawl swing amplitude, deg, >= 0 (default 0)")
+    gg.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
+                    help="sprawl offset, deg (default -5)")
+    gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
+                    help="phase between sprawl and arm length, deg (default 180)")
+    gg.add_argument("--tp", type=float, default=2.0, metavar="S",
+                    help="actuation period (one stride), s, > 0 (default 2)")
+    sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
+                     "(default 8; the steady velocity leaves the first stride out)")
+    sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
+                     help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
+    sim.add_argument("--method", choices=("rk4", "cvodes"), default="rk4",
+                     help="integrator: compiled fixed-step RK4 (default) or CVODES rtol 1e-10")
+    _add_robot_options(sim)
+    out = sim.add_argument_group("output")
+    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    out.add_argument("--plot", metavar="FILE.png", help="write the COM trajectory, footholds "
+                     "and body poses as a PNG")
+    out.add_argument("--csv", metavar="FILE.csv", help="write the sampled trajectory as CSV")
+    sim.set_defaults(func=cmd_simulate)
+    return parser
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``gaitopt simulate``: forward-simulate one gait."""
+    from .plotting import plot_climb
+    from .report import dumps, sim_csv, sim_dict, sim_summary
+    from .simulation import simulate
+
+    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    csv = check_output_path(args.csv, "--csv", (".csv",)) if args.csv else None
+    if not math.isfinite(args.theta_b0):
+        raise InputError(f"--theta-b0 = {args.theta_b0} must be a finite angle in (-90, 90) deg")
+    if args.steps < 1:
+        raise InputError(f"--steps = {args.steps} must be an integer >= 1")
+    robot = _robot_from_args(args)
+    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    if not -90 < args.theta_b0 < 90:
+        raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")
+    result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
+                      method=args.method)
+    if result.success:
+        if plot is not None:
+            write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130, format="png"))
+        if csv is not None:
+            write_text_atomic(csv, sim_csv(result))
+    print(dumps(sim_dict(result)) if args.json else sim_summary(result))
+    if not result.success:
+        print(f"gaitopt simulate: {result.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``gaitopt`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"gaitopt {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("gaitopt: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

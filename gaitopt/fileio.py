@@ -1,0 +1,57 @@
+"""Atomic file output: a file is either absent, the old one, or complete, never half-written."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from .errors import InputError
+
+
+def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],
+                      force: bool = True) -> Path:
+    """Validate an output path before any work is done.
+
+    Raises
+    ------
+    InputError
+        When the suffix is not one of ``suffixes``, the folder does not exist, or the file
+        exists and ``force`` is False.
+    """
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise InputError(f"{option} {str(p)!r}: file name must end in {' or '.join(suffixes)}")
+    if not p.parent.is_dir():
+        raise InputError(f"{option} {str(p)!r}: folder {str(p.parent)!r} does not exist")
+    if p.exists() and not force:
+        raise InputError(f"{option} {str(p)!r} exists; use --force to overwrite it")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it replaces ``path`` atomically."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
+                               dir=target.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> None:
+    """Call ``writer(tmp_path)`` and move the result to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        writer(tmp)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write text to ``path`` atomically."""
+    write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

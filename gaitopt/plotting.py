@@ -1,0 +1,93 @@
+"""Figures of a climb: COM trajectory, footholds and the body drawn at a few instants."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from . import model
+from .gait import param_vector
+from .simulation import SimResult
+
+LEFT_COLOR = "tab:blue"
+RIGHT_COLOR = "tab:red"
+
+
+def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
+    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
+    p = param_vector(result.gait, result.robot)
+    k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
+    return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
+
+
+def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right: float,
+              theta_m: float, result: SimResult, attached: int, alpha: float = 1.0) -> None:
+    """Draw the body rectangle and both arms at one instant (world frame, m)."""
+    rob = result.robot
+    rot = np.array([[np.cos(theta_b), -np.sin(theta_b)], [np.sin(theta_b), np.cos(theta_b)]])
+    w, h = rob.width / 2, rob.length / 2
+    corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) @ rot.T + com
+    ax.add_patch(Polygon(corners, closed=True, facecolor="0.85", edgecolor="0.3",
+                         alpha=alpha, zorder=2))
+    for side, u, color in ((model.LEFT, u_left, LEFT_COLOR), (model.RIGHT, u_right, RIGHT_COLOR)):
+        shoulder = np.array([-side * rob.a * np.cos(rob.alpha), rob.a * np.sin(rob.alpha)])
+        hand = shoulder + u * np.array([-side * np.sin(theta_m), np.cos(theta_m)])  # section 3
+        pts = np.array([shoulder, hand]) @ rot.T + com
+        ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.5 if side == attached else 1.2,
+                ls="-" if side == attached else "--", alpha=alpha, zorder=3)
+
+
+def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
+               title: str | None = None) -> Figure:
+    """COM trajectory with footholds and the body at a few instants (cf. the paper's Figs. 8-10).
+
+    Parameters
+    ----------
+    result : SimResult
+        A simulation.
+    ax : matplotlib Axes, optional
+        Axes to draw into; a new figure is made when omitted.
+    bodies : int
+        Number of instants (spread over the run) at which the body and arms are drawn.
+    title : str, optional
+        Axes title; default: the gait and its steady velocity.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if ax is None:
+        fig = Figure(figsize=(6.4, 7.2), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    ax.plot(result.com[:, 0], result.com[:, 1], color="k", lw=1.2, label="COM", zorder=4)
+    fh = result.footholds
+    ax.plot(fh[0::2, 0], fh[0::2, 1], "o", color=LEFT_COLOR, ms=7, label="left-hand footholds",
+            zorder=5)
+    ax.plot(fh[1::2, 0], fh[1::2, 1], "s", color=RIGHT_COLOR, ms=7,
+            label="right-hand footholds", zorder=5)
+    for i, xy in enumerate(fh):
+        ax.annotate(str(i), xy, textcoords="offset points", xytext=(5, 4), fontsize=7, color="0.3")
+    if bodies > 0 and len(result.t):
+        idx = np.unique(np.linspace(0, len(result.t) - 1, bodies).round().astype(int))
+        arms = arm_state(result, result.t[idx])
+        for j, i in enumerate(idx):
+            draw_body(ax, result.com[i], result.theta_b[i], arms["uL"][j], arms["uR"][j],
+                      arms["thm"][j], result, int(result.hand[i]), alpha=0.55)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x, across the wall (m)")
+    ax.set_ylabel("y, up the wall (m)")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(loc="best", fontsize=8)
+    if title is None:
+        gd = result.gait.degrees()
+        title = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, tp {gd['tp']:g} s: "
+                 f"{result.steps} steps")
+        if result.success:
+            title += (f"\nv = ({result.velocity[0]:+.3f}, {result.velocity[1]:+.3f}) m/s, "
+                      f"heading {result.heading_deg:.1f}°")
+    ax.set_title(title, fontsize=10)
+    return fig

@@ -1,0 +1,20 @@
+"""Test-session setup: every file the tests write goes to a temporary directory.
+
+The compiled-model cache and matplotlib's config/cache are pointed at a fresh temporary
+folder before anything is imported or compiled, and removed at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+_TMP = tempfile.mkdtemp(prefix="gaitopt-tests-")
+os.environ["GAITOPT_CACHE_DIR"] = os.path.join(_TMP, "cache")
+os.environ["MPLCONFIGDIR"] = os.path.join(_TMP, "mpl")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def pytest_unconfigure(config):  # noqa: D103
+    shutil.rmtree(_TMP, ignore_errors=True)
