@@ -21,6 +21,7 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 CFLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
 _loaded: dict[str, ca.Function] = {}
@@ -97,3 +98,36 @@ def compiled(fun: ca.Function) -> ca.Function:
     ext = ca.external(name, str(lib))
     _loaded[key] = ext
     return ext
+
+
+class NumpyCaller:
+    """Low-overhead numpy evaluation of a CasADi Function through its buffer interface.
+
+    ``NumpyCaller(f)(*args)`` returns the outputs as fresh numpy arrays of shape
+    ``f.size_out(i)``. It skips CasADi's DM conversions, which otherwise cost as much as a
+    whole compiled simulation. Not thread-safe: use one instance per thread.
+    """
+
+    def __init__(self, fun: ca.Function) -> None:
+        self.fun = fun
+        self._buf, self._eval = fun.buffer()
+        self._shapes = [fun.size_out(i) for i in range(fun.n_out())]
+        self._sizes = [fun.nnz_in(i) for i in range(fun.n_in())]
+        for i in range(fun.n_out()):
+            if fun.nnz_out(i) != self._shapes[i][0] * self._shapes[i][1]:
+                raise ValueError(f"output {i} of {fun.name()} is sparse; NumpyCaller needs dense")
+
+    def __call__(self, *args: object) -> list[np.ndarray]:
+        """Evaluate with dense numeric inputs; returns one array per output."""
+        ins = []
+        for i, a in enumerate(args):
+            arr = np.ascontiguousarray(a, dtype=float).ravel(order="F")
+            if arr.size != self._sizes[i]:
+                raise ValueError(f"input {i} of {self.fun.name()} needs {self._sizes[i]} values")
+            ins.append(arr)
+            self._buf.set_arg(i, memoryview(arr))
+        outs = [np.empty((c, r)) for r, c in self._shapes]  # CasADi is column-major
+        for i, o in enumerate(outs):
+            self._buf.set_res(i, memoryview(o))
+        self._eval()
+        return [o.T for o in outs]

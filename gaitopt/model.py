@@ -97,23 +97,37 @@ def _side_terms(side: int, t: ca.SX, p: ca.SX) -> dict[str, ca.SX]:
             "thm": k["thm"], "thmdd": k["thmdd"]}
 
 
-def stance_acceleration(side: int, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
-    """Stance angular acceleration theta_dd (rad/s^2) from eqs. (2), (3), (5)-(8).
+def stance_coefficients(side: int, t: ca.SX, p: ca.SX) -> ca.SX:
+    """Time-only coefficients of the stance EOM: (r m, r_dot m/s, drive rad/s^2).
 
-    ``m (r^2 + Rg^2) th_dd + 2 m r rd th_d + m g r cos th = side * m Rg^2 (psi_dd + thm_dd) + Q``
-    with ``Q = -F r^2 th_d / sqrt(rd^2 + r^2 th_d^2 + eps^2) - C r^2 th_d`` (Coulomb term
-    regularised by eps, m/s).
+    ``drive = side * Rg^2 (psi_dd + thm_dd)`` is the prescribed-motion term of eqs. (5)/(6)
+    divided by m; none of the three depends on the stance state, so an integrator can
+    evaluate them once per stage time.
     """
     q = _unpack(p)
     k = _side_terms(side, t, p)
+    return ca.vertcat(k["r"], k["rd"], side * q["Rg"] ** 2 * (k["psidd"] + k["thmdd"]))
+
+
+def acceleration_from_coefficients(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:
+    """Stance angular acceleration theta_dd (rad/s^2) from eqs. (2), (3), (5)-(8).
+
+    ``m (r^2 + Rg^2) th_dd + 2 m r rd th_d + m g r cos th = side m Rg^2 (psi_dd + thm_dd) + Q``
+    with ``Q = -F r^2 th_d / sqrt(rd^2 + r^2 th_d^2 + eps^2) - C r^2 th_d`` (the Coulomb
+    term regularised by eps, m/s); ``c`` from :func:`stance_coefficients`.
+    """
+    q = _unpack(p)
     th, thd = x[0], x[1]
-    r, rd = k["r"], k["rd"]
-    m, rg = q["m"], q["Rg"]
+    r, rd, drive = c[0], c[1], c[2]
     speed = ca.sqrt(rd**2 + r**2 * thd**2 + q["eps"] ** 2)  # regularised |v_COM rel. hand|
-    gen_force = -q["F"] * r**2 * thd / speed - q["C"] * r**2 * thd  # (7), (8)
-    rhs = side * m * rg**2 * (k["psidd"] + k["thmdd"]) + gen_force \
-        - 2 * m * r * rd * thd - m * q["g"] * r * ca.cos(th)  # (5) left, (6) right
-    return rhs / (m * (r**2 + rg**2))
+    gen_force = (-q["F"] * r**2 * thd / speed - q["C"] * r**2 * thd) / q["m"]  # (7), (8)
+    rhs = drive + gen_force - 2 * r * rd * thd - q["g"] * r * ca.cos(th)  # (5) left, (6) right
+    return rhs / (r**2 + q["Rg"] ** 2)
+
+
+def stance_acceleration(side: int, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+    """Stance angular acceleration theta_dd (rad/s^2) of ``side`` at time t (eqs. 5, 6)."""
+    return acceleration_from_coefficients(x, stance_coefficients(side, t, p), p)
 
 
 @lru_cache(maxsize=None)

@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from . import model, stance
-from .codegen import compiled
+from .codegen import NumpyCaller, compiled
 from .errors import InputError
 from .gait import Gait, param_vector
 from .robot import RobotParams, load_robot
@@ -98,6 +98,12 @@ def simulator(steps: int, samples: int = stance.DEFAULT_SAMPLES,
     return compiled(fun) if use_compiled and method == "rk4" else fun
 
 
+@lru_cache(maxsize=None)
+def _caller(steps: int, samples: int, substeps: int, method: str,
+            use_compiled: bool) -> NumpyCaller:
+    return NumpyCaller(simulator(steps, samples, substeps, method, use_compiled))
+
+
 def steady_velocity(footholds: np.ndarray, tp: float) -> tuple[np.ndarray, bool]:
     """Steady climbing velocity from footholds (m/s) and whether the transient is in it.
 
@@ -147,14 +153,14 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
     robot = load_robot() if robot is None else robot
     _check_args(gait, robot, steps, theta_b0, method, samples, substeps)
     p = param_vector(gait, robot)
-    fun = simulator(steps, samples, substeps, method, use_compiled)
+    fun = _caller(steps, samples, substeps, method, use_compiled)
     status, message = SUCCESS, f"simulated {steps} steps"
     try:
         out = fun(p, theta_b0)
     except RuntimeError as exc:
         return _assemble(gait, robot, steps, theta_b0, samples, None, FAILED,
                          f"integrator failed: {_first_line(exc)}")
-    X, com, thb, footholds = (np.array(v) for v in out)
+    X, com, thb, footholds = out
     per_step = samples + 1
     bad = ~(np.isfinite(X).all(axis=0) & np.isfinite(com).all(axis=0) & np.isfinite(thb[0]))
     bad_step = bad.reshape(steps, per_step).any(axis=1) | ~np.isfinite(footholds[:, 1:]).all(axis=0)
@@ -172,8 +178,9 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
 
 
 def _first_line(exc: Exception) -> str:
-    lines = [ln for ln in str(exc).splitlines() if ln.strip()]
-    return lines[-1].strip() if lines else type(exc).__name__
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    informative = [ln for ln in lines if "returned" in ln] or lines
+    return informative[-1] if informative else type(exc).__name__
 
 
 def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, samples: int,

@@ -2,9 +2,10 @@
 
 Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.stance_ode`):
 
-* ``"rk4"`` (default): CasADi's ``simpleRK`` (classical 4th-order Runge-Kutta, fixed steps),
-  with the normalised phase time carried as an extra state. Unlike ``integrator('rk')`` it is
-  plain CasADi graph, so it can be C-code generated and compiled (see :mod:`gaitopt.codegen`).
+* ``"rk4"`` (default): classical 4th-order Runge-Kutta with fixed steps, written as a CasADi
+  graph (``mapaccum`` of one step). Unlike ``integrator('rk')`` it can be C-code generated and
+  compiled (see :mod:`gaitopt.codegen`), and it evaluates the state-independent part of the
+  EOM once per stage time instead of once per stage.
 * ``"cvodes"``: CasADi's SUNDIALS CVODES interface with tight tolerances, the reference.
 """
 
@@ -59,19 +60,37 @@ def phase_integrator(side: int, samples: int = DEFAULT_SAMPLES,
                            [integ(x0=x0, p=pp)["xf"]], ["x0", "pp"], ["xf"])
     if method != "rk4":
         raise ValueError(f"method must be 'rk4' or 'cvodes', got {method!r}")
-    z = ca.SX.sym("z", 3)  # (tau, theta, theta_dot): time carried as a state, dtau/dtau = 1
-    xdot = ca.substitute(dae["ode"], ca.vertcat(dae["t"], dae["x"]), z)
-    rhs = ca.Function("rhs", [z, dae["p"]], [ca.vertcat(1, xdot)])
-    step = ca.simpleRK(rhs, substeps, 4)
+    return _rk4_phase(side, samples, substeps)
+
+
+def _rk4_phase(side: int, samples: int, substeps: int) -> ca.Function:
+    """Classical RK4 with fixed steps; the state-independent coefficients of the EOM
+    (:func:`gaitopt.model.stance_coefficients`) are evaluated once per distinct stage time
+    (step start, midpoint, end), which halves the cost of the transcendental functions."""
+    n = samples * substeps
+    t = ca.SX.sym("t")
+    p_sx = ca.SX.sym("p", model.N_PARAM)
+    coef = ca.Function("coef", [t, p_sx], [model.stance_coefficients(side, t, p_sx)])
+    x, dt = ca.SX.sym("x", 2), ca.SX.sym("dt")
+    c0, cm, c1 = ca.SX.sym("c0", 3), ca.SX.sym("cm", 3), ca.SX.sym("c1", 3)
+
+    def f(xx: ca.SX, c: ca.SX) -> ca.SX:
+        return ca.vertcat(xx[1], model.acceleration_from_coefficients(xx, c, p_sx))
+
+    k1 = f(x, c0)
+    k2 = f(x + dt / 2 * k1, cm)
+    k3 = f(x + dt / 2 * k2, cm)
+    k4 = f(x + dt * k3, c1)
+    rk4 = ca.Function("rk4_step", [x, c0, cm, c1, p_sx, dt],
+                      [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     x0 = ca.MX.sym("x0", 2)
     pp = ca.MX.sym("pp", model.N_PARAM + 2)
-    zk = ca.vertcat(0, x0)
-    out = []
-    for _ in range(samples):
-        zk = step(zk, pp, 1.0 / samples)
-        out.append(zk[1:])
+    p, ta, h = pp[:model.N_PARAM], pp[model.N_PARAM], pp[model.N_PARAM + 1]
+    times = ta + h * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T  # step ends and midpoints
+    cs = coef.map(2 * n + 1)(times, p)
+    xs = rk4.mapaccum(n)(x0, cs[:, 0:2 * n:2], cs[:, 1:2 * n:2], cs[:, 2:2 * n + 1:2], p, h / n)
     name = f"phase_{'L' if side == model.LEFT else 'R'}_rk4"
-    return ca.Function(name, [x0, pp], [ca.horzcat(*out)], ["x0", "pp"], ["xf"])
+    return ca.Function(name, [x0, pp], [xs[:, substeps - 1::substeps]], ["x0", "pp"], ["xf"])
 
 
 @lru_cache(maxsize=None)

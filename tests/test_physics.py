@@ -248,7 +248,9 @@ def test_simulation_switch_samples_continuous(args, method):
     # each step starts on the foothold it lists
     k = np.arange(r.steps)
     rr = np.hypot(*(r.com[k * per] - r.footholds[k]).T)
-    assert np.all((rr > 0.1) & (rr < 0.5))
+    rb = robot()
+    u_min, u_max = rb.ln + rb.l2 - rb.l1, rb.ln + rb.l1 + rb.l2
+    assert np.all((rr > u_min - rb.a) & (rr < u_max + rb.a))
 
 
 # --------------------------------------------------------------------------------------
@@ -258,8 +260,8 @@ def test_simulation_switch_samples_continuous(args, method):
 @pytest.mark.parametrize("Om", [-5, 0, 5])
 @pytest.mark.parametrize("tp", [1.0, 1.5, 2.0])
 def test_zero_swing_amplitude_climbs_straight(Om, tp):
-    r = sim(0, Om, 180, tp)
-    v = settled_velocity(r, tol=1e-3 * abs(last_stride_velocity(r)[1]) + 1e-5)
+    r = sim(0, Om, 180, tp, steps=16)
+    v = settled_velocity(r, tol=5e-4)
     assert abs(v[0]) < 1e-3 * abs(v[1])
     # on the (mirror-symmetric) orbit a left step is the mirror image of a right step
     d = np.diff(r.footholds, axis=0)[-2:]
@@ -302,7 +304,7 @@ def test_exact_mirror_of_whole_motion(args):
         Xa, com_a, thb_a, xa, ha = steps[side](xa, ha, pa, (k + 1) * tp / 2)
         Xb, com_b, thb_b, xb, hb = steps[-side](xb, hb, pb, k * tp / 2)
         mir = np.diag([-1.0, 1.0])
-        np.testing.assert_allclose(np.array(com_b) , mir @ (np.array(com_a) - ha0[:, None]),
+        np.testing.assert_allclose(np.array(com_b), mir @ (np.array(com_a) - ha0[:, None]),
                                    atol=1e-8)
         np.testing.assert_allclose(np.array(hb).ravel(), mir @ (np.array(ha).ravel() - ha0),
                                    atol=1e-8)
@@ -371,7 +373,7 @@ def test_finding_v_convergence_from_initial_orientation(Om, tp, tol):
     assert spread[0] > 10 * spread[2]
     assert spread[2] < tol
     step3 = np.array([r.footholds[6] - r.footholds[5] for r in runs])  # third stride's 2nd step
-    assert np.abs(np.ptp(step3, axis=0)).max() < tol * tp / 2 * 2
+    assert np.abs(np.ptp(step3, axis=0)).max() < tol * tp
 
 
 # --------------------------------------------------------------------------------------
