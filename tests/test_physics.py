@@ -293,7 +293,17 @@ def test_exact_mirror_of_whole_motion(args):
     rb = robot()
     pa = param_vector(g.Gait.from_degrees(Am, Om, phim, tp), rb)
     pb = param_vector(g.Gait.from_degrees(Am, Om, phim + 180, tp), rb)
-    steps = {s: stance.step_map(s, 20, 1, "cvodes") for s in (LEFT, RIGHT)}
+    integ = {s: stance.phase_integrator(s, 20, 1, "cvodes") for s in (LEFT, RIGHT)}
+    pose = model.pose().map(21)
+
+    def step(side, x, hand, p, ta):
+        X = ca.horzcat(x, integ[side](x, ca.vertcat(p, ta, tp / 2)))
+        times = ta + tp / 2 * ca.DM(np.linspace(0, 1, 21)).T
+        com, thb = pose(side, times, X, ca.repmat(ca.DM(hand), 1, 21), p)
+        x_next, hand_next = model.reset_map(side)(ta + tp / 2, X[:, -1], hand, p)
+        return X, com, thb, x_next, hand_next
+
+    steps = {s: (lambda *a, s=s: step(s, *a)) for s in (LEFT, RIGHT)}
     xa = ca.vertcat(model.initial_stance_angle()(0, 0.0, pa), 0)
     _, _, _, xa, ha = steps[LEFT](xa, [0, 0], pa, 0)  # A now in right stance at tp/2
     xb = ca.vertcat(np.pi - xa[0], -xa[1])
