@@ -19,7 +19,7 @@ A problem is plain data, validated once, before any solver is built, and readabl
     tp_s = [0.5, 4.0]
     [solver]
     nodes_per_phase = 4     # shooting nodes per stance phase (a divisor of 40)
-    starts = 4              # IPOPT starts seeded from a coarse sweep
+    starts = 6              # IPOPT starts seeded from a coarse sweep
     verify_steps = 20       # steps of the independent verification simulation
 """
 
@@ -77,7 +77,7 @@ class Problem:
     phim_deg: tuple[float, float] = (0.0, 360.0)
     tp_s: tuple[float, float] = (0.5, 4.0)
     nodes_per_phase: int = 4
-    starts: int = 4
+    starts: int = 6
     verify_steps: int = 20
     name: str = "cli"
     description: str = field(default="", compare=False)
