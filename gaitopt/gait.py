@@ -33,6 +33,11 @@ class Gait:
     tp: float
 
     def __post_init__(self) -> None:
+        for name in ("Am", "Om", "phim", "tp"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"{name} must be a number, got {v!r}")
+            object.__setattr__(self, name, float(v))
         for name, unit in (("Am", "deg"), ("Om", "deg"), ("phim", "deg"), ("tp", "s")):
             if not math.isfinite(getattr(self, name)):
                 raise InputError(f"{name} must be a finite number ({unit})")

@@ -6,8 +6,9 @@ robot and node count and solves it with IPOPT for any :class:`gaitopt.problem.Pr
 * heading, fastest: maximise v . d subject to v . n = 0 (d the heading's unit vector, n its
   normal), so the orbit climbs exactly on the heading;
 * heading and speed (or a velocity vector): minimise (v . d - speed)^2 subject to v . n = 0;
-* plus optional regularisation: ``swing_weight * Am^2`` and ``motor_speed_weight`` times the
-  squared peak motor speeds over their limits.
+* plus optional regularisation: ``swing_weight * (Am / 10 deg)^2`` and
+  ``motor_speed_weight`` times the sum of the squared peak motor speeds over their limits,
+  both against speed terms measured in units of 0.1 m/s.
 
 The landscape is multi-modal (phim is periodic, left and right are mirror images, tp
 resonates), so IPOPT is started from the best points of a coarse sweep of forward
@@ -36,7 +37,8 @@ from .shooting import stride, stride_map
 from .simulation import simulate, steady_velocity
 
 SUCCESS, INFEASIBLE, FAILED = "success", "infeasible", "failed"
-V_REF = 0.1  # m/s, scale of the objective
+V_REF = 0.1  # m/s, scale of the speed terms of the objective
+SWING_REF = 10 * math.pi / 180  # rad, scale of the swing regularisation
 CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 _P = ("dx", "dy", "nx", "ny", "speed", "w_fast", "w_ls", "w_cos", "w_swing", "w_motor")
 DEG = math.pi / 180
@@ -208,7 +210,7 @@ class GaitOptimizer:
         arm_rate = rob.N * omega  # arm motor speed, rad/s (eq. 15)
         f = (P["w_fast"] * (-vd / V_REF) + P["w_ls"] * ((vd - P["speed"]) / V_REF) ** 2
              + P["w_cos"] * (-vd / ca.sqrt(ca.dot(v, v) + 1e-8))
-             + P["w_swing"] * Am**2
+             + P["w_swing"] * (Am / SWING_REF) ** 2
              + P["w_motor"] * ((sprawl_rate / rob.sprawl_motor_speed_max) ** 2
                                + (arm_rate / rob.arm_motor_speed_max) ** 2))
         g = ca.vertcat(sub(tr.defects), vn, Om - Am, Om + Am,

@@ -10,8 +10,8 @@ A problem is plain data, validated once, before any solver is built, and readabl
     speed = "max"           # m/s, or "max" for the fastest gait on the heading
     # velocity = [vx, vy]   # m/s, instead of heading_deg + speed
     [weights]
-    swing = 0.0             # weight on Am^2 (1/rad^2): prefer a gentler sprawl swing
-    motor_speed = 0.0       # weight on the squared peak motor speeds over their limits
+    swing = 0.0             # weight on (Am / 10 deg)^2: prefer a gentler sprawl swing
+    motor_speed = 0.0       # weight on the sum of (peak motor speed / its limit)^2
     [bounds]                # tighten the robot's limits (never widen them)
     Am_deg = [0, 30]
     Om_deg = [-5, 35]
@@ -54,8 +54,9 @@ class Problem:
     speed : float or None
         Desired speed along the heading, m/s (> 0); None asks for the fastest gait.
     swing_weight, motor_speed_weight : float
-        Regularisation weights (>= 0) on Am^2 (rad^2) and on the squared peak motor speeds
-        normalised by their limits.
+        Regularisation weights (>= 0) on (Am / 10 deg)^2 and on the sum of the squared peak
+        motor speeds over their limits; the speed terms of the objective are in units of
+        0.1 m/s, so a weight of 1 trades (Am = 10 deg) for 0.1 m/s of speed.
     Am_deg, Om_deg, phim_deg, tp_s : tuple of float
         (lower, upper) bounds; the robot file's limits apply as well.
     nodes_per_phase : int

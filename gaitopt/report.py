@@ -92,3 +92,34 @@ def sim_csv(result: SimResult) -> str:
                   f"{result.com[i, 1]:.9f},{result.theta_b[i]:.9f},{arms['uL'][i]:.9f},"
                   f"{arms['uR'][i]:.9f},{arms['thm'][i]:.9f},{fx:.9f},{fy:.9f}\n")
     return buf.getvalue()
+
+
+def opt_summary(sol) -> str:
+    """A short human-readable summary of a :class:`gaitopt.optimize.GaitSolution`."""
+    pr = sol.problem
+    lines = [f"target: {pr.target_text} (problem {pr.name})",
+             f"status: {sol.status}: {sol.message}"]
+    if sol.gait is None:
+        lines.append(f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged; "
+                     f"solve time {sol.solve_time_s:.2f} s")
+        return "\n".join(lines)
+    gd = sol.gait.degrees()
+    vv = sol.verified_velocity
+    mult = ", ".join(f"{abs(m):.3f}" for m in sol.floquet_multipliers)
+    rob_lim = sol.peak_motor_speed_rpm
+    lines += [
+        f"gait: Am {gd['Am']:.3f} deg, Om {gd['Om']:.3f} deg, phim {gd['phim']:.2f} deg, "
+        f"tp {gd['tp']:.4f} s",
+        f"periodic orbit: v = ({sol.velocity[0]:+.4f}, {sol.velocity[1]:+.4f}) m/s, speed "
+        f"{sol.speed:.4f} m/s, heading {sol.heading_deg:.2f} deg; periodicity residual "
+        f"{sol.periodicity_residual:.1e}",
+        f"verified by simulation ({sol.verified_steps} steps from upright): v = "
+        f"({vv[0]:+.4f}, {vv[1]:+.4f}) m/s, differs by {math.hypot(*(vv - sol.velocity)):.1e} m/s",
+        f"stability: Floquet multipliers |lambda| = {mult} -> "
+        f"{'stable' if sol.stable else 'NOT stable'}",
+        f"peak motor speeds: arm {rob_lim.get('arm', float('nan')):.0f} rpm, sprawl "
+        f"{rob_lim.get('sprawl', float('nan')):.0f} rpm",
+        f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged (iterations "
+        f"{', '.join(map(str, sol.iterations))}); solve time {sol.solve_time_s:.2f} s",
+    ]
+    return "\n".join(lines)
