@@ -7,6 +7,7 @@ Exit status: 0 success, 1 the simulation or solver failed, 2 bad input (one line
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 from collections.abc import Sequence
@@ -18,6 +19,9 @@ from .gait import Gait
 from .robot import RobotParams, load_robot
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+#: Modules with a ``register(subparsers)`` function that adds their subcommands; each
+#: subcommand sets ``func`` (args -> exit status) and raises InputError for bad input.
+EXTRA_COMMANDS: tuple[str, ...] = ()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -110,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     oo.add_argument("--plot", metavar="FILE.png",
                     help="write the optimised gait's COM trajectory and footholds as a PNG")
     opt.set_defaults(func=cmd_optimize)
+    for modname in EXTRA_COMMANDS:  # each module adds its own subcommand(s)
+        importlib.import_module(modname).register(sub)
     return parser
 
 
@@ -147,7 +153,8 @@ def _problem_from_args(args: argparse.Namespace):
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
-    from .optimize import FAILED, INFEASIBLE, optimize, terminal_progress
+    from .optimize import FAILED, INFEASIBLE, optimize
+    from .progress import terminal_progress
     from .plotting import plot_climb
     from .report import dumps, opt_summary
     from .simulation import simulate

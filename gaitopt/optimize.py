@@ -21,7 +21,6 @@ reachable heading.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -32,6 +31,7 @@ import numpy as np
 from . import model
 from .gait import Gait, param_vector
 from .problem import STEPS_PER_PHASE, Problem
+from .progress import terminal_progress  # noqa: F401  (re-exported for callers)
 from .robot import RobotParams, load_robot
 from .shooting import stride, stride_map
 from .simulation import simulate, steady_velocity
@@ -414,15 +414,3 @@ def optimize(problem: Problem, robot: RobotParams | None = None,
              progress: Callable[[int, int, str], None] | None = None) -> GaitSolution:
     """Build an optimiser for ``robot`` and solve ``problem`` (see :class:`GaitOptimizer`)."""
     return GaitOptimizer(robot, problem.nodes_per_phase, progress).solve(problem)
-
-
-def terminal_progress(done: int, total: int, text: str) -> None:
-    """A one-line progress bar on stderr (only when stderr is a terminal)."""
-    if not sys.stderr.isatty():
-        return
-    width = 24
-    filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {text:<40}")
-    if done >= total:
-        sys.stderr.write("\r" + " " * (width + 44) + "\r")
-    sys.stderr.flush()

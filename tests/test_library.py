@@ -84,7 +84,8 @@ def test_no_compiler_falls_back_with_one_warning(monkeypatch):
 
 PUBLIC_MODULES = ["gaitopt.model", "gaitopt.stance", "gaitopt.simulation", "gaitopt.robot",
                   "gaitopt.gait", "gaitopt.codegen", "gaitopt.plotting", "gaitopt.report",
-                  "gaitopt.fileio", "gaitopt.cli"]
+                  "gaitopt.fileio", "gaitopt.cli", "gaitopt.problem", "gaitopt.shooting",
+                  "gaitopt.optimize", "gaitopt.progress"]
 
 
 @pytest.mark.parametrize("modname", PUBLIC_MODULES)
