@@ -21,7 +21,7 @@ from .robot import RobotParams, load_robot
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 #: Modules with a ``register(subparsers)`` function that adds their subcommands; each
 #: subcommand sets ``func`` (args -> exit status) and raises InputError for bad input.
-EXTRA_COMMANDS: tuple[str, ...] = ()
+EXTRA_COMMANDS: tuple[str, ...] = ("gaitopt.robot_cli",)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,6 +39,18 @@ def _add_robot_options(p: argparse.ArgumentParser) -> None:
                    "(default: the robot file's, 2.5 N)")
     g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
                    "N s/m (default: the robot file's, 17.5 N s/m)")
+
+
+def _add_gait_options(p: argparse.ArgumentParser) -> None:
+    gg = p.add_argument_group("gait")
+    gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
+                    help="sprawl swing amplitude, deg, >= 0 (default 0)")
+    gg.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
+                    help="sprawl offset, deg (default -5)")
+    gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
+                    help="phase between sprawl and arm length, deg (default 180)")
+    gg.add_argument("--tp", type=float, default=2.0, metavar="S",
+                    help="actuation period (one stride), s, > 0 (default 2)")
 
 
 def _robot_from_args(args: argparse.Namespace) -> RobotParams:
@@ -63,15 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="forward-simulate a gait",
                          description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
                          "left hand attached at the origin and print its climbing velocity.")
-    gg = sim.add_argument_group("gait")
-    gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
-                    help="sprawl swing amplitude, deg, >= 0 (default 0)")
-    gg.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
-                    help="sprawl offset, deg (default -5)")
-    gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
-                    help="phase between sprawl and arm length, deg (default 180)")
-    gg.add_argument("--tp", type=float, default=2.0, metavar="S",
-                    help="actuation period (one stride), s, > 0 (default 2)")
+    _add_gait_options(sim)
     sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
                      "(default 8; the steady velocity leaves the first stride out)")
     sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
@@ -113,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     oo.add_argument("--plot", metavar="FILE.png",
                     help="write the optimised gait's COM trajectory and footholds as a PNG")
+    oo.add_argument("--export", metavar="FILE.csv", help="write the optimised gait's motor "
+                    "setpoint table (and FILE.json) for the controller; only on success")
+    from .robot_cli import add_export_options
+
+    add_export_options(opt)
     opt.set_defaults(func=cmd_optimize)
     for modname in EXTRA_COMMANDS:  # each module adds its own subcommand(s)
         importlib.import_module(modname).register(sub)
@@ -160,6 +169,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
     plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    if args.export:
+        check_output_path(args.export, "--export", (".csv",), force=args.force)
     robot = _robot_from_args(args)
     problem = _problem_from_args(args)
     sol = optimize(problem, robot, progress=terminal_progress)
@@ -169,7 +180,17 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                  f"{problem.target_text}")
         write_atomic(plot, lambda tmp: plot_climb(res, title=title + "\n" + _gait_line(sol))
                      .savefig(tmp, dpi=130, format="png"))
-    print(dumps(sol.to_dict()) if args.json else opt_summary(sol))
+    exported = None
+    if args.export and sol.success:
+        from .robot_cli import export_table
+
+        exported = export_table(sol.gait, robot, args, args.export)
+    if args.json:
+        d = sol.to_dict()
+        d["export"] = exported
+        print(dumps(d))
+    else:
+        print(opt_summary(sol) + (f"\n{exported}" if exported else ""))
     if sol.status == INFEASIBLE:
         print(f"gaitopt optimize: infeasible: {sol.message}", file=sys.stderr)
         return EXIT_INFEASIBLE

@@ -147,6 +147,22 @@ def stance_ode(side: int) -> dict[str, ca.SX]:
     return {"t": tau, "x": x, "p": pp, "ode": ode}
 
 
+def switch_state(side: int | ca.SX, x: ca.SX, hand: ca.SX, r_old: ca.SX, rd_old: ca.SX,
+                 r_new: ca.SX, psi_sum: ca.SX, thm: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The reset map (eqs. 9-12) in terms of the arm geometry at the switch.
+
+    ``side`` is the old hand (+1 left, -1 right); r, r_dot of the old arm, r of the new one,
+    psi_sum = psi_L + psi_R, theta_m; returns the new stance state and the new foothold (m).
+    """
+    th_f, thd_f = x[0], x[1]
+    th_i = th_f - side * (2 * thm + psi_sum)  # (10) and its mirror
+    dth = th_f - th_i
+    thd_i = (rd_old * ca.sin(dth) + r_old * thd_f * ca.cos(dth)) / r_new  # (11)
+    hand_new = hand + r_old * ca.vertcat(ca.cos(th_f), ca.sin(th_f)) \
+        - r_new * ca.vertcat(ca.cos(th_i), ca.sin(th_i))  # (9)
+    return ca.vertcat(th_i, thd_i), hand_new
+
+
 @lru_cache(maxsize=None)
 def reset_map(side: int) -> ca.Function:
     """Hand switch from ``side`` to the other hand at time ts (eqs. 9-12).
@@ -163,13 +179,9 @@ def reset_map(side: int) -> ca.Function:
     hand = ca.SX.sym("hand", 2)
     p = ca.SX.sym("p", N_PARAM)
     k = _side_terms(side, ts, p)
-    th_f, thd_f = x[0], x[1]
-    th_i = th_f - side * (2 * k["thm"] + k["psi"] + k["psi_o"])  # (10) and its mirror
-    dth = th_f - th_i
-    thd_i = (k["rd"] * ca.sin(dth) + k["r"] * thd_f * ca.cos(dth)) / k["r_o"]  # (11)
-    hand_new = hand + k["r"] * ca.vertcat(ca.cos(th_f), ca.sin(th_f)) \
-        - k["r_o"] * ca.vertcat(ca.cos(th_i), ca.sin(th_i))  # (9)
-    return ca.Function("reset", [ts, x, hand, p], [ca.vertcat(th_i, thd_i), hand_new],
+    x_new, hand_new = switch_state(side, x, hand, k["r"], k["rd"], k["r_o"],
+                                   k["psi"] + k["psi_o"], k["thm"])
+    return ca.Function("reset", [ts, x, hand, p], [x_new, hand_new],
                        ["ts", "x", "hand", "p"], ["x_new", "hand_new"])
 
 
@@ -208,3 +220,55 @@ def initial_stance_angle() -> ca.Function:
     k = kinematics()(t=t, p=p)
     return ca.Function("theta_L0", [t, thb0, p], [thb0 + k["psiL"] + k["thm"] - ca.pi / 2],
                        ["t", "thb0", "p"], ["theta_L"])
+
+
+#: Crank angle of each arm at the home pose (rad): left at full extension, right retracted.
+CRANK_HOME = {LEFT: 0.0, RIGHT: ca.pi}
+
+
+@lru_cache(maxsize=None)
+def drive_jets() -> ca.Function:
+    """Arm geometry from the achieved motor angles and their time derivatives (section 9).
+
+    The crank of each arm turns by phi / N relative to the body, the sprawl is theta_m; the
+    slider's rail turns with the sprawl, so c = phi / N - (theta_m - theta_m_home) + c_home
+    (eq. 14 with the home calibration; c_home in :data:`CRANK_HOME`). Derivatives by AD
+    (chain rule through ``jtimes``).
+
+    Returns
+    -------
+    casadi.Function
+        ``jets(q[3], qd[3], qdd[3], p, home, N) -> (u[2], ud[2], r[2], rd[2], rdd[2], psi[2],
+        drive[2], du_dc[2])`` with q = (phi_L rad, phi_R rad, theta_m rad) and derivatives;
+        per arm (left, right): length u (m) and rate, hand-COM distance r (eq. 1) with its
+        first and second derivatives, hand angle psi (eq. 4), the EOM drive term
+        side Rg^2 (psi_dd + theta_m_dd) (rad/s^2, cf. :func:`stance_coefficients`) and the
+        crank-slider slope du/dc (m/rad).
+    """
+    qv, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+    p = ca.SX.sym("p", N_PARAM)
+    home, n_ratio = ca.SX.sym("home"), ca.SX.sym("N")
+    q = _unpack(p)
+    thm = qv[2]
+    outs: dict[str, list[ca.SX]] = {k: [] for k in ("u", "ud", "r", "rd", "rdd", "psi", "drive",
+                                                    "du_dc")}
+
+    def dt(e: ca.SX) -> ca.SX:
+        return ca.jtimes(e, qv, qd)
+
+    def dtt(e: ca.SX) -> ca.SX:
+        return ca.jtimes(dt(e), qv, qd) + ca.jtimes(e, qv, qdd)
+
+    for i, side in enumerate((LEFT, RIGHT)):
+        c = qv[i] / n_ratio - (thm - home) + CRANK_HOME[side]  # (14) with the home constant
+        u = crank_slider(c, q)
+        r, psi = hand_geometry(u, thm, q)
+        outs["u"].append(u), outs["ud"].append(dt(u))
+        outs["r"].append(r), outs["rd"].append(dt(r)), outs["rdd"].append(dtt(r))
+        outs["psi"].append(psi)
+        outs["drive"].append(side * q["Rg"] ** 2 * (dtt(psi) + dtt(thm)))
+        outs["du_dc"].append(ca.jacobian(u, qv[i]) * n_ratio)
+    names = list(outs)
+    return ca.Function("drive_jets", [qv, qd, qdd, p, home, n_ratio],
+                       [ca.cse(ca.vertcat(*outs[k])) for k in names],
+                       ["q", "qd", "qdd", "p", "home", "N"], names)

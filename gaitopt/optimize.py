@@ -5,7 +5,9 @@ robot and node count and solves it with IPOPT for any :class:`gaitopt.problem.Pr
 
 * heading, fastest: maximise v . d subject to v . n = 0 (d the heading's unit vector, n its
   normal), so the orbit climbs exactly on the heading;
-* heading and speed (or a velocity vector): minimise (v . d - speed)^2 subject to v . n = 0;
+* heading and speed (or a velocity vector): v . d = speed and v . n = 0 as constraints, the
+  regularisation as the objective; when that has no solution, least squares to the target
+  velocity gives the closest reachable one;
 * plus optional regularisation: ``swing_weight * (Am / 10 deg)^2`` and
   ``motor_speed_weight`` times the sum of the squared peak motor speeds over their limits,
   both against speed terms measured in units of 0.1 m/s.
@@ -39,6 +41,7 @@ from .simulation import simulate, steady_velocity
 SUCCESS, INFEASIBLE, FAILED = "success", "infeasible", "failed"
 V_REF = 0.1  # m/s, scale of the speed terms of the objective
 SWING_REF = 10 * math.pi / 180  # rad, scale of the swing regularisation
+MIN_SPEED = 1e-4  # m/s: a "fastest" orbit slower than this on its heading stands still
 CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 _P = ("dx", "dy", "nx", "ny", "speed", "w_fast", "w_ls", "w_cos", "w_swing", "w_motor")
 DEG = math.pi / 180
@@ -208,23 +211,25 @@ class GaitOptimizer:
         omega = 2 * ca.pi / tp
         sprawl_rate = rob.Ns * Am * omega  # peak sprawl motor speed, rad/s (theta_m' = Am w)
         arm_rate = rob.N * omega  # arm motor speed, rad/s (eq. 15)
-        f = (P["w_fast"] * (-vd / V_REF) + P["w_ls"] * ((vd - P["speed"]) / V_REF) ** 2
+        f = (P["w_fast"] * (-vd / V_REF)
+             + P["w_ls"] * (((vd - P["speed"]) / V_REF) ** 2 + (vn / V_REF) ** 2)
              + P["w_cos"] * (-vd / ca.sqrt(ca.dot(v, v) + 1e-8))
              + P["w_swing"] * (Am / SWING_REF) ** 2
              + P["w_motor"] * ((sprawl_rate / rob.sprawl_motor_speed_max) ** 2
                                + (arm_rate / rob.arm_motor_speed_max) ** 2))
-        g = ca.vertcat(sub(tr.defects), vn, Om - Am, Om + Am,
+        g = ca.vertcat(sub(tr.defects), vn, vd - P["speed"], Om - Am, Om + Am,
                        rob.Ns * Am * 2 * ca.pi - rob.sprawl_motor_speed_max * tp)
         self._n_defects = tr.defects.numel()
         opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 300,
+                "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 150,
                 "ipopt.hessian_approximation": "limited-memory"}
         self._solver = ca.nlpsol("gait_nlp", "ipopt", {"x": tr.z, "f": f, "g": g, "p": par}, opts)
         self._g = ca.Function("g", [tr.z, par], [g]).expand()
         self._v = ca.Function("v", [tr.z], [v]).expand()
         self._phys = np.array(phys).ravel()
 
-    def _bounds(self, lim: Limits, heading: bool) -> dict[str, np.ndarray]:
+    def _bounds(self, lim: Limits, heading: bool, speed: bool = False) -> dict[str, np.ndarray]:
+        """Variable and constraint bounds; ``heading``/``speed`` make v.n = 0 / v.d = speed."""
         nz = 4 + 4 * self.nodes
         lbx, ubx = np.full(nz, -np.inf), np.full(nz, np.inf)
         lbx[:4] = [lim.Am[0], lim.Om[0], lim.phim[0], lim.tp[0]]
@@ -232,10 +237,10 @@ class GaitOptimizer:
         if lim.phim[1] - lim.phim[0] >= 2 * math.pi:  # phim is periodic: no artificial wall
             lbx[2], ubx[2] = -np.inf, np.inf
         nd = self._n_defects
-        lbg = np.concatenate([np.zeros(nd), [0.0 if heading else -np.inf, lim.sprawl[0], -np.inf,
-                                             -np.inf]])
-        ubg = np.concatenate([np.zeros(nd), [0.0 if heading else np.inf, np.inf, lim.sprawl[1],
-                                             0.0]])
+        free = (-np.inf, np.inf)
+        vn, vs = (0.0, 0.0) if heading else free, (0.0, 0.0) if speed else free
+        lbg = np.concatenate([np.zeros(nd), [vn[0], vs[0], lim.sprawl[0], -np.inf, -np.inf]])
+        ubg = np.concatenate([np.zeros(nd), [vn[1], vs[1], np.inf, lim.sprawl[1], 0.0]])
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     # ---------------------------------------------------------------- seeds
@@ -295,50 +300,51 @@ class GaitOptimizer:
         psi = problem.heading_deg * DEG
         d, n = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
         grid, vel = self._sweep(lim)
-        if problem.speed is None:
+        fastest = problem.speed is None
+        reg = [problem.swing_weight, problem.motor_speed_weight]
+        if fastest:  # maximise v.d on the heading (v.n = 0)
             score = vel @ d - 2 * np.abs(vel @ n)
-            par = [*d, *n, 0.0, 1.0, 0.0, 0.0]
-        else:
+            par = [*d, *n, 0.0, 1.0, 0.0, 0.0, *reg]
+        else:  # v = speed d as constraints; the objective is the regularisation alone
             score = -np.hypot(*(vel - problem.speed * d).T)
-            par = [*d, *n, problem.speed, 0.0, 1.0, 0.0]
-        par += [problem.swing_weight, problem.motor_speed_weight]
+            par = [*d, *n, problem.speed, 0.0, 0.0, 0.0, *reg]
         seeds = self._pick(grid, np.where(np.isfinite(score), score, -np.inf), problem.starts)
-        runs = self._run_starts(seeds, par, self._bounds(lim, heading=True), "start")
+        runs = self._run_starts(seeds, par, self._bounds(lim, True, not fastest), "start")
         sol = GaitSolution(status=FAILED, message="", problem=problem, starts_tried=len(seeds),
                            starts_converged=sum(r["ok"] for r in runs),
                            iterations=[r["iter"] for r in runs])
         good = [r for r in runs if r["ok"]]
         if good:
-            best = min(good, key=lambda r: r["f"])
-            self._fill(sol, best, lim)
-            if problem.speed is not None and abs(sol.speed - problem.speed) > 0.005 * problem.speed:
+            self._fill(sol, min(good, key=lambda r: r["f"]), lim)
+            if fastest and sol.velocity @ d < MIN_SPEED:
                 sol.status = INFEASIBLE
-                sol.message = (f"speed {problem.speed:g} m/s on heading {problem.heading_deg:g} "
-                               f"deg is not reachable within the bounds; closest: "
-                               f"{sol.speed:.4g} m/s")
+                sol.message = (f"heading {problem.heading_deg:g} deg is not reachable within "
+                               f"the bounds: the best periodic gait on it stands still")
             else:
                 sol.status = SUCCESS
                 sol.message = f"{problem.target_text}: {sol.speed:.4g} m/s"
         else:
-            # Is the heading reachable at all? Maximise the cosine to the heading, unconstrained.
-            par_cos = [*d, *n, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
-            closest = self._run_starts(seeds, par_cos, self._bounds(lim, heading=False), "closest")
+            # What is reachable? Fastest: maximise the cosine to the heading; speed: least
+            # squares to the target velocity; both without the target constraints.
+            par_c = ([*d, *n, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0] if fastest
+                     else [*d, *n, problem.speed, 0.0, 1.0, 0.0, 0.0, 0.0])
+            closest = self._run_starts(seeds, par_c, self._bounds(lim, False), "closest")
             ok = [r for r in closest if r["ok"]]
             reasons = sorted({r["status"] for r in runs})
             if not ok:
                 sol.message = f"IPOPT failed from every start: {', '.join(reasons)}"
             else:
-                best = min(ok, key=lambda r: r["f"])
-                self._fill(sol, best, lim)
+                self._fill(sol, min(ok, key=lambda r: r["f"]), lim)
                 miss = abs((sol.heading_deg - problem.heading_deg + 180) % 360 - 180)
-                if miss > 0.5:
+                short = not fastest and abs(sol.speed - problem.speed) > 0.005 * problem.speed
+                if miss > 0.5 or short:
                     sol.status = INFEASIBLE
-                    sol.message = (f"heading {problem.heading_deg:g} deg is not reachable "
-                                   f"within the bounds; closest: {sol.heading_deg:.1f} deg at "
-                                   f"{sol.speed:.4g} m/s")
+                    sol.message = (f"{problem.target_text} is not reachable within the bounds;"
+                                   f" closest: {sol.speed:.4g} m/s on heading "
+                                   f"{sol.heading_deg:.1f} deg")
                 else:
                     sol.message = (f"IPOPT failed from every start ({', '.join(reasons)}), "
-                                   "although the heading is reachable")
+                                   "although the target is reachable")
         sol.solve_time_s = time.perf_counter() - t0
         return sol
 

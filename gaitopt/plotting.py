@@ -91,3 +91,62 @@ def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
                       f"heading {result.heading_deg:.1f}°")
     ax.set_title(title, fontsize=10)
     return fig
+
+
+def plot_closed_loop(res) -> Figure:
+    """Setpoint against achieved motion and the ideal against the achieved climb.
+
+    Parameters
+    ----------
+    res : gaitopt.closedloop.ClosedLoopResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        (a) arm lengths, (b) sprawl angle, (c) motor tracking errors over time, (d) COM paths.
+    """
+    fig = Figure(figsize=(12, 8.5), layout="constrained")
+    axs = fig.subplot_mosaic([["u", "com"], ["thm", "com"], ["err", "com"]])
+    t = res.t
+    t0 = res.settings.get("gait_start_s", 0.0)
+    for i, (name, color) in enumerate((("left", LEFT_COLOR), ("right", RIGHT_COLOR))):
+        axs["u"].plot(t, res.u_ref[i] * 1e3, color=color, lw=2.2, alpha=0.35,
+                      label=f"{name} setpoint")
+        axs["u"].plot(t, res.u[i] * 1e3, color=color, lw=0.9, label=f"{name} achieved")
+    axs["u"].set_ylabel("arm length u (mm)")
+    axs["thm"].plot(t, np.degrees(res.theta_m_ref), color="tab:green", lw=2.2, alpha=0.35,
+                    label="setpoint")
+    axs["thm"].plot(t, np.degrees(res.theta_m), color="tab:green", lw=0.9, label="achieved")
+    axs["thm"].set_ylabel("sprawl θm (deg)")
+    for i, (name, color) in enumerate((("left arm", LEFT_COLOR), ("right arm", RIGHT_COLOR),
+                                       ("sprawl", "tab:green"))):
+        axs["err"].plot(t, res.phi[i] - res.phi_ref[i], color=color, lw=0.8, label=name)
+    axs["err"].set_ylabel("motor tracking error (rad)")
+    axs["err"].set_xlabel("time t (s)")
+    for key in ("u", "thm", "err"):
+        axs[key].axvline(t0, color="0.4", ls=":", lw=1)
+        axs[key].grid(True, lw=0.4, alpha=0.5)
+        axs[key].legend(fontsize=7, ncol=2, loc="upper right")
+    axs["u"].set_title(f"ramp until t = {t0:.2f} s (dotted), then the gait", fontsize=9)
+    ax = axs["com"]
+    ax.plot(res.ideal_com[:, 0], res.ideal_com[:, 1], color="0.6", lw=2.5, alpha=0.6,
+            label="ideal (open loop, from upright)")
+    ax.plot(res.com[:, 0], res.com[:, 1], color="k", lw=1.0, label="achieved (closed loop)")
+    ax.plot(res.footholds[:, 0], res.footholds[:, 1], "o", color="tab:purple", ms=5,
+            label="achieved footholds")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x, across the wall (m)")
+    ax.set_ylabel("y, up the wall (m)")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(fontsize=8, loc="best")
+    va, vi = res.velocity_achieved, res.velocity_ideal
+    ax.set_title(f"velocity ideal ({vi[0]:+.4f}, {vi[1]:+.4f}) m/s\n"
+                 f"achieved ({va[0]:+.4f}, {va[1]:+.4f}) m/s", fontsize=10)
+    gd = res.gait.degrees()
+    opts = res.settings
+    fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: Am {gd['Am']:.3g}°, Om "
+                 f"{gd['Om']:.3g}°, φm {gd['phim']:.4g}°, tp {gd['tp']:.4g} s"
+                 f"{'; ideal motors' if opts.get('ideal') else ''}"
+                 f"{'; backlash ±%g°' % opts['backlash_deg'] if opts.get('backlash_deg') else ''}",
+                 fontsize=11)
+    return fig

@@ -34,7 +34,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                    "eps": ("eps", "m/s", *_POS, 1.0)},
     "environment": {"g": ("g", "m/s^2", *_POS, 1.0)},
     "drive": {"N": ("N", "", *_POS, 1.0), "Ns": ("Ns", "", *_POS, 1.0),
-              "encoder_ppr": ("encoder_ppr", "pulses/rev", *_POS, 1.0)},
+              "encoder_ppr": ("encoder_ppr", "pulses/rev", *_POS, 1.0),
+              "home_sprawl_deg": ("home_sprawl", "deg", *_ANY, _DEG)},
     "limits": {"sprawl_min_deg": ("sprawl_min", "deg", *_ANY, _DEG),
                "sprawl_max_deg": ("sprawl_max", "deg", *_ANY, _DEG),
                "arm_motor_speed_max_rpm": ("arm_motor_speed_max", "rpm", *_POS, _RPM),
@@ -45,6 +46,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
               "kt": ("kt", "N m/A", *_POS, 1.0), "ke": ("ke", "V s/rad", *_POS, 1.0),
               "inertia": ("motor_inertia", "kg m^2", *_POS, 1.0),
               "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0)},
+    "controller": {"rate_hz": ("control_rate", "Hz", *_POS, 1.0),
+                   "kp": ("kp", "V/rad", *_NONNEG, 1.0), "kd": ("kd", "V s/rad", *_NONNEG, 1.0),
+                   "ki": ("ki", "V/(rad s)", *_NONNEG, 1.0),
+                   "claw_overlap_s": ("claw_overlap", "s", *_NONNEG, 1.0)},
 }
 
 DEFAULT_ROBOT = "ko2016.toml"
@@ -56,8 +61,8 @@ class RobotParams:
 
     Attributes follow the paper's Table 1 (m, Rg, a, alpha, ln, l1, l2), the fitted
     resistance (F in N, C in N s/m) with the Coulomb regularisation eps (m/s), gravity g,
-    the drive ratios N and Ns with the encoder resolution, the assumed limits and the
-    assumed DC-motor constants. ``name``, ``source`` and ``sha256`` identify the file.
+    the drive ratios N and Ns with the encoder resolution and the home sprawl, the assumed
+    limits, the assumed DC-motor constants and the assumed controller settings. ``name``, ``source`` and ``sha256`` identify the file.
     """
 
     name: str
@@ -77,6 +82,7 @@ class RobotParams:
     N: float
     Ns: float
     encoder_ppr: float
+    home_sprawl: float
     sprawl_min: float
     sprawl_max: float
     arm_motor_speed_max: float
@@ -89,6 +95,11 @@ class RobotParams:
     ke: float
     motor_inertia: float
     motor_friction: float
+    control_rate: float
+    kp: float
+    kd: float
+    ki: float
+    claw_overlap: float
     source: str = "<builtin>"
     sha256: str = ""
 

@@ -1,0 +1,340 @@
+"""Closed-loop simulation: the sbRIO position loop, DC motors and the hybrid climbing model.
+
+Per control tick (dt = 1 / rate):
+
+1. the controller (:mod:`robot.controller`, which sees only the table, the robot file and
+   the encoder counts) returns three saturated PWM voltages and the claw commands;
+2. each DC motor (armature resistance R, torque and back-EMF constants kt, ke, rotor inertia
+   J, viscous friction b; inductance neglected) is advanced exactly over the tick with the
+   voltage and the load torque held: J phi'' = kt (V - ke phi') / R - b phi' - tau_load;
+3. the sprawl output follows the sprawl motor through an optional backlash (dead band of
+   +-backlash: the output is held inside the gap and dragged at its edges);
+4. the arm lengths and sprawl that the motors achieve (with their AD derivatives,
+   :func:`gaitopt.model.drive_jets`) drive the stance EOM over the tick (RK4 with the
+   coefficients at the tick ends and their mean at the midpoint);
+5. a hand switch (reset map, eqs. 9-12, with the achieved geometry) happens when the
+   swinging hand's claws close, after the optional servo delay;
+6. the load on the motors for the next tick comes from the force the wall puts on the
+   attached hand, F = m a_COM - m g - F_resistance: its component along the arm (tension T)
+   loads the crank through the crank-slider slope (tau = -T du/dc / N), its moment about
+   the shoulder loads the sprawl drive. Gearbox losses and the arms' mass are neglected.
+
+With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
+the loop reproduces the open-loop model.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from . import model, stance
+from .codegen import NumpyCaller, compiled
+from .errors import InputError
+from .gait import Gait, param_vector
+from .robot import RobotParams
+from .simulation import simulate, steady_velocity
+
+
+def _symbols() -> dict[str, ca.SX]:
+    names = {"x": 2, "side": 1, "c0": 3, "q": 3, "qd": 3, "qdd": 3, "hand": 2,
+             "p": model.N_PARAM, "home": 1, "N": 1, "Ns": 1, "dt": 1}
+    return {k: ca.SX.sym(k, n) for k, n in names.items()}
+
+
+def _attached(v: ca.SX, side: ca.SX) -> ca.SX:
+    left = (side + 1) / 2
+    return left * v[0] + (1 - left) * v[1]
+
+
+@lru_cache(maxsize=None)
+def plant_tick() -> ca.Function:
+    """One tick of the body in stance, driven by the achieved motor motion.
+
+    ``tick(x[2], side, c0[3], q[3], qd[3], qdd[3], hand[2], p, home, N, dt) ->
+    (x1[2], c1[3], com[2], thb, geo[7], u[2])``: q = (phi_L rad, phi_R rad, theta_m rad) at
+    the tick end with derivatives; the stance state after the tick (RK4 with the EOM
+    coefficients c0 at the start, c1 at the end and their mean at the midpoint), c1 = (r,
+    r_dot, drive) of the attached arm, the COM (m), theta_b (rad), the geometry for a switch
+    (r_L, r_R, rd_L, rd_R, psi_L, psi_R, theta_m) and the achieved arm lengths (m).
+    """
+    s = _symbols()
+    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
+                           N=s["N"])
+    side = s["side"]
+    r, psi = _attached(j["r"], side), _attached(j["psi"], side)
+    c1 = ca.vertcat(r, _attached(j["rd"], side), _attached(j["drive"], side))
+    c0 = s["c0"]
+    x1 = stance.rk4_core(1, 1)(s["x"], ca.horzcat(c0, (c0 + c1) / 2, c1), s["p"], s["dt"])
+    com = s["hand"] + r * ca.vertcat(ca.cos(x1[0]), ca.sin(x1[0]))
+    thb = x1[0] - side * (psi + s["q"][2]) + ca.pi / 2  # section 3
+    geo = ca.vertcat(j["r"], j["rd"], j["psi"], s["q"][2])
+    ins = ["x", "side", "c0", "q", "qd", "qdd", "hand", "p", "home", "N", "dt"]
+    return ca.Function("plant_tick", [s[k] for k in ins], [x1, c1, com, thb, geo, j["u"]],
+                       ins, ["x1", "c1", "com", "thb", "geo", "u"])
+
+
+@lru_cache(maxsize=None)
+def plant_load() -> ca.Function:
+    """Motor load torques from the wall's force on the attached hand, and their slope.
+
+    ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], dtau_dqdd[3x3])``:
+    torques at the three motor shafts (N m) for the body in stance state x with the arms
+    moving as (q, qd, qdd), and their derivative with respect to qdd (the body's inertia
+    reflected through the drives: the load is affine in qdd, and the motor update uses
+    this slope implicitly, which keeps the coupled loop stable).
+    """
+    s = _symbols()
+    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
+                           N=s["N"])
+    side, x, p = s["side"], s["x"], s["p"]
+    r, rd, rdd = (_attached(j[k], side) for k in ("r", "rd", "rdd"))
+    psi, u, du_dc = (_attached(j[k], side) for k in ("psi", "u", "du_dc"))
+    c = ca.vertcat(r, rd, _attached(j["drive"], side))
+    th, thd = x[0], x[1]
+    thdd = model.acceleration_from_coefficients(x, c, p)
+    pr = {name: p[i] for i, name in enumerate(model.PARAM_NAMES)}
+    e_r = ca.vertcat(ca.cos(th), ca.sin(th))
+    e_t = ca.vertcat(-ca.sin(th), ca.cos(th))
+    speed = ca.sqrt(rd**2 + r**2 * thd**2 + pr["eps"] ** 2)
+    f_res = -pr["F"] * r * thd / speed - pr["C"] * r * thd  # Q / r: force along e_theta, N
+    acc = (rdd - r * thd**2) * e_r + (r * thdd + 2 * rd * thd) * e_t
+    f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
+    thm = s["q"][2]
+    thb = th - side * (psi + thm) + ca.pi / 2
+    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
+    e_arm = rot @ ca.vertcat(-side * ca.sin(thm), ca.cos(thm))  # shoulder -> hand, world
+    tension = ca.dot(f_pin, e_arm)
+    moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder
+    tau_arm = -tension * du_dc / s["N"]  # crank power -T u_dot, the motor's share
+    tau_spr = (-side * moment + tension * du_dc) / s["Ns"]  # holds the arm and turns the rail
+    left = (side + 1) / 2
+    tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
+    ins = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
+    return ca.Function("plant_load", [s[k] for k in ins], [tau, ca.jacobian(tau, s["qdd"])],
+                       ins, ["tau", "dtau_dqdd"])
+
+
+@lru_cache(maxsize=None)
+def _switch() -> ca.Function:
+    side, x, hand = ca.SX.sym("side"), ca.SX.sym("x", 2), ca.SX.sym("hand", 2)
+    r_old, rd_old, r_new = ca.SX.sym("r_old"), ca.SX.sym("rd_old"), ca.SX.sym("r_new")
+    psi_sum, thm = ca.SX.sym("psi_sum"), ca.SX.sym("thm")
+    x_new, hand_new = model.switch_state(side, x, hand, r_old, rd_old, r_new, psi_sum, thm)
+    return ca.Function("switch", [side, x, hand, r_old, rd_old, r_new, psi_sum, thm],
+                       [x_new, hand_new])
+
+
+@lru_cache(maxsize=None)
+def _callers() -> tuple[NumpyCaller, NumpyCaller]:
+    return NumpyCaller(compiled(plant_tick())), NumpyCaller(compiled(plant_load()))
+
+
+@dataclass
+class ClosedLoopResult:
+    """Outcome of :func:`run_closed_loop` (SI units unless a name says otherwise)."""
+
+    status: str
+    message: str
+    gait: Gait
+    t: np.ndarray
+    phi_ref: np.ndarray
+    phi: np.ndarray
+    voltage: np.ndarray
+    current: np.ndarray
+    u_ref: np.ndarray
+    u: np.ndarray
+    theta_m_ref: np.ndarray
+    theta_m: np.ndarray
+    com: np.ndarray
+    footholds: np.ndarray
+    switch_times: np.ndarray
+    velocity_achieved: np.ndarray
+    velocity_ideal: np.ndarray
+    ideal_com: np.ndarray
+    wall_time_s: float = 0.0
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when the run completed with the robot holding on."""
+        return self.status == "success"
+
+    def tracking(self) -> dict[str, dict[str, float]]:
+        """RMS and peak tracking errors per motor (motor rad) and at the arm (mm, deg)."""
+        out: dict[str, dict[str, float]] = {}
+        for i, name in enumerate(("L", "R", "S")):
+            e = self.phi[i] - self.phi_ref[i]
+            out[f"motor_{name}"] = {"rms_rad": float(np.sqrt(np.mean(e**2))),
+                                    "peak_rad": float(np.max(np.abs(e)))}
+        for i, name in enumerate(("L", "R")):
+            e = (self.u[i] - self.u_ref[i]) * 1e3
+            out[f"arm_{name}"] = {"rms_mm": float(np.sqrt(np.mean(e**2))),
+                                  "peak_mm": float(np.max(np.abs(e)))}
+        e = np.degrees(self.theta_m - self.theta_m_ref)
+        out["sprawl"] = {"rms_deg": float(np.sqrt(np.mean(e**2))),
+                         "peak_deg": float(np.max(np.abs(e)))}
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (the CLI's ``--json`` object)."""
+        va, vi = self.velocity_achieved, self.velocity_ideal
+        return {"status": self.status, "message": self.message, "gait": self.gait.degrees(),
+                "velocity_ideal": vi.tolist(), "velocity_achieved": va.tolist(),
+                "speed_ideal": float(np.hypot(*vi)), "speed_achieved": float(np.hypot(*va)),
+                "velocity_ratio": float(np.dot(va, vi) / max(np.dot(vi, vi), 1e-300)),
+                "tracking": self.tracking(),
+                "peak_voltage_V": float(np.max(np.abs(self.voltage))),
+                "peak_current_A": float(np.max(np.abs(self.current))),
+                "switches": len(self.switch_times), "wall_time_s": self.wall_time_s,
+                "settings": self.settings,
+                "units": {"velocity": "m/s", "motor": "rad at the motor shaft",
+                          "arm": "mm", "sprawl": "deg"}}
+
+
+def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = False,
+                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0) -> ClosedLoopResult:
+    """Run the position loop on a setpoint table, closed with the motors and the model.
+
+    Parameters
+    ----------
+    table_path : str or Path
+        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.export`.
+    robot : RobotParams
+        Robot description; must be the one the table was made for.
+    ideal : bool
+        Infinite-bandwidth motors: the achieved motion is the table's.
+    backlash_deg : float
+        Sprawl backlash half-width, deg (>= 0; the paper observed about 5).
+    claw_delay_s : float
+        Claw servo delay, s (>= 0, shorter than the claw overlap so a hand always holds).
+
+    Raises
+    ------
+    InputError
+        Bad table or sidecar, or bad options.
+    """
+    from robot.controller import PositionLoop, load_table
+
+    if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
+        raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
+    table = load_table(table_path, robot)
+    overlap = float(table.meta.get("claw_overlap_s", 0.0))
+    if not (math.isfinite(claw_delay_s) and 0 <= claw_delay_s <= overlap):
+        raise InputError(f"claw delay = {claw_delay_s!r} s must be in [0, claw overlap = "
+                         f"{overlap:g}] s, or both hands would be open")
+    try:
+        gd = table.meta["gait"]
+        gait = Gait.from_degrees(gd["Am"], gd["Om"], gd["phim"], gd["tp"])
+    except (KeyError, TypeError):
+        raise InputError(f"sidecar of {table_path}: field gait (Am, Om, phim, tp) missing") from None
+    wall0 = time.perf_counter()
+    p = np.array(param_vector(gait, robot))
+    n, dt = len(table.t), 1.0 / table.rate
+    loop = PositionLoop(table, robot)
+    tick, load_fn = _callers()
+    switch = _switch()
+    cpr = 4 * robot.encoder_ppr / (2 * math.pi)
+    kt, ke, res = robot.kt, robot.ke, robot.motor_resistance
+    damping = kt * ke / res + robot.motor_friction  # N m s/rad at the motor shaft
+    gap = math.radians(backlash_deg)
+    delay = int(round(claw_delay_s * table.rate))
+    phi_tab = table.phi
+    w_tab = np.gradient(phi_tab, dt, axis=1)
+    a_tab = np.gradient(w_tab, dt, axis=1)
+    to_q = np.array([1.0, 1.0, 1.0 / robot.Ns])  # motor shaft -> (phi_L, phi_R, theta_m)
+    phi, w = phi_tab[:, 0].copy(), np.zeros(3)
+    y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
+    engaged = True
+    rec = {k: np.zeros((3, n)) for k in ("phi", "V", "I")}
+    rec_u, rec_thm, rec_com = np.zeros((2, n)), np.zeros(n), np.zeros((2, n))
+    side, hand = model.LEFT, np.zeros(2)
+    consts = (p, robot.home_sprawl, robot.N)
+
+    def body(x, c0, q, qd, qdd):
+        return tick(x, side, c0, q, qd, qdd, hand, *consts, dt)
+
+    q, qd, qdd = np.array([phi[0], phi[1], y]), np.zeros(3), np.zeros(3)
+    geo0 = body(np.zeros(2), np.zeros(3), q, qd, qdd)
+    c0 = geo0[1].ravel()
+    x = np.array([geo0[4][4, 0] + y - math.pi / 2, 0.0])  # upright: theta_b = 0 (section 7)
+    footholds, switch_times = [hand.copy()], []
+    prev_claw = table.claw[:, 0].copy()
+    status, message = "success", f"ran {n} ticks at {table.rate:g} Hz"
+    for k in range(n):
+        if ideal:
+            phi, w, acc = phi_tab[:, k], w_tab[:, k], a_tab[:, k]
+            volts = np.zeros(3)
+        else:
+            volts, _ = loop.step(k, np.floor(phi * cpr))  # quadrature encoder reading
+            tau0, slope = load_fn(x, side, q, qd, np.zeros(3), *consts, robot.Ns)
+            slope = slope * to_q[None, :]  # d tau / d (motor-shaft acceleration)
+            if not engaged:  # inside the backlash gap the sprawl drive carries no load
+                tau0[2], slope[2, :], slope[:, 2] = 0.0, 0.0, 0.0
+            inertia = robot.motor_inertia * np.eye(3) + slope
+            rhs = inertia @ w + dt * (kt * volts / res - tau0.ravel())
+            w_new = np.linalg.solve(inertia + dt * damping * np.eye(3), rhs)  # implicit Euler
+            acc = (w_new - w) / dt
+            phi = phi + dt * (w + w_new) / 2
+            w = w_new
+        xin = robot.home_sprawl + phi[2] / robot.Ns
+        if xin - y >= gap:
+            y, engaged = xin - gap, True
+        elif xin - y <= -gap:
+            y, engaged = xin + gap, True
+        else:
+            engaged = False
+        q = np.array([phi[0], phi[1], y])
+        qd = w * to_q * (1.0 if engaged else np.array([1.0, 1.0, 0.0]))
+        qdd = acc * to_q * (1.0 if engaged else np.array([1.0, 1.0, 0.0]))
+        x1, c1, com, _thb, geo, u = body(x, c0, q, qd, qdd)
+        x, c0 = x1.ravel(), c1.ravel()
+        rec["phi"][:, k], rec["V"][:, k] = phi, volts
+        rec["I"][:, k] = 0.0 if ideal else (volts - ke * w) / res
+        rec_u[:, k], rec_thm[k], rec_com[:, k] = u.ravel(), y, com.ravel()
+        if not np.all(np.isfinite(x)):
+            status, message = "failed", f"the body motion diverged at t = {table.t[k]:.3f} s"
+            break
+        claw = table.claw[:, max(k - delay, 0)]  # the servos act after their delay
+        new = 1 if side == model.LEFT else 0  # index of the swinging hand
+        if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
+            g = geo.ravel()
+            i_old, i_new = (0, 1) if side == model.LEFT else (1, 0)
+            xn, hn = switch(side, x, hand, g[i_old], g[2 + i_old], g[i_new], g[4] + g[5], g[6])
+            x, hand = np.array(xn).ravel(), np.array(hn).ravel()
+            side = -side
+            footholds.append(hand.copy())
+            switch_times.append(table.t[k])
+            c0 = body(x, c0, q, qd, qdd)[1].ravel()  # coefficients of the new stance
+        elif claw.sum() == 0:
+            status, message = "failed", f"both hands open at t = {table.t[k]:.3f} s"
+            break
+        prev_claw = claw
+    m = k + 1
+    fh = np.array(footholds)
+    steps = len(fh) - 1
+    va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == "success"
+          else np.full(2, np.nan))
+    ideal_run = simulate(gait, robot, steps=max(steps, 1))
+    vi = steady_velocity(ideal_run.footholds, gait.tp)[0] if ideal_run.success else np.full(2, np.nan)
+    cols = table.columns
+    u_ref = np.vstack([cols.get("u_L", np.full(n, np.nan)), cols.get("u_R", np.full(n, np.nan))])
+    thm_ref = cols.get("theta_m", robot.home_sprawl + table.phi[2] / robot.Ns)
+    t0 = float(table.meta.get("gait_start_s", 0.0))
+    ideal_com = ideal_run.com + (fh[0] - ideal_run.footholds[0])
+    return ClosedLoopResult(
+        status=status, message=message, gait=gait, t=table.t[:m], phi_ref=table.phi[:, :m],
+        phi=rec["phi"][:, :m], voltage=rec["V"][:, :m], current=rec["I"][:, :m],
+        u_ref=u_ref[:, :m], u=rec_u[:, :m], theta_m_ref=thm_ref[:m], theta_m=rec_thm[:m],
+        com=rec_com[:, :m].T, footholds=fh, switch_times=np.array(switch_times),
+        velocity_achieved=va, velocity_ideal=vi, ideal_com=ideal_com,
+        wall_time_s=time.perf_counter() - wall0,
+        settings={"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,
+                  "rate_hz": table.rate, "gait_start_s": t0})

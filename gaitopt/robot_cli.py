@@ -1,0 +1,137 @@
+"""CLI commands of the robot side: ``gaitopt export`` and ``gaitopt controller``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from .errors import InputError
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def add_export_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``export`` and ``optimize --export``."""
+    g = p.add_argument_group("setpoint table")
+    g.add_argument("--strides", type=int, default=4, metavar="K",
+                   help="gait periods after the ramp, >= 1 (default 4)")
+    g.add_argument("--rate", type=float, metavar="HZ",
+                   help="controller rate, Hz (default: the robot file's, 1000 Hz)")
+    g.add_argument("--claw-overlap", type=float, metavar="S",
+                   help="time both claws are closed at each switch, s (default: the robot "
+                   "file's, 0.05 s)")
+    g.add_argument("--force", action="store_true", help="overwrite existing files")
+
+
+def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
+    """Write the setpoint table of ``gait`` to ``path`` (+ .json); returns a summary line."""
+    from .export import setpoints, write_setpoints
+    from .fileio import check_output_path
+
+    check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
+                      force=args.force)
+    table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
+                      claw_overlap=args.claw_overlap)
+    out = write_setpoints(table, path, force=args.force)
+    ramp = table.meta["ramp"]
+    pk = table.meta["peak_motor_speed_rpm"]
+    return (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
+            f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
+            f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
+            f"{table.meta['strides']} strides; peak motor speeds arm {pk['arm']:.0f} rpm, "
+            f"sprawl {pk['sprawl']:.0f} rpm")
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """``gaitopt export``: a gait's motor setpoint table for the real-time controller."""
+    from .cli import _robot_from_args
+    from .gait import Gait
+
+    robot = _robot_from_args(args)
+    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    print(export_table(gait, robot, args, args.output))
+    return EXIT_OK
+
+
+def cmd_controller(args: argparse.Namespace) -> int:
+    """``gaitopt controller``: run the sbRIO-style loop on a table, closed with the model."""
+    from .cli import _robot_from_args
+    from .closedloop import run_closed_loop
+    from .fileio import check_output_path, write_atomic
+    from .plotting import plot_closed_loop
+    from .report import dumps
+
+    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    robot = _robot_from_args(args)
+    res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
+                          claw_delay_s=args.claw_delay)
+    if plot is not None and len(res.t) > 1:
+        write_atomic(plot, lambda tmp: plot_closed_loop(res).savefig(tmp, dpi=120, format="png"))
+    d = res.to_dict()
+    if args.json:
+        print(dumps(d))
+    else:
+        vi, va = d["velocity_ideal"], d["velocity_achieved"]
+        print(f"status: {res.status}: {res.message}")
+        print(f"velocity ideal ({vi[0]:+.4f}, {vi[1]:+.4f}) m/s, achieved "
+              f"({va[0]:+.4f}, {va[1]:+.4f}) m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
+        tr = d["tracking"]
+        for m in ("L", "R", "S"):
+            e = tr[f"motor_{m}"]
+            print(f"motor {m}: tracking error rms {e['rms_rad']:.4f} rad, peak "
+                  f"{e['peak_rad']:.4f} rad")
+        for a in ("L", "R"):
+            e = tr[f"arm_{a}"]
+            print(f"arm {a}: length error rms {e['rms_mm']:.3f} mm, peak {e['peak_mm']:.3f} mm")
+        print(f"sprawl: error rms {tr['sprawl']['rms_deg']:.3f} deg, peak "
+              f"{tr['sprawl']['peak_deg']:.3f} deg")
+        print(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current {d['peak_current_A']:.2f} A;"
+              f" {d['switches']} hand switches; wall time {d['wall_time_s']:.2f} s")
+    if not res.success:
+        print(f"gaitopt controller: {res.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``export`` and ``controller`` subcommands."""
+    from .cli import _add_gait_options, _add_robot_options
+
+    ex = sub.add_parser("export", help="write a gait's motor setpoint table (CSV + JSON)",
+                        description="Write the motor setpoint table of a gait for the robot's "
+                        "real-time controller: motor angles (rad) and encoder counts at the "
+                        "controller rate, claw commands, from rest at the home pose through a "
+                        "ramp into the gait; plus a JSON sidecar with the metadata.")
+    _add_gait_options(ex)
+    add_export_options(ex)
+    ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
+                    help="table to write (its sidecar is FILE.json)")
+    _add_robot_options(ex)
+    ex.set_defaults(func=cmd_export)
+
+    co = sub.add_parser("controller", help="run the simulated sbRIO loop on a setpoint table",
+                        description="Run the fixed-rate position loop (PID with feed-forward "
+                        "per motor on encoder counts, saturated PWM voltage) on a setpoint "
+                        "table, driving DC-motor models whose achieved arm motion drives the "
+                        "hybrid climbing model; report the achieved climb and tracking.")
+    co.add_argument("table", metavar="FILE.csv", help="setpoint table from 'gaitopt export'")
+    co.add_argument("--ideal", action="store_true",
+                    help="infinite-bandwidth motors: the achieved motion is the table's")
+    co.add_argument("--backlash-deg", type=float, default=0.0, metavar="DEG",
+                    help="sprawl backlash half-width, deg, >= 0 (the paper saw about 5; "
+                    "default 0)")
+    co.add_argument("--claw-delay", type=float, default=0.0, metavar="S",
+                    help="claw servo delay, s, >= 0 and <= the claw overlap (default 0)")
+    _add_robot_options(co)
+    co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
+                    "ideal vs achieved COM trajectory, as a PNG")
+    co.set_defaults(func=cmd_controller)
+
+
+def check_finite(value: float, name: str, unit: str) -> float:
+    """Raise InputError unless ``value`` is finite."""
+    if not math.isfinite(value):
+        raise InputError(f"{name} must be a finite number ({unit}), got {value}")
+    return value
