@@ -21,7 +21,8 @@ from .robot import RobotParams, load_robot
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 #: Modules with a ``register(subparsers)`` function that adds their subcommands; each
 #: subcommand sets ``func`` (args -> exit status) and raises InputError for bad input.
-EXTRA_COMMANDS: tuple[str, ...] = ("gaitopt.robot_cli",)
+EXTRA_COMMANDS: tuple[str, ...] = ("gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.figures",
+                                     "gaitopt.animate")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -68,7 +68,7 @@ class SetpointTable:
         buf.write(",".join(COLUMNS) + "\n")
         cols = [self.data[c] for c in COLUMNS]
         ints = {"enc_L", "enc_R", "enc_S", "claw_L", "claw_R"}
-        fmts = ["{:d}" if c in ints else "{:.12g}" for c in COLUMNS]
+        fmts = ["{:d}" if c in ints else "{:.17g}" for c in COLUMNS]  # exact doubles
         for row in zip(*cols):
             buf.write(",".join(f.format(int(v) if f == "{:d}" else float(v))
                                for f, v in zip(fmts, row)) + "\n")

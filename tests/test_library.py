@@ -85,7 +85,9 @@ def test_no_compiler_falls_back_with_one_warning(monkeypatch):
 PUBLIC_MODULES = ["gaitopt.model", "gaitopt.stance", "gaitopt.simulation", "gaitopt.robot",
                   "gaitopt.gait", "gaitopt.codegen", "gaitopt.plotting", "gaitopt.report",
                   "gaitopt.fileio", "gaitopt.cli", "gaitopt.problem", "gaitopt.shooting",
-                  "gaitopt.optimize", "gaitopt.progress"]
+                  "gaitopt.optimize", "gaitopt.progress", "gaitopt.export",
+                  "gaitopt.closedloop", "gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.figures",
+                  "gaitopt.animate", "robot.controller"]
 
 
 @pytest.mark.parametrize("modname", PUBLIC_MODULES)
