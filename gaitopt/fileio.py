@@ -5,10 +5,29 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import tomllib
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from .errors import InputError
+
+
+def read_toml(path: str | Path, label: str) -> dict[str, Any]:
+    """Parse a TOML file (UTF-8), with one-line errors naming it as ``label``.
+
+    Raises
+    ------
+    InputError
+        ``"<label> '<path>' cannot be read: ..."`` or ``"<label> <path>: not valid TOML (...)"``.
+    """
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{label} {str(p)!r} cannot be read: {exc.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{label} {p}: not valid TOML ({exc})") from None
 
 
 def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],

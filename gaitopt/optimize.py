@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from . import model
-from .gait import Gait, param_vector
+from .gait import Gait
 from .problem import STEPS_PER_PHASE, Problem
 from .progress import terminal_progress  # noqa: F401  (re-exported for callers)
 from .robot import RobotParams, load_robot

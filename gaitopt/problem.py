@@ -26,12 +26,12 @@ A problem is plain data, validated once, before any solver is built, and readabl
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .fileio import read_toml
 
 STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
 
@@ -155,12 +155,7 @@ def load_problem(path: str | Path, **overrides: Any) -> Problem:
         Missing file, invalid TOML, unknown or ill-typed key, inconsistent bounds.
     """
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"problem file {str(p)!r} cannot be read: {exc.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"problem file {p}: not valid TOML ({exc})") from None
+    data = read_toml(p, "problem file")
     kw: dict[str, Any] = {"name": data.pop("name", p.stem),
                           "description": data.pop("description", "")}
     for key in data:

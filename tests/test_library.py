@@ -86,8 +86,9 @@ PUBLIC_MODULES = ["gaitopt.model", "gaitopt.stance", "gaitopt.simulation", "gait
                   "gaitopt.gait", "gaitopt.codegen", "gaitopt.plotting", "gaitopt.report",
                   "gaitopt.fileio", "gaitopt.cli", "gaitopt.problem", "gaitopt.shooting",
                   "gaitopt.optimize", "gaitopt.progress", "gaitopt.export",
-                  "gaitopt.closedloop", "gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.figures",
-                  "gaitopt.animate", "robot.controller"]
+                  "gaitopt.closedloop", "gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.sweep_grid",
+                  "gaitopt.sweep_eval", "gaitopt.sweep_table", "gaitopt.sweep_plot",
+                  "gaitopt.sweep_cli", "gaitopt.figures", "gaitopt.animate", "robot.controller"]
 
 
 @pytest.mark.parametrize("modname", PUBLIC_MODULES)

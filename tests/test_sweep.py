@@ -17,6 +17,7 @@ import pytest
 import gaitopt
 import gaitopt.cli
 from gaitopt import sweep as sw
+from gaitopt import sweep_eval
 from gaitopt.errors import InputError
 
 ROBOT = gaitopt.load_robot()
@@ -139,7 +140,7 @@ def test_failed_points_are_rows_with_their_reason():
 def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
     grid = {"Om": [-5, 40], "tp": [1, 4], "C": [17.5, 1000]}
     ref = sw.sweep(grid)
-    real = sw._batch_caller
+    real = sweep_eval._batch_caller
 
     def failing(steps, n, threads):
         if n > 1:
@@ -148,7 +149,7 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
             return boom
         return real(steps, n, threads)
 
-    monkeypatch.setattr(sw, "_batch_caller", failing)
+    monkeypatch.setattr(sweep_eval, "_batch_caller", failing)
     res = sw.sweep(grid)
     np.testing.assert_array_equal(res.velocity, ref.velocity)
     assert res.success.tolist() == ref.success.tolist()
