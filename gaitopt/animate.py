@@ -27,7 +27,7 @@ from . import model
 from .errors import InputError
 from .fileio import check_output_path, write_atomic
 from .gait import Gait
-from .plotting import LEFT_COLOR, RIGHT_COLOR, arm_state
+from .plotting import LEFT_COLOR, RIGHT_COLOR, arm_state, signed_pair
 from .progress import Progress
 from .robot import RobotParams, load_robot
 from .simulation import SimResult, simulate
@@ -198,10 +198,9 @@ class ClimbAnimation:
         self.trace, = ax.plot([], [], color="k", lw=1.2, zorder=4)
         self.com_dot, = ax.plot([], [], "+", color="k", ms=10, mew=1.5, zorder=6)
         gd = res.gait.degrees()
-        vx, vy = np.round(res.velocity, 3) + 0.0
         self.title = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, "
                       f"tp {gd['tp']:g} s, {res.steps} steps\n"
-                      f"v = ({vx:+.3f}, {vy:+.3f}) m/s, heading {res.heading_deg:.0f}°\n")
+                      f"v = {signed_pair(res.velocity)} m/s, heading {res.heading_deg:.0f}°\n")
         self.label = ax.set_title(self.title, fontsize=10)
         self.fig.legend(handles=[
             Line2D([], [], color="0.3", lw=2.5, marker="o", ms=7,

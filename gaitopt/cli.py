@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import os
 import sys
 from collections.abc import Sequence
 
@@ -202,9 +203,11 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def _gait_line(sol) -> str:
+    from .plotting import signed_pair
+
     gd = sol.gait.degrees()
     return (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
-            f"orbit v = ({sol.velocity[0]:+.3f}, {sol.velocity[1]:+.3f}) m/s")
+            f"orbit v = {signed_pair(sol.velocity)} m/s")
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -249,6 +252,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a reader that quit early (e.g. `| head`)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush stays quiet
+        return 141  # 128 + SIGPIPE, as a shell reports it
 
 
 if __name__ == "__main__":

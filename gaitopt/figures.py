@@ -30,7 +30,7 @@ from matplotlib.lines import Line2D
 from .errors import InputError
 from .fileio import check_output_path, write_atomic
 from .gait import Gait
-from .plotting import plot_climb
+from .plotting import plot_climb, signed_pair
 from .robot import RobotParams, load_robot
 from .simulation import SimResult, simulate
 
@@ -396,8 +396,7 @@ def plot_trajectories(data: dict[str, Any]) -> Figure:
     for ax, (label, res) in zip(axs, runs):
         sub = label
         if res.success:
-            vx, vy = np.round(res.velocity, 3) + 0.0  # + 0.0: no "-0.000"
-            sub += f"\nv = ({vx:+.3f}, {vy:+.3f}) m/s, heading {res.heading_deg:.0f}°"
+            sub += f"\nv = {signed_pair(res.velocity)} m/s, heading {res.heading_deg:.0f}°"
         else:
             sub += f"\n{res.message}"
         plot_climb(res, ax=ax, bodies=4, title=sub)

@@ -15,6 +15,20 @@ LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"
 
 
+def signed_pair(v, digits: int = 3) -> str:
+    """``"(+0.000, +0.035)"``: two signed numbers rounded to ``digits``, never ``-0.000``.
+
+    Parameters
+    ----------
+    v : sequence of two floats
+        E.g. a velocity (vx, vy) in m/s; the unit is the caller's to add.
+    digits : int
+        Decimals shown.
+    """
+    a, b = (round(float(x), digits) + 0.0 for x in v)  # + 0.0 turns -0.0 into 0.0
+    return f"({a:+.{digits}f}, {b:+.{digits}f})"
+
+
 def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
     """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
     p = param_vector(result.gait, result.robot)
@@ -87,7 +101,7 @@ def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
         title = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, tp {gd['tp']:g} s: "
                  f"{result.steps} steps")
         if result.success:
-            title += (f"\nv = ({result.velocity[0]:+.3f}, {result.velocity[1]:+.3f}) m/s, "
+            title += (f"\nv = {signed_pair(result.velocity)} m/s, "
                       f"heading {result.heading_deg:.1f}°")
     ax.set_title(title, fontsize=10)
     return fig
@@ -140,8 +154,8 @@ def plot_closed_loop(res) -> Figure:
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(fontsize=8, loc="best")
     va, vi = res.velocity_achieved, res.velocity_ideal
-    ax.set_title(f"velocity ideal ({vi[0]:+.4f}, {vi[1]:+.4f}) m/s\n"
-                 f"achieved ({va[0]:+.4f}, {va[1]:+.4f}) m/s", fontsize=10)
+    ax.set_title(f"velocity ideal {signed_pair(vi, 4)} m/s\n"
+                 f"achieved {signed_pair(va, 4)} m/s", fontsize=10)
     gd = res.gait.degrees()
     opts = res.settings
     fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: Am {gd['Am']:.3g}°, Om "

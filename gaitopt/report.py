@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .plotting import arm_state
+from .plotting import arm_state, signed_pair
 from .simulation import SimResult
 
 
@@ -63,7 +63,7 @@ def sim_summary(result: SimResult) -> str:
     if not result.success:
         lines.append(f"FAILED: {result.message}")
         return "\n".join(lines)
-    vx, vy = result.velocity
+    vx, vy = (round(float(v), 4) + 0.0 for v in result.velocity)  # no "-0.0000"
     span = "all steps" if result.transient_included else f"steps 3-{result.steps}"
     lines.append(f"steady velocity: vx {vx:+.4f} m/s, vy {vy:+.4f} m/s; speed {result.speed:.4f}"
                  f" m/s, heading {result.heading_deg:.1f} deg (over {span})")
@@ -110,11 +110,11 @@ def opt_summary(sol) -> str:
     lines += [
         f"gait: Am {gd['Am']:.3f} deg, Om {gd['Om']:.3f} deg, phim {gd['phim']:.2f} deg, "
         f"tp {gd['tp']:.4f} s",
-        f"periodic orbit: v = ({sol.velocity[0]:+.4f}, {sol.velocity[1]:+.4f}) m/s, speed "
+        f"periodic orbit: v = {signed_pair(sol.velocity, 4)} m/s, speed "
         f"{sol.speed:.4f} m/s, heading {sol.heading_deg:.2f} deg; periodicity residual "
         f"{sol.periodicity_residual:.1e}",
         f"verified by simulation ({sol.verified_steps} steps from upright): v = "
-        f"({vv[0]:+.4f}, {vv[1]:+.4f}) m/s, differs by {math.hypot(*(vv - sol.velocity)):.1e} m/s",
+        f"{signed_pair(vv, 4)} m/s, differs by {math.hypot(*(vv - sol.velocity)):.1e} m/s",
         f"stability: Floquet multipliers |lambda| = {mult} -> "
         f"{'stable' if sol.stable else 'NOT stable'}",
         f"peak motor speeds: arm {rob_lim.get('arm', float('nan')):.0f} rpm, sprawl "

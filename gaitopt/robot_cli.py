@@ -72,10 +72,12 @@ def cmd_controller(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(d))
     else:
+        from .plotting import signed_pair
+
         vi, va = d["velocity_ideal"], d["velocity_achieved"]
         print(f"status: {res.status}: {res.message}")
-        print(f"velocity ideal ({vi[0]:+.4f}, {vi[1]:+.4f}) m/s, achieved "
-              f"({va[0]:+.4f}, {va[1]:+.4f}) m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
+        print(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "
+              f"{signed_pair(va, 4)} m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
         tr = d["tracking"]
         for m in ("L", "R", "S"):
             e = tr[f"motor_{m}"]

@@ -182,3 +182,14 @@ def test_console_script_no_traceback():
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "tp" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_output_into_a_closed_pipe_is_not_a_traceback():
+    """`gaitopt simulate | head -1`: the reader quits early; no traceback, exit 141 (SIGPIPE)."""
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3); from gaitopt.cli "
+                             "import main; raise SystemExit(main(['simulate']))"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the summary is printed
+    _, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err.decode(), err.decode()
+    assert proc.returncode == 141
