@@ -64,7 +64,7 @@ def sim_summary(result: SimResult) -> str:
         lines.append(f"FAILED: {result.message}")
         return "\n".join(lines)
     vx, vy = (round(float(v), 4) + 0.0 for v in result.velocity)  # no "-0.0000"
-    span = "all steps" if result.transient_included else f"steps 3-{result.steps}"
+    span = "all steps" if result.transient_included else f"steps 3-{result.steps - result.steps % 2}"
     lines.append(f"steady velocity: vx {vx:+.4f} m/s, vy {vy:+.4f} m/s; speed {result.speed:.4f}"
                  f" m/s, heading {result.heading_deg:.1f} deg (over {span})")
     if result.transient_included:

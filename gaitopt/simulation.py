@@ -45,8 +45,10 @@ class SimResult:
     stride_velocity : ndarray, shape (steps // 2, 2)
         Foothold displacement over each whole stride divided by tp, m/s.
     velocity : ndarray, shape (2,)
-        Steady velocity (footholds[-1] - footholds[2]) / ((steps - 2) tp / 2), m/s; with
-        fewer than 4 steps, over all steps (``transient_included`` is then True).
+        Steady velocity over the whole strides after the first (:func:`steady_velocity`):
+        (footholds[-1] - footholds[2]) / ((steps - 2) tp / 2) for an even number of steps,
+        the last step left out for an odd one, m/s; with fewer than 4 steps, over all steps
+        (``transient_included`` is then True).
     status : str
         ``"success"`` or ``"failed"``.
     message : str
@@ -107,12 +109,24 @@ def _caller(steps: int, samples: int, substeps: int, method: str,
 def steady_velocity(footholds: np.ndarray, tp: float) -> tuple[np.ndarray, bool]:
     """Steady climbing velocity from footholds (m/s) and whether the transient is in it.
 
-    (footholds[-1] - footholds[2]) / ((steps - 2) tp / 2), leaving the first stride out;
-    with fewer than 4 steps, (footholds[-1] - footholds[0]) / (steps tp / 2).
+    The foothold displacement over whole strides after the first one (model.md section 7):
+    (footholds[n] - footholds[2]) / ((n - 2) tp / 2) with n = steps for an even number of
+    steps, n = steps - 1 for an odd one (footholds[2] and footholds[n] are then both the
+    left hand's: with an odd n they would be different hands, whose lateral offset would
+    read as a drift). With fewer than 4 steps, (footholds[-1] - footholds[0]) /
+    (steps tp / 2).
+
+    Parameters
+    ----------
+    footholds : ndarray, shape (steps + 1, ..., 2)
+        Footholds (m); extra middle axes are batches.
+    tp : float or ndarray
+        Actuation period, s (broadcast against the batch axes).
     """
     steps = len(footholds) - 1
     if steps >= 4:
-        return (footholds[-1] - footholds[2]) / ((steps - 2) * tp / 2), False
+        n = steps - steps % 2  # whole strides only
+        return (footholds[n] - footholds[2]) / ((n - 2) * tp / 2), False
     return (footholds[-1] - footholds[0]) / (steps * tp / 2), True
 
 

@@ -407,3 +407,20 @@ def test_rk4_agrees_with_cvodes(args):
     a = sim(*args, steps=8, method="rk4")
     b = sim(*args, steps=8, method="cvodes")
     assert np.abs(a.footholds - b.footholds).max() < 1e-4
+
+
+@pytest.mark.parametrize("steps", [5, 7, 9])
+def test_odd_step_count_measures_whole_strides(steps):
+    """Odd steps: the velocity leaves the last step out, so Am = 0 shows no sideways drift.
+
+    The two hands hold on at different x (about 0.13 m apart); footholds[2] and the last
+    foothold of an odd run are different hands, and their offset over the run would read as
+    a drift of ~0.13 m / ((steps - 2) tp / 2).
+    """
+    gait = g.Gait.from_degrees(0, -5, 180, 2)
+    odd = g.simulate(gait, steps=steps)
+    even = g.simulate(gait, steps=steps - 1)
+    assert abs(odd.velocity[0]) < 1e-3
+    np.testing.assert_allclose(odd.velocity, even.velocity, atol=1e-12)
+    fh = odd.footholds
+    assert abs(fh[-1, 0] - fh[2, 0]) > 0.05, "the premise: the hands hold on at different x"
