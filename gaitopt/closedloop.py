@@ -21,11 +21,15 @@ Per control tick (dt = 1 / rate):
 
 With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
 the loop reproduces the open-loop model.
+
+Steps 2-4 and 6 are one compiled CasADi Function (:func:`control_tick`), evaluated into fixed
+buffers (:class:`gaitopt.codegen.BufferedCaller`); Python runs the controller and the claws.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -36,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from . import model, stance
-from .codegen import NumpyCaller, compiled
+from .codegen import BufferedCaller, NumpyCaller, compiled
 from .errors import InputError
 from .gait import Gait, param_vector
 from .robot import RobotParams
@@ -133,8 +137,73 @@ def _switch() -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def _callers() -> tuple[NumpyCaller, NumpyCaller]:
-    return NumpyCaller(compiled(plant_tick())), NumpyCaller(compiled(plant_load()))
+def control_tick() -> ca.Function:
+    """One control tick: motors (with the body's load), sprawl backlash, then the body.
+
+    ``tick(x[2], side, c0[3], hand[2], phi[3], w[3], y, engaged, volts[3], ref[9], ideal,
+    motor[6], p, home, N, Ns, dt) -> (x1[2], c1[3], com[2], geo[7], u[2], phi1[3], w1[3],
+    y1, engaged1, current[3], q1[3], qd1[3], qdd1[3])``. State at the tick start: body
+    stance state x, EOM coefficients c0, attached hand position (m) and side; motor shaft
+    angles phi (rad) and speeds w (rad/s); sprawl output y (rad) and whether the backlash is engaged. ``volts``:
+    the PWM voltages of the tick (V); ``ref``: the table's (phi, phi_dot, phi_ddot) at the
+    tick, used instead of the motors when ``ideal`` is 1; ``motor`` = (J kg m^2, kt N m/A,
+    ke V s/rad, R ohm, b N m s/rad, backlash half-width rad).
+
+    The motor update is implicit Euler in the speeds with the load's reflected inertia (the
+    load is affine in the acceleration: tau = tau0 + S a, from :func:`plant_load` at the
+    tick-start state with zero acceleration), J a = kt (V - ke w) / R - b w - tau; the angle
+    is advanced with the trapezoidal rule. Inside the backlash gap the sprawl drive carries
+    no load and the sprawl output holds still; at the gap's edges it is dragged along.
+    """
+    s = _symbols()
+    v = {k: ca.SX.sym(k, n) for k, n in (("phi", 3), ("w", 3), ("y", 1), ("engaged", 1),
+                                          ("volts", 3), ("ref", 9), ("ideal", 1),
+                                          ("motor", 6))}
+    J, kt, ke, R, b, gap = (v["motor"][i] for i in range(6))
+    phi, w, y, dt = v["phi"], v["w"], v["y"], s["dt"]
+    to_q = ca.vertcat(1, 1, 1 / s["Ns"])  # motor shaft -> (phi_L, phi_R, theta_m)
+    mask0 = ca.diag(ca.vertcat(1, 1, v["engaged"]))  # no sprawl load inside the gap
+    q0, qd0 = ca.vertcat(phi[0], phi[1], y), mask0 @ (w * to_q)
+    tau0, slope = plant_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
+                               s["N"], s["Ns"])
+    tau0, slope = mask0 @ tau0, mask0 @ slope @ ca.diag(to_q) @ mask0
+    eye = ca.DM.eye(3)
+    inertia = J * eye + slope
+    rhs = inertia @ w + dt * (kt * v["volts"] / R - tau0)
+    w_m = ca.solve(inertia + dt * (kt * ke / R + b) * eye, rhs)  # implicit Euler
+    ideal = v["ideal"]
+    ref = v["ref"]
+    phi1 = ca.if_else(ideal, ref[0:3], phi + dt * (w + w_m) / 2)
+    w1 = ca.if_else(ideal, ref[3:6], w_m)
+    acc1 = ca.if_else(ideal, ref[6:9], (w_m - w) / dt)
+    xin = s["home"] + phi1[2] / s["Ns"]  # sprawl input side of the backlash
+    push, pull = xin - y >= gap, xin - y <= -gap
+    y1 = ca.if_else(push, xin - gap, ca.if_else(pull, xin + gap, y))
+    engaged1 = ca.logic_or(push, pull)
+    mask1 = ca.diag(ca.vertcat(1, 1, engaged1))
+    q1, qd1, qdd1 = ca.vertcat(phi1[0], phi1[1], y1), mask1 @ (w1 * to_q), mask1 @ (acc1 * to_q)
+    x1, c1, com, _thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
+                                             s["hand"], s["p"], s["home"], s["N"], dt)
+    current = ca.if_else(ideal, ca.DM.zeros(3), (v["volts"] - ke * w1) / R)
+    ins = {**{k: s[k] for k in ("x", "side", "c0", "hand")}, **v,
+           **{k: s[k] for k in ("p", "home", "N", "Ns", "dt")}}
+    order = ["x", "side", "c0", "hand", "phi", "w", "y", "engaged", "volts", "ref", "ideal",
+             "motor", "p", "home", "N", "Ns", "dt"]
+    outs = {"x1": x1, "c1": c1, "com": com, "geo": geo, "u": u, "phi1": phi1, "w1": w1,
+            "y1": y1, "engaged1": engaged1, "current": current, "q1": q1, "qd1": qd1,
+            "qdd1": qdd1}
+    return ca.Function("control_tick", [ins[k] for k in order], list(outs.values()), order,
+                       list(outs))
+
+
+_local = threading.local()  # the callers hold buffers: one set per thread
+
+
+def _callers() -> tuple[NumpyCaller, BufferedCaller]:
+    if not hasattr(_local, "callers"):
+        _local.callers = (NumpyCaller(compiled(plant_tick())),
+                          BufferedCaller(compiled(control_tick())))
+    return _local.callers
 
 
 @dataclass
@@ -239,81 +308,63 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     p = np.array(param_vector(gait, robot))
     n, dt = len(table.t), 1.0 / table.rate
     loop = PositionLoop(table, robot)
-    tick, load_fn = _callers()
-    switch = _switch()
+    tick, step = _callers()  # tick: the EOM coefficients at the start and after a switch;
+    switch = _switch()  # step: everything else, one compiled call per tick
+    arg, res = step.arg, step.res
     cpr = 4 * robot.encoder_ppr / (2 * math.pi)
-    kt, ke, res = robot.kt, robot.ke, robot.motor_resistance
-    damping = kt * ke / res + robot.motor_friction  # N m s/rad at the motor shaft
-    gap = math.radians(backlash_deg)
     delay = int(round(claw_delay_s * table.rate))
     phi_tab = table.phi
     w_tab = np.gradient(phi_tab, dt, axis=1)
     a_tab = np.gradient(w_tab, dt, axis=1)
-    to_q = np.array([1.0, 1.0, 1.0 / robot.Ns])  # motor shaft -> (phi_L, phi_R, theta_m)
-    phi, w = phi_tab[:, 0].copy(), np.zeros(3)
-    y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
-    engaged = True
-    rec = {k: np.zeros((3, n)) for k in ("phi", "V", "I")}
-    rec_u, rec_thm, rec_com = np.zeros((2, n)), np.zeros(n), np.zeros((2, n))
+    ref_tab = np.ascontiguousarray(np.vstack([phi_tab, w_tab, a_tab]).T)  # (n, 9)
+    arg["motor"][:] = (robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
+                       robot.motor_friction, math.radians(backlash_deg))
+    arg["p"][:], arg["home"][:], arg["N"][:] = p, robot.home_sprawl, robot.N
+    arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = robot.Ns, dt, float(ideal)
+    arg["volts"][:], arg["ref"][:] = 0.0, 0.0
     side, hand = model.LEFT, np.zeros(2)
-    consts = (p, robot.home_sprawl, robot.N)
-
-    def body(x, c0, q, qd, qdd):
-        return tick(x, side, c0, q, qd, qdd, hand, *consts, dt)
-
-    q, qd, qdd = np.array([phi[0], phi[1], y]), np.zeros(3), np.zeros(3)
-    geo0 = body(np.zeros(2), np.zeros(3), q, qd, qdd)
-    c0 = geo0[1].ravel()
+    phi = phi_tab[:, 0].copy()
+    y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
+    consts = (p, robot.home_sprawl, robot.N, dt)
+    q = np.array([phi[0], phi[1], y])
+    geo0 = tick(np.zeros(2), side, np.zeros(3), q, np.zeros(3), np.zeros(3), hand, *consts)
     x = np.array([geo0[4][4, 0] + y - math.pi / 2, 0.0])  # upright: theta_b = 0 (section 7)
+    arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0[1].ravel(), side, hand
+    arg["phi"][:], arg["w"][:], arg["y"][:], arg["engaged"][:] = phi, 0.0, y, 1.0
+    rec_phi, rec_v, rec_i = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    rec_u, rec_thm, rec_com = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2))
     footholds, switch_times = [hand.copy()], []
-    prev_claw = table.claw[:, 0].copy()
+    claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
+    prev_claw = claws[0]
+    new = 1  # index of the swinging hand (right while the left one holds)
     status, message = "success", f"ran {n} ticks at {table.rate:g} Hz"
     for k in range(n):
         if ideal:
-            phi, w, acc = phi_tab[:, k], w_tab[:, k], a_tab[:, k]
-            volts = np.zeros(3)
+            arg["ref"][:] = ref_tab[k]
         else:
-            volts, _ = loop.step(k, np.floor(phi * cpr))  # quadrature encoder reading
-            tau0, slope = load_fn(x, side, q, qd, np.zeros(3), *consts, robot.Ns)
-            slope = slope * to_q[None, :]  # d tau / d (motor-shaft acceleration)
-            if not engaged:  # inside the backlash gap the sprawl drive carries no load
-                tau0[2], slope[2, :], slope[:, 2] = 0.0, 0.0, 0.0
-            inertia = robot.motor_inertia * np.eye(3) + slope
-            rhs = inertia @ w + dt * (kt * volts / res - tau0.ravel())
-            w_new = np.linalg.solve(inertia + dt * damping * np.eye(3), rhs)  # implicit Euler
-            acc = (w_new - w) / dt
-            phi = phi + dt * (w + w_new) / 2
-            w = w_new
-        xin = robot.home_sprawl + phi[2] / robot.Ns
-        if xin - y >= gap:
-            y, engaged = xin - gap, True
-        elif xin - y <= -gap:
-            y, engaged = xin + gap, True
-        else:
-            engaged = False
-        q = np.array([phi[0], phi[1], y])
-        qd = w * to_q * (1.0 if engaged else np.array([1.0, 1.0, 0.0]))
-        qdd = acc * to_q * (1.0 if engaged else np.array([1.0, 1.0, 0.0]))
-        x1, c1, com, _thb, geo, u = body(x, c0, q, qd, qdd)
-        x, c0 = x1.ravel(), c1.ravel()
-        rec["phi"][:, k], rec["V"][:, k] = phi, volts
-        rec["I"][:, k] = 0.0 if ideal else (volts - ke * w) / res
-        rec_u[:, k], rec_thm[k], rec_com[:, k] = u.ravel(), y, com.ravel()
-        if not np.all(np.isfinite(x)):
+            arg["volts"][:] = rec_v[k] = loop.step(k, np.floor(arg["phi"] * cpr))[0]
+        step()
+        x1 = res["x1"]
+        rec_phi[k], rec_i[k], rec_u[k], rec_com[k] = res["phi1"], res["current"], res["u"], res["com"]
+        rec_thm[k] = res["y1"][0]
+        if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
             status, message = "failed", f"the body motion diverged at t = {table.t[k]:.3f} s"
             break
-        claw = table.claw[:, max(k - delay, 0)]  # the servos act after their delay
-        new = 1 if side == model.LEFT else 0  # index of the swinging hand
+        arg["x"][:], arg["c0"][:], arg["phi"][:] = x1, res["c1"], res["phi1"]
+        arg["w"][:], arg["y"][:], arg["engaged"][:] = res["w1"], res["y1"], res["engaged1"]
+        claw = claws[max(k - delay, 0)]  # the servos act after their delay
         if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
-            g = geo.ravel()
-            i_old, i_new = (0, 1) if side == model.LEFT else (1, 0)
-            xn, hn = switch(side, x, hand, g[i_old], g[2 + i_old], g[i_new], g[4] + g[5], g[6])
+            g = res["geo"]
+            i_old, i_new = 1 - new, new
+            xn, hn = switch(side, x1, hand, g[i_old], g[2 + i_old], g[i_new], g[4] + g[5], g[6])
             x, hand = np.array(xn).ravel(), np.array(hn).ravel()
-            side = -side
+            side, new = -side, 1 - new
             footholds.append(hand.copy())
             switch_times.append(table.t[k])
-            c0 = body(x, c0, q, qd, qdd)[1].ravel()  # coefficients of the new stance
-        elif claw.sum() == 0:
+            c0 = tick(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
+                      *consts)[1].ravel()  # coefficients of the new stance
+            arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, side, hand
+        elif claw[0] == 0 and claw[1] == 0:
             status, message = "failed", f"both hands open at t = {table.t[k]:.3f} s"
             break
         prev_claw = claw
@@ -331,9 +382,9 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     ideal_com = ideal_run.com + (fh[0] - ideal_run.footholds[0])
     return ClosedLoopResult(
         status=status, message=message, gait=gait, t=table.t[:m], phi_ref=table.phi[:, :m],
-        phi=rec["phi"][:, :m], voltage=rec["V"][:, :m], current=rec["I"][:, :m],
-        u_ref=u_ref[:, :m], u=rec_u[:, :m], theta_m_ref=thm_ref[:m], theta_m=rec_thm[:m],
-        com=rec_com[:, :m].T, footholds=fh, switch_times=np.array(switch_times),
+        phi=rec_phi[:m].T, voltage=rec_v[:m].T, current=rec_i[:m].T,
+        u_ref=u_ref[:, :m], u=rec_u[:m].T, theta_m_ref=thm_ref[:m], theta_m=rec_thm[:m],
+        com=rec_com[:m], footholds=fh, switch_times=np.array(switch_times),
         velocity_achieved=va, velocity_ideal=vi, ideal_com=ideal_com,
         wall_time_s=time.perf_counter() - wall0,
         settings={"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,

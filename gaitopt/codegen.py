@@ -131,3 +131,36 @@ class NumpyCaller:
             self._buf.set_res(i, memoryview(o))
         self._eval()
         return [o.T for o in outs]
+
+
+class BufferedCaller:
+    """Evaluation of a CasADi Function into fixed numpy buffers, for tight loops.
+
+    The input and output arrays are allocated once and bound to the Function's buffer, so
+    a call is one C evaluation: the caller writes inputs in place (``c.arg["x"][:] = ...``;
+    constants once) and reads the outputs from ``c.res`` (overwritten by the next call:
+    copy what must be kept). Column-major flat arrays of each input's and output's nonzeros.
+    Not thread-safe: use one instance per thread.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        Function with dense outputs.
+    """
+
+    def __init__(self, fun: ca.Function) -> None:
+        self.fun = fun
+        self._buf, self._eval = fun.buffer()
+        self.arg = {fun.name_in(i): np.zeros(fun.nnz_in(i)) for i in range(fun.n_in())}
+        self.res = {fun.name_out(i): np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())}
+        for i in range(fun.n_out()):
+            if fun.nnz_out(i) != fun.numel_out(i):
+                raise ValueError(f"output {i} of {fun.name()} is sparse; BufferedCaller needs dense")
+        for i, a in enumerate(self.arg.values()):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res.values()):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self) -> None:
+        """Evaluate with the current contents of :attr:`arg`; results in :attr:`res`."""
+        self._eval()
