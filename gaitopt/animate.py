@@ -27,7 +27,9 @@ from . import model
 from .errors import InputError
 from .fileio import check_output_path, write_atomic
 from .gait import Gait
-from .plotting import LEFT_COLOR, RIGHT_COLOR, arm_state, signed_pair
+from .plotting import LEFT_COLOR, RIGHT_COLOR
+from .report import signed_pair
+from .simulation import arm_state
 from .progress import Progress
 from .robot import RobotParams, load_robot
 from .simulation import SimResult, simulate

@@ -203,7 +203,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def _gait_line(sol) -> str:
-    from .plotting import signed_pair
+    from .report import signed_pair
 
     gd = sol.gait.degrees()
     return (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "

@@ -30,7 +30,8 @@ from matplotlib.lines import Line2D
 from .errors import InputError
 from .fileio import check_output_path, write_atomic
 from .gait import Gait
-from .plotting import plot_climb, signed_pair
+from .plotting import plot_climb
+from .report import signed_pair
 from .robot import RobotParams, load_robot
 from .simulation import SimResult, simulate
 

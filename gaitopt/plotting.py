@@ -8,32 +8,11 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from . import model
-from .gait import param_vector
-from .simulation import SimResult
+from .report import signed_pair
+from .simulation import SimResult, arm_state
 
 LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"
-
-
-def signed_pair(v, digits: int = 3) -> str:
-    """``"(+0.000, +0.035)"``: two signed numbers rounded to ``digits``, never ``-0.000``.
-
-    Parameters
-    ----------
-    v : sequence of two floats
-        E.g. a velocity (vx, vy) in m/s; the unit is the caller's to add.
-    digits : int
-        Decimals shown.
-    """
-    a, b = (round(float(x), digits) + 0.0 for x in v)  # + 0.0 turns -0.0 into 0.0
-    return f"({a:+.{digits}f}, {b:+.{digits}f})"
-
-
-def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
-    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
-    p = param_vector(result.gait, result.robot)
-    k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
-    return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
 
 
 def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right: float,

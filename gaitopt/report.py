@@ -9,8 +9,21 @@ from typing import Any
 
 import numpy as np
 
-from .plotting import arm_state, signed_pair
-from .simulation import SimResult
+from .simulation import SimResult, arm_state
+
+
+def signed_pair(v, digits: int = 3) -> str:
+    """``"(+0.000, +0.035)"``: two signed numbers rounded to ``digits``, never ``-0.000``.
+
+    Parameters
+    ----------
+    v : sequence of two floats
+        E.g. a velocity (vx, vy) in m/s; the unit is the caller's to add.
+    digits : int
+        Decimals shown.
+    """
+    a, b = (round(float(x), digits) + 0.0 for x in v)  # + 0.0 turns -0.0 into 0.0
+    return f"({a:+.{digits}f}, {b:+.{digits}f})"
 
 
 def _clean(obj: Any) -> Any:

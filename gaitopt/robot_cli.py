@@ -59,7 +59,6 @@ def cmd_controller(args: argparse.Namespace) -> int:
     from .cli import _robot_from_args
     from .closedloop import run_closed_loop
     from .fileio import check_output_path, write_atomic
-    from .plotting import plot_closed_loop
     from .report import dumps
 
     plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
@@ -67,12 +66,14 @@ def cmd_controller(args: argparse.Namespace) -> int:
     res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
                           claw_delay_s=args.claw_delay)
     if plot is not None and len(res.t) > 1:
+        from .plotting import plot_closed_loop
+
         write_atomic(plot, lambda tmp: plot_closed_loop(res).savefig(tmp, dpi=120, format="png"))
     d = res.to_dict()
     if args.json:
         print(dumps(d))
     else:
-        from .plotting import signed_pair
+        from .report import signed_pair
 
         vi, va = d["velocity_ideal"], d["velocity_achieved"]
         print(f"status: {res.status}: {res.message}")

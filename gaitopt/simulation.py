@@ -237,3 +237,10 @@ def _check_args(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, met
     if method not in ("rk4", "cvodes"):
         raise InputError(f"method must be 'rk4' or 'cvodes', got {method!r}")
     gait.check_geometry(robot)
+
+
+def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
+    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
+    p = param_vector(result.gait, result.robot)
+    k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
+    return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
