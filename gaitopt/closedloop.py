@@ -144,9 +144,10 @@ def control_tick() -> ca.Function:
     motor[6], p, home, N, Ns, dt) -> (x1[2], c1[3], com[2], geo[7], u[2], phi1[3], w1[3],
     y1, engaged1, current[3], q1[3], qd1[3], qdd1[3])``. State at the tick start: body
     stance state x, EOM coefficients c0, attached hand position (m) and side; motor shaft
-    angles phi (rad) and speeds w (rad/s); sprawl output y (rad) and whether the backlash is engaged. ``volts``:
-    the PWM voltages of the tick (V); ``ref``: the table's (phi, phi_dot, phi_ddot) at the
-    tick, used instead of the motors when ``ideal`` is 1; ``motor`` = (J kg m^2, kt N m/A,
+    angles phi (rad) and speeds w (rad/s); sprawl output y (rad) and whether the backlash
+    is engaged. ``volts``: the PWM voltages held over the tick (V); ``ref``: the table's
+    (phi, phi_dot, phi_ddot) at the tick's end, used instead of the motors when ``ideal``
+    is 1; ``motor`` = (J kg m^2, kt N m/A,
     ke V s/rad, R ohm, b N m s/rad, backlash half-width rad).
 
     The motor update is implicit Euler in the speeds with the load's reflected inertia (the
@@ -208,7 +209,15 @@ def _callers() -> tuple[NumpyCaller, BufferedCaller]:
 
 @dataclass
 class ClosedLoopResult:
-    """Outcome of :func:`run_closed_loop` (SI units unless a name says otherwise)."""
+    """Outcome of :func:`run_closed_loop` (SI units unless a name says otherwise).
+
+    The arrays are sampled at the table's instants ``t`` (the last axis): the achieved
+    state at t[j] next to the setpoint at t[j]; ``voltage`` is the PWM held over the tick
+    that ends at t[j] (0 at t[0]), ``current`` the armature current at t[j]. The sprawl
+    backlash starts centred in its gap (an assumption: the paper does not say where the
+    play sits after homing), so the first motion of the sprawl motor up to the half-width
+    moves no arm.
+    """
 
     status: str
     message: str
@@ -331,28 +340,34 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     x = np.array([geo0[4][4, 0] + y - math.pi / 2, 0.0])  # upright: theta_b = 0 (section 7)
     arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0[1].ravel(), side, hand
     arg["phi"][:], arg["w"][:], arg["y"][:], arg["engaged"][:] = phi, 0.0, y, 1.0
+    # Records at the table's instants t[j]: the state there; voltage: over the tick ending there.
     rec_phi, rec_v, rec_i = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     rec_u, rec_thm, rec_com = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2))
+    r0 = geo0[1][0, 0]  # attached hand to COM distance
+    rec_phi[0], rec_u[0], rec_thm[0] = phi, geo0[5].ravel(), y
+    rec_com[0] = hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
     footholds, switch_times = [hand.copy()], []
     claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
     prev_claw = claws[0]
     new = 1  # index of the swinging hand (right while the left one holds)
-    status, message = "success", f"ran {n} ticks at {table.rate:g} Hz"
-    for k in range(n):
+    status, message = "success", f"ran {n - 1} ticks at {table.rate:g} Hz"
+    j = 0
+    for k in range(n - 1):  # the tick from t[k] to t[k + 1]
+        j = k + 1
         if ideal:
-            arg["ref"][:] = ref_tab[k]
-        else:
-            arg["volts"][:] = rec_v[k] = loop.step(k, np.floor(arg["phi"] * cpr))[0]
+            arg["ref"][:] = ref_tab[j]  # the motors are where the table says at the tick end
+        else:  # the controller reads the encoders at t[k] and holds its PWM over the tick
+            arg["volts"][:] = rec_v[j] = loop.step(k, np.floor(arg["phi"] * cpr))[0]
         step()
         x1 = res["x1"]
-        rec_phi[k], rec_i[k], rec_u[k], rec_com[k] = res["phi1"], res["current"], res["u"], res["com"]
-        rec_thm[k] = res["y1"][0]
+        rec_phi[j], rec_i[j], rec_thm[j] = res["phi1"], res["current"], res["y1"][0]
+        rec_u[j], rec_com[j] = res["u"], res["com"]
         if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
-            status, message = "failed", f"the body motion diverged at t = {table.t[k]:.3f} s"
+            status, message = "failed", f"the body motion diverged at t = {table.t[j]:.3f} s"
             break
         arg["x"][:], arg["c0"][:], arg["phi"][:] = x1, res["c1"], res["phi1"]
         arg["w"][:], arg["y"][:], arg["engaged"][:] = res["w1"], res["y1"], res["engaged1"]
-        claw = claws[max(k - delay, 0)]  # the servos act after their delay
+        claw = claws[max(j - delay, 0)]  # the servos act after their delay
         if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
             g = res["geo"]
             i_old, i_new = 1 - new, new
@@ -360,15 +375,15 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
             x, hand = np.array(xn).ravel(), np.array(hn).ravel()
             side, new = -side, 1 - new
             footholds.append(hand.copy())
-            switch_times.append(table.t[k])
+            switch_times.append(table.t[j])
             c0 = tick(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
                       *consts)[1].ravel()  # coefficients of the new stance
             arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, side, hand
         elif claw[0] == 0 and claw[1] == 0:
-            status, message = "failed", f"both hands open at t = {table.t[k]:.3f} s"
+            status, message = "failed", f"both hands open at t = {table.t[j]:.3f} s"
             break
         prev_claw = claw
-    m = k + 1
+    m = j + 1
     fh = np.array(footholds)
     steps = len(fh) - 1
     va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == "success"

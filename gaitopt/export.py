@@ -139,7 +139,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     position = max(0.5, float(np.max(1.875 * np.abs(target) / (0.5 * limit))))
     position = math.ceil(position * rate) * dt
     t0 = position + spin
-    n = int(round((t0 + strides * gait.tp) * rate)) + 1
+    n = math.ceil((t0 + strides * gait.tp) * rate - 1e-6) + 1  # the last switch is in
     t = np.arange(n) * dt
     phi = np.zeros((3, n))
     a = t < position
@@ -151,6 +151,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     s[b] = s0 + spin * (x**3 - x**4 / 2)  # s' = 3x^2 - 2x^3: from rest to full speed at s = 0
     s[a] = s0
     phi[:, ~a] = gait_motor_angles(gait, robot, s[~a])
+    phi += 0.0  # no -0 in the table (the home pose times a negative target)
     claws = _claws(t, t0, gait.tp, strides, overlap)
     q = np.vstack([phi[0], phi[1], robot.home_sprawl + phi[2] / robot.Ns])
     jets = model.drive_jets().map(n)(q, np.zeros((3, n)), np.zeros((3, n)),

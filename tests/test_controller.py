@@ -46,6 +46,30 @@ def test_ideal_motors_reproduce_the_open_loop_velocity(tables, name):
     assert err <= 0.01 * np.hypot(*res.velocity_ideal)
 
 
+def test_ideal_motors_track_exactly_at_the_tables_instants(tables):
+    """Achieved and setpoint are compared at the same instant: ideal motors have no error."""
+    res = run_closed_loop(tables["fig10_Om10_Am15"], ROBOT, ideal=True)
+    assert res.t.shape == (res.phi.shape[1],) and res.t[0] == 0.0
+    np.testing.assert_array_equal(res.phi, res.phi_ref)
+    np.testing.assert_allclose(res.u, res.u_ref, atol=1e-12)
+    np.testing.assert_allclose(res.theta_m, res.theta_m_ref, atol=1e-12)
+    tr = res.tracking()
+    assert tr["motor_L"]["peak_rad"] == 0.0 and tr["arm_R"]["peak_mm"] < 1e-9
+
+
+def test_swinging_arm_tracks_without_a_one_tick_lag(tables):
+    """The unloaded (swinging) arm motor follows its setpoint closely: the error is not the
+    w dt (0.17 rad here) a comparison of the state after a tick with the setpoint before it
+    would show."""
+    res = run_closed_loop(tables["fig8_Om-5"], ROBOT)
+    table = setpoints(g.Gait.from_degrees(*PAPER_GAITS["fig8_Om-5"]), ROBOT, strides=4)
+    swing = (table.data["claw_L"] == 0) & (res.t > table.meta["gait_start_s"])
+    err = (res.phi[0] - res.phi_ref[0])[swing]
+    w_dt = np.gradient(res.phi_ref[0], res.t)[swing] / ROBOT.control_rate
+    assert np.mean(w_dt) > 0.1, "the premise: the arm motor turns fast"
+    assert abs(np.mean(err)) < 0.05 * np.mean(w_dt)
+
+
 @pytest.mark.parametrize("name", PAPER_GAITS)
 def test_default_motors_stay_within_20_percent(tables, name):
     res = run_closed_loop(tables[name], ROBOT)

@@ -16,7 +16,10 @@ from gaitopt.export import SetpointTable, setpoints, write_setpoints
 from gaitopt.gait import param_vector
 
 ROBOT = g.load_robot()
-GAITS = [(0, -5, 180, 2.0), (10, 5, 180, 1.5), (15, 10, 180, 2.0), (20, 15, 120, 2.0)]
+# The last one (the optimiser's fastest gait to the right) has a period that is not a whole
+# number of ticks: the table's end must still reach its last switch.
+GAITS = [(0, -5, 180, 2.0), (10, 5, 180, 1.5), (15, 10, 180, 2.0), (20, 15, 120, 2.0),
+         (10.63, 14.27, 180.3, 0.8591)]
 
 
 def run(capsys, *argv):
@@ -62,7 +65,9 @@ def test_gait_part_is_the_models_prescribed_motion(exported):
     np.testing.assert_allclose(d["u_R"][on][::37], np.array(k["uR"]).ravel(), atol=1e-9)
     np.testing.assert_allclose(d["theta_m"][on][::37], np.array(k["thm"]).ravel(), atol=1e-9)
     assert d["t"][on][0] == pytest.approx(meta["gait_start_s"], abs=1e-9)
-    assert d["t"][-1] - meta["gait_start_s"] == pytest.approx(3 * gait.tp, abs=1e-9)
+    # the table ends at the last switch, or within the tick after it
+    over = d["t"][-1] - meta["gait_start_s"] - 3 * gait.tp
+    assert -1e-9 <= over < 1 / meta["rate_hz"]
 
 
 def test_encoder_counts_match_angles(exported):
