@@ -119,7 +119,9 @@ def plot_closed_loop(res) -> Figure:
     for key in ("u", "thm", "err"):
         axs[key].axvline(t0, color="0.4", ls=":", lw=1)
         axs[key].grid(True, lw=0.4, alpha=0.5)
-        axs[key].legend(fontsize=7, ncol=2, loc="upper right")
+        lo, hi = axs[key].get_ylim()
+        axs[key].set_ylim(lo, hi + 0.3 * (hi - lo))  # headroom: the legend covers no curve
+        axs[key].legend(fontsize=7, ncol=4, loc="upper center")
     axs["u"].set_title(f"ramp until t = {t0:.2f} s (dotted), then the gait", fontsize=9)
     ax = axs["com"]
     ax.plot(res.ideal_com[:, 0], res.ideal_com[:, 1], color="0.6", lw=2.5, alpha=0.6,
