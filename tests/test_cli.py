@@ -12,18 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitopt.cli import main
 from gaitopt.robot import default_robot_path
 
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    """Run the CLI in-process; argparse's own errors exit via SystemExit."""
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
+from cli_run import run
 
 
 def test_default_json_contract(capsys):

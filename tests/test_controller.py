@@ -8,23 +8,15 @@ import numpy as np
 import pytest
 
 import gaitopt as g
-from gaitopt.cli import main
 from gaitopt.closedloop import run_closed_loop
 from gaitopt.export import setpoints, write_setpoints
 from gaitopt.robot import default_robot_path
 
+from cli_run import run
+
 ROBOT = g.load_robot()
 PAPER_GAITS = {"fig8_Om-5": (0, -5, 180, 2.0), "fig8_Om5": (0, 5, 180, 2.0),
                "fig9_tp1": (0, -5, 180, 1.0), "fig10_Om10_Am15": (15, 10, 180, 2.0)}
-
-
-def run(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")

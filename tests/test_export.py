@@ -11,24 +11,16 @@ import pytest
 
 import gaitopt as g
 from gaitopt import model
-from gaitopt.cli import main
 from gaitopt.export import SetpointTable, setpoints, write_setpoints
 from gaitopt.gait import param_vector
+
+from cli_run import run
 
 ROBOT = g.load_robot()
 # The last one (the optimiser's fastest gait to the right) has a period that is not a whole
 # number of ticks: the table's end must still reach its last switch.
 GAITS = [(0, -5, 180, 2.0), (10, 5, 180, 1.5), (15, 10, 180, 2.0), (20, 15, 120, 2.0),
          (10.63, 14.27, 180.3, 0.8591)]
-
-
-def run(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def read_csv(path):

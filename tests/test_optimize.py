@@ -15,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 import scipy_model as ref  # noqa: E402  (the independent scipy implementation)
 
 import gaitopt as g  # noqa: E402
-from gaitopt.cli import main  # noqa: E402
 from gaitopt.optimize import GaitOptimizer, limits  # noqa: E402
 from gaitopt.problem import Problem, load_problem  # noqa: E402
+from cli_run import run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = g.load_robot()
@@ -159,15 +159,6 @@ def test_problem_files_are_solved(opt, path):
     if problem.speed is not None:
         assert math.hypot(*v) == pytest.approx(problem.speed, rel=0.02)
     assert_within_bounds(sol, problem)
-
-
-def run(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_cli_json_contract(capsys, tmp_path):

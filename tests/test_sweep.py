@@ -20,6 +20,8 @@ from gaitopt import sweep as sw
 from gaitopt import sweep_eval
 from gaitopt.errors import InputError
 
+from cli_run import run
+
 ROBOT = gaitopt.load_robot()
 
 
@@ -36,13 +38,8 @@ def read_rows(text: str) -> list[dict[str, str]]:
 
 
 def run_cli(monkeypatch, capsys, *argv: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(gaitopt.cli, "EXTRA_COMMANDS", ("gaitopt.sweep",))
-    try:
-        code = gaitopt.cli.main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
+    monkeypatch.setattr(gaitopt.cli, "EXTRA_COMMANDS", ("gaitopt.sweep_cli",))
+    return run(capsys, *argv)
 
 
 # ------------------------------------------------------------------ values
