@@ -306,15 +306,9 @@ def register(subparsers: Any) -> None:
         "animate", help="simulate a gait and write an animation (GIF, or MP4 with ffmpeg)",
         description="Simulate a gait from rest and animate the climb: body, arms (attached "
         "solid, swinging dashed), claws (filled closed, open released), COM trace and time.")
-    g = p.add_argument_group("gait")
-    g.add_argument("--Am", type=float, default=0.0, metavar="DEG",
-                   help="sprawl swing amplitude, deg, >= 0 (default 0)")
-    g.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
-                   help="sprawl offset, deg (default -5)")
-    g.add_argument("--phim", type=float, default=180.0, metavar="DEG",
-                   help="phase between sprawl and arm length, deg (default 180)")
-    g.add_argument("--tp", type=float, default=2.0, metavar="S",
-                   help="actuation period (one stride), s, > 0 (default 2)")
+    from .cli import add_gait_options
+
+    add_gait_options(p)
     p.add_argument("--steps", type=int, default=8, help="stance phases, 1..200 (default 8)")
     p.add_argument("--fps", type=float, default=20.0,
                    help="frames per simulated second, 1..60 (default 20)")

@@ -22,7 +22,7 @@ from .robot import RobotParams, load_robot
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 #: Modules with a ``register(subparsers)`` function that adds their subcommands; each
 #: subcommand sets ``func`` (args -> exit status) and raises InputError for bad input.
-EXTRA_COMMANDS: tuple[str, ...] = ("gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.figures",
+EXTRA_COMMANDS: tuple[str, ...] = ("gaitopt.robot_cli", "gaitopt.sweep_cli", "gaitopt.figures",
                                      "gaitopt.animate")
 
 
@@ -33,7 +33,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def _add_robot_options(p: argparse.ArgumentParser) -> None:
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """Add the ``robot`` option group: ``--robot FILE``, ``--F`` (N) and ``--C`` (N s/m)."""
     g = p.add_argument_group("robot")
     g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
                    "robot, robot/ko2016.toml)")
@@ -43,7 +44,8 @@ def _add_robot_options(p: argparse.ArgumentParser) -> None:
                    "N s/m (default: the robot file's, 17.5 N s/m)")
 
 
-def _add_gait_options(p: argparse.ArgumentParser) -> None:
+def add_gait_options(p: argparse.ArgumentParser) -> None:
+    """Add the ``gait`` option group: ``--Am``, ``--Om``, ``--phim`` (deg) and ``--tp`` (s)."""
     gg = p.add_argument_group("gait")
     gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
                     help="sprawl swing amplitude, deg, >= 0 (default 0)")
@@ -55,7 +57,8 @@ def _add_gait_options(p: argparse.ArgumentParser) -> None:
                     help="actuation period (one stride), s, > 0 (default 2)")
 
 
-def _robot_from_args(args: argparse.Namespace) -> RobotParams:
+def robot_from_args(args: argparse.Namespace) -> RobotParams:
+    """The robot of ``--robot`` with the ``--F`` and ``--C`` overrides (InputError if bad)."""
     robot = load_robot(args.robot)
     changes = {}
     for name, unit in (("F", "N"), ("C", "N s/m")):
@@ -77,14 +80,14 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="forward-simulate a gait",
                          description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
                          "left hand attached at the origin and print its climbing velocity.")
-    _add_gait_options(sim)
+    add_gait_options(sim)
     sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
                      "(default 8; the steady velocity leaves the first stride out)")
     sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
                      help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
     sim.add_argument("--method", choices=("rk4", "cvodes"), default="rk4",
                      help="integrator: compiled fixed-step RK4 (default) or CVODES rtol 1e-10")
-    _add_robot_options(sim)
+    add_robot_options(sim)
     out = sim.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     out.add_argument("--plot", metavar="FILE.png", help="write the COM trajectory, footholds "
@@ -114,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="weight on the squared peak motor speeds over their limits, >= 0")
     og.add_argument("--starts", type=int, metavar="N", help="IPOPT starts seeded from a coarse "
                     "sweep, >= 1 (default 6)")
-    _add_robot_options(opt)
+    add_robot_options(opt)
     oo = opt.add_argument_group("output")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     oo.add_argument("--plot", metavar="FILE.png",
@@ -173,7 +176,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
     if args.export:
         check_output_path(args.export, "--export", (".csv",), force=args.force)
-    robot = _robot_from_args(args)
+    robot = robot_from_args(args)
     problem = _problem_from_args(args)
     sol = optimize(problem, robot, progress=terminal_progress)
     if sol.gait is not None and plot is not None and sol.status != FAILED:
@@ -222,7 +225,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--theta-b0 = {args.theta_b0} must be a finite angle in (-90, 90) deg")
     if args.steps < 1:
         raise InputError(f"--steps = {args.steps} must be an integer >= 1")
-    robot = _robot_from_args(args)
+    robot = robot_from_args(args)
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     if not -90 < args.theta_b0 < 90:
         raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")

@@ -33,7 +33,6 @@ import numpy as np
 from . import model
 from .gait import Gait
 from .problem import STEPS_PER_PHASE, Problem
-from .progress import terminal_progress  # noqa: F401  (re-exported for callers)
 from .robot import RobotParams, load_robot
 from .shooting import stride, stride_map
 from .simulation import simulate, steady_velocity

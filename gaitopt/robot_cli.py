@@ -45,10 +45,10 @@ def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``gaitopt export``: a gait's motor setpoint table for the real-time controller."""
-    from .cli import _robot_from_args
+    from .cli import robot_from_args
     from .gait import Gait
 
-    robot = _robot_from_args(args)
+    robot = robot_from_args(args)
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     print(export_table(gait, robot, args, args.output))
     return EXIT_OK
@@ -56,13 +56,13 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_controller(args: argparse.Namespace) -> int:
     """``gaitopt controller``: run the sbRIO-style loop on a table, closed with the model."""
-    from .cli import _robot_from_args
+    from .cli import robot_from_args
     from .closedloop import run_closed_loop
     from .fileio import check_output_path, write_atomic
     from .report import dumps
 
     plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
-    robot = _robot_from_args(args)
+    robot = robot_from_args(args)
     res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
                           claw_delay_s=args.claw_delay)
     if plot is not None and len(res.t) > 1:
@@ -99,18 +99,18 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``export`` and ``controller`` subcommands."""
-    from .cli import _add_gait_options, _add_robot_options
+    from .cli import add_gait_options, add_robot_options
 
     ex = sub.add_parser("export", help="write a gait's motor setpoint table (CSV + JSON)",
                         description="Write the motor setpoint table of a gait for the robot's "
                         "real-time controller: motor angles (rad) and encoder counts at the "
                         "controller rate, claw commands, from rest at the home pose through a "
                         "ramp into the gait; plus a JSON sidecar with the metadata.")
-    _add_gait_options(ex)
+    add_gait_options(ex)
     add_export_options(ex)
     ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
                     help="table to write (its sidecar is FILE.json)")
-    _add_robot_options(ex)
+    add_robot_options(ex)
     ex.set_defaults(func=cmd_export)
 
     co = sub.add_parser("controller", help="run the simulated sbRIO loop on a setpoint table",
@@ -126,7 +126,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "default 0)")
     co.add_argument("--claw-delay", type=float, default=0.0, metavar="S",
                     help="claw servo delay, s, >= 0 and <= the claw overlap (default 0)")
-    _add_robot_options(co)
+    add_robot_options(co)
     co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
                     "ideal vs achieved COM trajectory, as a PNG")

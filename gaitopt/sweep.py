@@ -40,14 +40,7 @@ from .sweep_table import (CHUNK_SIZE, COLUMNS, HEADER, INPUT_COLUMNS, OUTPUT_COL
 __all__ = ["CHUNK_SIZE", "COLUMNS", "DEFAULTS", "HEADER", "INPUT_COLUMNS", "MAX_POINTS",
            "MAX_STEPS", "OUTPUT_COLUMNS", "PARAMS", "UNITS", "Grid", "SweepResult",
            "default_threads", "evaluate_block", "format_rows", "load_grid_file", "make_grid",
-           "parse_values", "plot_sweep", "register", "sweep", "sweep_to_csv"]
-
-
-def register(subparsers: Any) -> None:
-    """Add the ``gaitopt sweep`` subcommand (defined in :mod:`gaitopt.sweep_cli`)."""
-    from .sweep_cli import register as _register
-
-    _register(subparsers)
+           "parse_values", "plot_sweep", "sweep", "sweep_to_csv"]
 
 
 # ------------------------------------------------------------------------ chunk scheduling
