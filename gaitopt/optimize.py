@@ -35,7 +35,7 @@ from .gait import Gait
 from .problem import STEPS_PER_PHASE, Problem
 from .robot import RobotParams, load_robot
 from .shooting import stride, stride_map
-from .simulation import simulate, steady_velocity
+from .simulation import Climb, simulate, steady_velocity
 
 SUCCESS, INFEASIBLE, FAILED = "success", "infeasible", "failed"
 V_REF = 0.1  # m/s, scale of the speed terms of the objective
@@ -47,7 +47,7 @@ DEG = math.pi / 180
 
 
 @dataclass
-class GaitSolution:
+class GaitSolution(Climb):
     """Outcome of :meth:`GaitOptimizer.solve`.
 
     Attributes
@@ -102,16 +102,6 @@ class GaitSolution:
     def success(self) -> bool:
         """True when the target was met."""
         return self.status == SUCCESS
-
-    @property
-    def speed(self) -> float:
-        """Speed of the periodic orbit, m/s."""
-        return float(np.hypot(*self.velocity))
-
-    @property
-    def heading_deg(self) -> float:
-        """Heading of the periodic orbit, atan2(vy, vx) in deg."""
-        return float(np.degrees(np.arctan2(self.velocity[1], self.velocity[0])))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the CLI's ``--json`` object). Units: m/s, deg, s."""

@@ -19,8 +19,24 @@ SUCCESS = "success"
 FAILED = "failed"
 
 
+class Climb:
+    """Speed and heading of a result's climbing ``velocity`` ((vx, vy) in m/s)."""
+
+    velocity: np.ndarray
+
+    @property
+    def speed(self) -> float:
+        """Magnitude of the velocity, m/s."""
+        return float(np.hypot(*self.velocity))
+
+    @property
+    def heading_deg(self) -> float:
+        """Direction of the velocity, atan2(vy, vx) in deg (90 = straight up, 0 = right)."""
+        return float(np.degrees(np.arctan2(self.velocity[1], self.velocity[0])))
+
+
 @dataclass
-class SimResult:
+class SimResult(Climb):
     """Outcome of :func:`simulate`, in the spirit of scipy's ``OdeResult``.
 
     Attributes
@@ -76,16 +92,6 @@ class SimResult:
     def success(self) -> bool:
         """True when every step was integrated to the end."""
         return self.status == SUCCESS
-
-    @property
-    def speed(self) -> float:
-        """Magnitude of the steady velocity, m/s."""
-        return float(np.hypot(*self.velocity))
-
-    @property
-    def heading_deg(self) -> float:
-        """Direction of the steady velocity, atan2(vy, vx) in deg (90 = straight up)."""
-        return float(np.degrees(np.arctan2(self.velocity[1], self.velocity[0])))
 
 
 @lru_cache(maxsize=None)
