@@ -6,15 +6,15 @@ import contextlib
 import os
 import tempfile
 import tomllib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from .errors import InputError
 
 
-def read_toml(path: str | Path, label: str) -> dict[str, Any]:
-    """Parse a TOML file (UTF-8), with one-line errors naming it as ``label``.
+def read_toml_bytes(path: str | Path, label: str) -> tuple[dict[str, Any], bytes]:
+    """Parse a TOML file (UTF-8); returns the table and the file's bytes (e.g. to hash).
 
     Raises
     ------
@@ -23,11 +23,33 @@ def read_toml(path: str | Path, label: str) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
+        raw = p.read_bytes()
     except OSError as exc:
         raise InputError(f"{label} {str(p)!r} cannot be read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8")), raw
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{label} {p}: not valid TOML ({exc})") from None
+
+
+def read_toml(path: str | Path, label: str) -> dict[str, Any]:
+    """Parse a TOML file (UTF-8), with one-line errors naming it as ``label``."""
+    return read_toml_bytes(path, label)[0]
+
+
+def check_keys(table: Mapping[str, Any], allowed: Sequence[str], where: str,
+               section: str = "") -> None:
+    """Reject a key of a parsed TOML table that is not in ``allowed``.
+
+    Raises
+    ------
+    InputError
+        ``"<where>: unknown key 'k'; allowed: a, b"`` (``section.k`` inside a section).
+    """
+    for key in table:
+        if key not in allowed:
+            name = f"{section}.{key}" if section else repr(key)
+            raise InputError(f"{where}: unknown key {name}; allowed: {', '.join(allowed)}")
 
 
 def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],

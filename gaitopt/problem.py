@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .fileio import read_toml
+from .fileio import check_keys, read_toml
 
 STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
 
@@ -158,18 +158,12 @@ def load_problem(path: str | Path, **overrides: Any) -> Problem:
     data = read_toml(p, "problem file")
     kw: dict[str, Any] = {"name": data.pop("name", p.stem),
                           "description": data.pop("description", "")}
-    for key in data:
-        if key not in _SECTIONS:
-            raise InputError(f"problem file {p}: unknown key {key!r}; allowed: name, "
-                             f"description, {', '.join(_SECTIONS)}")
+    check_keys(data, ["name", "description", *_SECTIONS], f"problem file {p}")
     for sec, keys in _SECTIONS.items():
         table = data.get(sec, {})
         if not isinstance(table, dict):
             raise InputError(f"problem file {p}: {sec} must be a table [{sec}]")
-        for key in table:
-            if key not in keys:
-                raise InputError(f"problem file {p}: unknown key {sec}.{key}; allowed: "
-                                 f"{', '.join(sorted(keys))}")
+        check_keys(table, sorted(keys), f"problem file {p}", sec)
     target = data.get("target", {})
     speed = target.get("speed", "max")
     if speed == "max":

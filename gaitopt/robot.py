@@ -10,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from .errors import InputError
+from .fileio import check_keys, read_toml_bytes
 
 #: Schema: section -> key -> (attribute, unit, check, allowed-range text, to-SI factor).
 _POS = (lambda v: v > 0, "> 0")
@@ -170,19 +170,9 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
         its range. The message is one line naming the file and the key.
     """
     p = Path(path) if path is not None else default_robot_path()
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"robot file {str(p)!r} cannot be read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"robot file {p}: not valid TOML ({exc})") from None
+    data, raw = read_toml_bytes(p, "robot file")
     values: dict[str, object] = {}
-    allowed_top = set(SCHEMA) | {"name"}
-    for key in data:
-        if key not in allowed_top:
-            raise InputError(f"robot file {p}: unknown key {key!r}; allowed: {sorted(allowed_top)}")
+    check_keys(data, sorted(set(SCHEMA) | {"name"}), f"robot file {p}")
     name = data.get("name", p.stem)
     if not isinstance(name, str):
         raise InputError(f"robot file {p}: name must be a string")
@@ -190,10 +180,7 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
         sec = data.get(section)
         if not isinstance(sec, dict):
             raise InputError(f"robot file {p}: missing section [{section}]")
-        for key in sec:
-            if key not in keys:
-                raise InputError(f"robot file {p}: unknown key {section}.{key}; "
-                                 f"allowed: {', '.join(keys)}")
+        check_keys(sec, list(keys), f"robot file {p}", section)
         for key, (attr, unit, _check, _allowed, factor) in keys.items():
             if key not in sec:
                 raise InputError(f"robot file {p}: missing key {section}.{key} ({unit or 'number'})")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .fileio import read_toml
+from .fileio import check_keys, read_toml
 from .robot import RobotParams, load_robot
 
 #: Sweepable parameters, in grid order (the first varies slowest).
@@ -232,10 +232,7 @@ def load_grid_file(path: str | Path) -> tuple[dict[str, object], dict[str, objec
     """
     p = Path(path)
     data = read_toml(p, "--grid")
-    allowed = {"sweep", "steps", "zip"}
-    for key in data:
-        if key not in allowed:
-            raise InputError(f"--grid {p}: unknown key {key!r}; allowed: sweep, steps, zip")
+    check_keys(data, ["sweep", "steps", "zip"], f"--grid {p}")
     table = data.get("sweep")
     if not isinstance(table, dict) or not table:
         raise InputError(f"--grid {p}: needs a [sweep] table of parameter = values "
