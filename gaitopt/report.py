@@ -12,7 +12,7 @@ import numpy as np
 from .simulation import SimResult, arm_state
 
 
-def signed_pair(v, digits: int = 3) -> str:
+def signed_pair(v, digits: int = 3, width: int = 0) -> str:
     """``"(+0.000, +0.035)"``: two signed numbers rounded to ``digits``, never ``-0.000``.
 
     Parameters
@@ -21,9 +21,11 @@ def signed_pair(v, digits: int = 3) -> str:
         E.g. a velocity (vx, vy) in m/s; the unit is the caller's to add.
     digits : int
         Decimals shown.
+    width : int
+        Minimum width of each number (padded on the left), for aligned columns.
     """
     a, b = (round(float(x), digits) + 0.0 for x in v)  # + 0.0 turns -0.0 into 0.0
-    return f"({a:+.{digits}f}, {b:+.{digits}f})"
+    return f"({a:+{width}.{digits}f}, {b:+{width}.{digits}f})"
 
 
 def _clean(obj: Any) -> Any:

@@ -6,12 +6,8 @@ import math
 
 import numpy as np
 
-from .sweep_grid import PARAMS, UNITS
+from .sweep_grid import PARAMS, _unit
 from .sweep_table import SweepResult
-
-
-def _unit(name: str) -> str:
-    return UNITS.get(name, "")
 
 
 _LABELS = {"Am": "Am (deg)", "Om": "Om (deg)", "phim": "φm (deg)", "tp": "tp (s)",
