@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import shutil
@@ -49,7 +48,7 @@ import numpy as np
 
 import gaitopt as g
 from gaitopt.closedloop import _callers, run_closed_loop
-from gaitopt.export import setpoints, write_setpoints
+from gaitopt.export import counts_per_rad, setpoints, write_setpoints
 from robot.controller import PositionLoop, load_table
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
@@ -115,8 +114,7 @@ def micro_inputs(table_path: Path, robot: g.RobotParams) -> dict:
     """Representative per-tick inputs of the controller (counts at the start of the gait)."""
     table = load_table(table_path, robot)
     k = int(np.searchsorted(table.t, float(table.meta["gait_start_s"])))
-    cpr = 4 * robot.encoder_ppr / (2 * math.pi)
-    return {"table": table, "k": k, "counts": np.floor(table.phi[:, k] * cpr)}
+    return {"table": table, "k": k, "counts": np.floor(table.phi[:, k] * counts_per_rad(robot))}
 
 
 def main() -> None:

@@ -42,6 +42,7 @@ import numpy as np
 from . import model, stance
 from .codegen import BufferedCaller, NumpyCaller, compiled
 from .errors import InputError
+from .export import counts_per_rad
 from .gait import Gait, param_vector
 from .robot import RobotParams
 from .simulation import simulate, steady_velocity
@@ -320,7 +321,7 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     tick, step = _callers()  # tick: the EOM coefficients at the start and after a switch;
     switch = _switch()  # step: everything else, one compiled call per tick
     arg, res = step.arg, step.res
-    cpr = 4 * robot.encoder_ppr / (2 * math.pi)
+    cpr = counts_per_rad(robot)  # the quadrature encoders
     delay = int(round(claw_delay_s * table.rate))
     phi_tab = table.phi
     w_tab = np.gradient(phi_tab, dt, axis=1)
@@ -389,7 +390,7 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == "success"
           else np.full(2, np.nan))
     ideal_run = simulate(gait, robot, steps=max(steps, 1))
-    vi = steady_velocity(ideal_run.footholds, gait.tp)[0] if ideal_run.success else np.full(2, np.nan)
+    vi = ideal_run.velocity if ideal_run.success else np.full(2, np.nan)
     cols = table.columns
     u_ref = np.vstack([cols.get("u_L", np.full(n, np.nan)), cols.get("u_R", np.full(n, np.nan))])
     thm_ref = cols.get("theta_m", robot.home_sprawl + table.phi[2] / robot.Ns)
