@@ -4,7 +4,7 @@ Run:  python3 bench/bench_controller.py [--repeats 9] [--sim-calls 50] [--micro-
                                         [--warm-processes 3]
 
 What it measures for the default gait (Am 0, Om -5, phim 180 deg, tp 2 s), a setpoint table
-of 4 strides at the robot file's 1000 Hz (``gaitopt.export.setpoints`` with its defaults:
+of 4 strides at the robot file's 1000 Hz (``gaitopt.robotio.export.setpoints`` with its defaults:
 positioning ramp + one-period spin-up + the 4 strides), written once to a temporary folder:
 
 1. In one process, after a warm-up, interleaved round by round (``--repeats`` rounds):
@@ -47,9 +47,9 @@ import casadi as ca
 import numpy as np
 
 import gaitopt as g
-from gaitopt.closedloop import _callers, run_closed_loop
-from gaitopt.export import counts_per_rad, setpoints, write_setpoints
-from robot.controller import PositionLoop, load_table
+from gaitopt.robotio.closedloop import _callers, run_closed_loop
+from gaitopt.robotio.export import counts_per_rad, setpoints, write_setpoints
+from gaitopt.controller import PositionLoop, load_table
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STRIDES = 4
@@ -60,7 +60,7 @@ _CHILD = r"""
 import json, time
 t0 = time.perf_counter()
 import gaitopt as g
-from gaitopt.closedloop import run_closed_loop
+from gaitopt.robotio.closedloop import run_closed_loop
 t1 = time.perf_counter()
 robot = g.load_robot()
 t2 = time.perf_counter()
@@ -68,7 +68,7 @@ r = run_closed_loop({table!r}, robot)
 t3 = time.perf_counter()
 run_closed_loop({table!r}, robot)
 t4 = time.perf_counter()
-import gaitopt.plotting
+import gaitopt.views.plotting
 t5 = time.perf_counter()
 print(json.dumps({{"import": t1 - t0, "first": t3 - t2, "second": t4 - t3,
                   "plotting": t5 - t4, "success": r.success}}))

@@ -22,8 +22,8 @@ REPEATS = 3
 COLD = r"""
 import json, time
 t0 = time.perf_counter()
-from gaitopt.optimize import GaitOptimizer
-from gaitopt.problem import Problem
+from gaitopt.optim.optimizer import GaitOptimizer
+from gaitopt.core.problem import Problem
 opt = GaitOptimizer()
 t1 = time.perf_counter()
 sol = opt.solve(Problem(heading_deg={h}))
@@ -34,8 +34,8 @@ print(json.dumps({{"total": t2 - t0, "build": t1 - t0, "solve": t2 - t1,
 
 
 def main() -> None:
-    from gaitopt.optimize import GaitOptimizer
-    from gaitopt.problem import Problem
+    from gaitopt.optim.optimizer import GaitOptimizer
+    from gaitopt.core.problem import Problem
 
     # make sure the compiled simulation libraries exist (a one-time cost per machine)
     subprocess.run([sys.executable, "-c", COLD.format(h=90)], check=True, capture_output=True)

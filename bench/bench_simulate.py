@@ -39,7 +39,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 import scipy_model as sm  # noqa: E402
 
 import gaitopt as g  # noqa: E402
-from gaitopt.gait import param_vector  # noqa: E402
+from gaitopt.model.params import param_vector  # noqa: E402
 from gaitopt.simulation import simulator  # noqa: E402
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)

@@ -34,8 +34,8 @@ import numpy as np
 
 import gaitopt as g
 from gaitopt import sweep as sw
-from gaitopt.codegen import NumpyCaller
-from gaitopt.gait import param_vector
+from gaitopt.model.codegen import NumpyCaller
+from gaitopt.model.params import param_vector
 from gaitopt.simulation import simulator
 
 GRID = {"Am": np.linspace(0, 15, 10), "Om": np.linspace(-5, 20, 10),

@@ -1,16 +1,88 @@
-"""gaitopt: gait design for the two-arm dynamic climbing robot of Ko et al. (2016)."""
+"""gaitopt: gait design for the two-arm dynamic climbing robot of Ko et al. (2016).
 
-from importlib.metadata import PackageNotFoundError, version
+The library is layered; each layer imports only the ones below it (a test checks this)::
 
-from .errors import InputError
-from .gait import Gait
-from .robot import RobotParams, load_robot
-from .simulation import SimResult, simulate
+    cli         the gaitopt command
+    views       reports, plots, the paper's figures, animation
+    robotio     setpoint export, the closed loop  |  sweep  |  optim
+    simulation  the batch simulation core; simulate() is its one-gait case
+    model       CasADi equations, stance integrators, C code generation  |  controller
+    core        robot file, gait, problem, results, file I/O, errors
 
-try:
-    __version__ = version("gaitopt")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0+unknown"
+The names below are the public face (the optimiser, problems, export and the closed loop
+are imported on first use, so ``import gaitopt`` stays light); sweeps are the subpackage
+:mod:`gaitopt.sweep` (``gaitopt.sweep.sweep``, ``gaitopt.sweep.sweep_to_csv``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
+from typing import Any
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
+from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.version import __version__
+from gaitopt.simulation import SimResult, simulate
+
+#: Public names imported on first use: name -> module.
+_LAZY = {
+    "GaitOptimizer": "gaitopt.optim.optimizer", "GaitSolution": "gaitopt.optim.optimizer",
+    "optimize": "gaitopt.optim.optimizer", "Problem": "gaitopt.core.problem",
+    "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.robotio.export",
+    "write_setpoints": "gaitopt.robotio.export", "run_closed_loop": "gaitopt.robotio.closedloop",
+    "ClosedLoopResult": "gaitopt.robotio.closedloop",
+}
+
+#: Modules of the flat layout before version 0.2, and where they live now. Importing an old
+#: name gives the new module (so existing scripts keep working); README "Layout" lists them.
+MOVED = {
+    "gaitopt.errors": "gaitopt.core.errors", "gaitopt.fileio": "gaitopt.core.fileio",
+    "gaitopt.robot": "gaitopt.core.robot", "gaitopt.gait": "gaitopt.core.gait",
+    "gaitopt.problem": "gaitopt.core.problem", "gaitopt.progress": "gaitopt.core.progress",
+    "gaitopt.stance": "gaitopt.model.stance", "gaitopt.codegen": "gaitopt.model.codegen",
+    "gaitopt.shooting": "gaitopt.optim.shooting", "gaitopt.optimize": "gaitopt.optim.optimizer",
+    "gaitopt.export": "gaitopt.robotio.export", "gaitopt.closedloop": "gaitopt.robotio.closedloop",
+    "gaitopt.sweep_grid": "gaitopt.sweep.grid", "gaitopt.sweep_eval": "gaitopt.sweep.evaluate",
+    "gaitopt.sweep_table": "gaitopt.sweep.table", "gaitopt.sweep_plot": "gaitopt.views.sweep_plot",
+    "gaitopt.sweep_cli": "gaitopt.cli.sweep", "gaitopt.plotting": "gaitopt.views.plotting",
+    "gaitopt.report": "gaitopt.views.report", "gaitopt.figures": "gaitopt.views.figures",
+    "gaitopt.animate": "gaitopt.views.animate", "gaitopt.robot_cli": "gaitopt.cli.robot",
+}
+
+
+class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Resolve an old module name of :data:`MOVED` to the module at its new place."""
+
+    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:  # noqa: D102
+        if fullname in MOVED:
+            return importlib.util.spec_from_loader(fullname, self)
+        return None
+
+    def create_module(self, spec: Any) -> Any:  # noqa: D102
+        warnings.warn(f"{spec.name} moved to {MOVED[spec.name]}; import it from there",
+                      DeprecationWarning, stacklevel=2)
+        return importlib.import_module(MOVED[spec.name])
+
+    def exec_module(self, module: Any) -> None:  # noqa: D102
+        pass  # the module at the new place is already executed
+
+
+if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
+    sys.meta_path.append(_MovedModules())
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'gaitopt' has no attribute {name!r}")
+
 
 __all__ = ["Gait", "InputError", "RobotParams", "SimResult", "load_robot", "simulate",
-           "__version__"]
+           "__version__", *_LAZY]

@@ -9,11 +9,14 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import model, stance
-from .codegen import NumpyCaller, compiled
-from .errors import InputError
-from .gait import Gait, param_vector
-from .robot import RobotParams, load_robot
+from gaitopt import model
+
+from gaitopt.model import stance
+from gaitopt.model.codegen import NumpyCaller, compiled
+from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
+from gaitopt.model.params import param_vector
+from gaitopt.core.robot import RobotParams, load_robot
 
 SUCCESS = "success"
 FAILED = "failed"
@@ -98,7 +101,7 @@ class SimResult(Climb):
 def simulator(steps: int, samples: int = stance.DEFAULT_SAMPLES,
               substeps: int = stance.DEFAULT_SUBSTEPS, method: str = "rk4",
               use_compiled: bool = True) -> ca.Function:
-    """The chained simulation Function of :func:`gaitopt.stance.chain_map`, compiled for RK4.
+    """The chained simulation Function of :func:`gaitopt.model.stance.chain_map`, compiled for RK4.
 
     Built (and for RK4 compiled to C, cached on disk) once per process and setting.
     """

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gaitopt.cli import main
+from gaitopt.cli.app import main
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitopt.robot import default_robot_path
+from gaitopt.core.robot import default_robot_path
 
 from cli_run import run
 
@@ -79,7 +79,7 @@ def test_plot_and_csv_files(tmp_path, capsys):
     assert len(rows) == 4 * 21
     assert {"t_s", "hand", "com_x_m", "com_y_m", "theta_b_rad", "u_L_m"} <= set(rows[0])
     # the COM is r away from the attached foothold, r from eq. (1) with the recorded u, theta_m
-    from gaitopt.robot import load_robot
+    from gaitopt.core.robot import load_robot
     rob = load_robot()
     for row in rows[::7]:
         u = float(row["u_L_m"] if row["hand"] == "L" else row["u_R_m"])

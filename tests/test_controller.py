@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import gaitopt as g
-from gaitopt.closedloop import run_closed_loop
-from gaitopt.export import setpoints, write_setpoints
-from gaitopt.robot import default_robot_path
+from gaitopt.robotio.closedloop import run_closed_loop
+from gaitopt.robotio.export import setpoints, write_setpoints
+from gaitopt.core.robot import default_robot_path
 
 from cli_run import run
 
@@ -93,8 +93,8 @@ def test_load_matches_statics_of_a_hanging_body():
     """Hanging at rest straight below the hand, the wall carries the weight m g; the crank
     feels its component along the arm, the sprawl drive its moment about the shoulder."""
     from gaitopt import model
-    from gaitopt.closedloop import plant_load
-    from gaitopt.gait import param_vector
+    from gaitopt.robotio.closedloop import plant_load
+    from gaitopt.model.params import param_vector
 
     R = ROBOT
     p = param_vector(g.Gait.from_degrees(0, 0, 180, 2.0), R)

@@ -11,8 +11,8 @@ import pytest
 
 import gaitopt as g
 from gaitopt import model
-from gaitopt.export import SetpointTable, setpoints, write_setpoints
-from gaitopt.gait import param_vector
+from gaitopt.robotio.export import SetpointTable, setpoints, write_setpoints
+from gaitopt.model.params import param_vector
 
 from cli_run import run
 

@@ -14,10 +14,10 @@ import pytest
 from PIL import Image
 
 import gaitopt
-import gaitopt.cli as cli
-from gaitopt import figures
-from gaitopt.animate import ClimbAnimation, frame_states, frame_times, body_pose, write_animation
-from gaitopt.errors import InputError
+from gaitopt import cli
+from gaitopt.views import figures
+from gaitopt.views.animate import ClimbAnimation, frame_states, frame_times, body_pose, write_animation
+from gaitopt.core.errors import InputError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -43,8 +43,7 @@ def fig5(robot):
 
 
 def run(capsys, monkeypatch, *argv: str) -> tuple[int, str, str]:
-    """The CLI in-process with the figure and animate commands registered."""
-    monkeypatch.setattr(cli, "EXTRA_COMMANDS", ("gaitopt.figures", "gaitopt.animate"))
+    """The CLI in-process."""
     try:
         code = cli.main(list(argv))
     except SystemExit as exc:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+import pkgutil
 import warnings
 
 import casadi as ca
@@ -12,8 +13,8 @@ import numpy as np
 import pytest
 
 import gaitopt
-from gaitopt import codegen
-from gaitopt.errors import InputError
+from gaitopt.model import codegen
+from gaitopt.core.errors import InputError
 
 
 def test_bad_arguments_raise_valueerror_naming_them():
@@ -82,13 +83,8 @@ def test_no_compiler_falls_back_with_one_warning(monkeypatch):
     assert float(f(0.3)) == pytest.approx(2 * math.sin(0.3)) and float(g(0.3)) == float(f(0.3))
 
 
-PUBLIC_MODULES = ["gaitopt.model", "gaitopt.stance", "gaitopt.simulation", "gaitopt.robot",
-                  "gaitopt.gait", "gaitopt.codegen", "gaitopt.plotting", "gaitopt.report",
-                  "gaitopt.fileio", "gaitopt.cli", "gaitopt.problem", "gaitopt.shooting",
-                  "gaitopt.optimize", "gaitopt.progress", "gaitopt.export",
-                  "gaitopt.closedloop", "gaitopt.robot_cli", "gaitopt.sweep", "gaitopt.sweep_grid",
-                  "gaitopt.sweep_eval", "gaitopt.sweep_table", "gaitopt.sweep_plot",
-                  "gaitopt.sweep_cli", "gaitopt.figures", "gaitopt.animate", "robot.controller"]
+PUBLIC_MODULES = sorted(m.name for m in pkgutil.walk_packages(gaitopt.__path__, "gaitopt.")
+                        if not m.name.endswith("__main__"))
 
 
 @pytest.mark.parametrize("modname", PUBLIC_MODULES)

@@ -15,8 +15,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import scipy_model as ref  # noqa: E402  (the independent scipy implementation)
 
 import gaitopt as g  # noqa: E402
-from gaitopt.optimize import GaitOptimizer, limits  # noqa: E402
-from gaitopt.problem import Problem, load_problem  # noqa: E402
+from gaitopt.optim.optimizer import GaitOptimizer, limits  # noqa: E402
+from gaitopt.core.problem import Problem, load_problem  # noqa: E402
 from cli_run import run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 import gaitopt as g
-from gaitopt import model, stance
-from gaitopt.gait import param_vector
+from gaitopt import model
+from gaitopt.model import stance
+from gaitopt.model.params import param_vector
 
 LEFT, RIGHT = model.LEFT, model.RIGHT
 DEG = math.pi / 180
@@ -158,7 +159,7 @@ def _frozen_run(side: int, method: str, F: float, C: float, samples: int = 300):
     p = param_vector(FROZEN, rb)
     x0 = np.array([-math.pi / 2 + 0.8 * side, 0.5])  # 46 deg off the hanging equilibrium
     integ = stance.phase_integrator(side, samples, 1, method)  # RK4: dt = 10 ms
-    X = np.hstack([x0[:, None], np.array(integ(x0, p + [0.0, H]))])
+    X = np.hstack([x0[:, None], np.array(integ(x0, np.concatenate([p, [0.0, H]])))])
     k = model.kinematics()(t=0.0, p=p)
     r = float(k["rL"] if side == LEFT else k["rR"])
     m, Rg, grav = rb.m, rb.Rg, rb.g

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import gaitopt
-import gaitopt.cli
 from gaitopt import sweep as sw
-from gaitopt import sweep_eval
-from gaitopt.errors import InputError
+from gaitopt.sweep import evaluate as sweep_eval
+from gaitopt.sweep import run as sweep_run
+from gaitopt.core.errors import InputError
 
 from cli_run import run
 
@@ -38,7 +38,6 @@ def read_rows(text: str) -> list[dict[str, str]]:
 
 
 def run_cli(monkeypatch, capsys, *argv: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(gaitopt.cli, "EXTRA_COMMANDS", ("gaitopt.sweep_cli",))
     return run(capsys, *argv)
 
 
@@ -246,7 +245,7 @@ def test_cli_resume_after_keyboard_interrupt(tmp_path, monkeypatch, capsys):
             raise KeyboardInterrupt
         return real(*a, **k)
 
-    monkeypatch.setattr(sw, "evaluate_block", flaky)
+    monkeypatch.setattr(sweep_run, "evaluate_block", flaky)
     out_csv = tmp_path / "out.csv"
     code, _, err = run_cli(monkeypatch, capsys, *args, "-o", str(out_csv))
     assert code == 130 and "interrupted" in err

@@ -1,0 +1,57 @@
+"""The ``gaitopt`` command line. Angles in degrees, times in seconds, the paper's names.
+
+Exit status: 0 success, 1 the simulation or solver failed, 2 bad input (one line on stderr),
+3 target unreachable (optimisation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.version import __version__
+
+from .options import EXIT_INPUT, Parser
+
+#: The command modules, in the order of ``gaitopt --help``; each has a
+#: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
+#: (args -> exit status) and raises InputError for bad input.
+COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.robot",
+                             "gaitopt.cli.sweep", "gaitopt.cli.figures")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``gaitopt`` command."""
+    parser = Parser(prog="gaitopt", description="Gait design for the two-arm dynamic climbing "
+                    "robot of Ko et al. (2016).")
+    parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for modname in COMMANDS:
+        importlib.import_module(modname).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``gaitopt`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"gaitopt {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("gaitopt: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into a reader that quit early (e.g. `| head`)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush stays quiet
+        return 141  # 128 + SIGPIPE, as a shell reports it
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_output_path, write_atomic
+
+from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_export_options,
+                      add_robot_options, export_table, robot_from_args)
+
+
+def register(sub: Any) -> None:
+    """Add the ``optimize`` subcommand."""
+    opt = sub.add_parser("optimize", help="optimise a periodic, stable gait for a heading",
+                         description="Find the gait (Am, Om, phim, tp) whose periodic orbit "
+                         "climbs on a desired heading, fastest or at a given speed, by multiple "
+                         "shooting with IPOPT; the answer is verified by forward simulation.")
+    tg = opt.add_argument_group("target (default: fastest straight up)")
+    tg.add_argument("--heading", type=float, metavar="DEG",
+                    help="climbing direction, deg: 90 = straight up, 0 = right, 180 = left "
+                    "(default 90, or the problem file's)")
+    tg.add_argument("--speed", type=float, metavar="M_S",
+                    help="desired speed along the heading, m/s, > 0 (default: the fastest)")
+    tg.add_argument("--velocity", type=float, nargs=2, metavar=("VX", "VY"),
+                    help="desired velocity vector, m/s (instead of --heading/--speed)")
+    tg.add_argument("--problem", metavar="FILE.toml", help="problem file (target, bounds, "
+                    "weights, solver settings); the flags above override its target")
+    og = opt.add_argument_group("regularisation and solver")
+    og.add_argument("--swing-weight", type=float, metavar="W",
+                    help="weight on (Am / 10 deg)^2 against speed in units of 0.1 m/s, >= 0: "
+                    "prefer a gentler sprawl swing")
+    og.add_argument("--motor-weight", type=float, metavar="W",
+                    help="weight on the squared peak motor speeds over their limits, >= 0")
+    og.add_argument("--starts", type=int, metavar="N", help="IPOPT starts seeded from a coarse "
+                    "sweep, >= 1 (default 6)")
+    add_robot_options(opt)
+    oo = opt.add_argument_group("output")
+    oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    oo.add_argument("--plot", metavar="FILE.png",
+                    help="write the optimised gait's COM trajectory and footholds as a PNG")
+    oo.add_argument("--export", metavar="FILE.csv", help="write the optimised gait's motor "
+                    "setpoint table (and FILE.json) for the controller; only on success")
+    add_export_options(opt)
+    opt.set_defaults(func=cmd_optimize)
+
+
+def _problem_from_args(args: argparse.Namespace):
+    from gaitopt.core.problem import Problem, load_problem, problem_from_target
+
+    over: dict = {}
+    for flag, key in (("swing_weight", "swing_weight"), ("motor_weight", "motor_speed_weight"),
+                      ("starts", "starts")):
+        v = getattr(args, flag)
+        if v is not None:
+            over[key] = v
+    if args.velocity is not None and (args.heading is not None or args.speed is not None):
+        raise InputError("--velocity cannot be combined with --heading or --speed")
+    for name, unit in (("heading", "deg"), ("speed", "m/s")):
+        v = getattr(args, name)
+        if v is not None and not math.isfinite(v):
+            raise InputError(f"--{name} must be a finite number ({unit}), got {v}")
+    if args.speed is not None and args.speed <= 0:
+        raise InputError(f"--speed = {args.speed:g} m/s must be > 0 m/s")
+    base = load_problem(args.problem) if args.problem else Problem()
+    fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
+    fields.update(over)
+    if args.velocity is not None:
+        fields.pop("heading_deg"), fields.pop("speed")
+        return problem_from_target(velocity=tuple(args.velocity), **fields)
+    if args.heading is not None:
+        fields["heading_deg"] = args.heading
+        if args.speed is None and not args.problem:
+            fields["speed"] = None
+    if args.speed is not None:
+        fields["speed"] = args.speed
+    return Problem(**fields)
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
+    from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
+    from gaitopt.core.progress import terminal_progress
+    from gaitopt.views.plotting import plot_climb
+    from gaitopt.views.report import dumps, opt_summary
+    from gaitopt.simulation import simulate
+
+    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    if args.export:
+        check_output_path(args.export, "--export", (".csv",), force=args.force)
+    robot = robot_from_args(args)
+    problem = _problem_from_args(args)
+    sol = optimize(problem, robot, progress=terminal_progress)
+    if sol.gait is not None and plot is not None and sol.status != FAILED:
+        res = simulate(sol.gait, robot, steps=8)
+        title = (f"{'optimised' if sol.success else 'closest reachable'} gait for "
+                 f"{problem.target_text}")
+        write_atomic(plot, lambda tmp: plot_climb(res, title=title + "\n" + _gait_line(sol))
+                     .savefig(tmp, dpi=130, format="png"))
+    exported = None
+    if args.export and sol.success:
+        exported = export_table(sol.gait, robot, args, args.export)
+    if args.json:
+        d = sol.to_dict()
+        d["export"] = exported
+        print(dumps(d))
+    else:
+        print(opt_summary(sol) + (f"\n{exported}" if exported else ""))
+    if sol.status == INFEASIBLE:
+        print(f"gaitopt optimize: infeasible: {sol.message}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    if sol.status == FAILED:
+        print(f"gaitopt optimize: failed: {sol.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _gait_line(sol) -> str:
+    from gaitopt.views.report import signed_pair
+
+    gd = sol.gait.degrees()
+    return (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
+            f"orbit v = {signed_pair(sol.velocity)} m/s")

@@ -1,0 +1,87 @@
+"""Options shared by several commands, and how they become library objects."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.robot import RobotParams, load_robot
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """Add the ``robot`` option group: ``--robot FILE``, ``--F`` (N) and ``--C`` (N s/m)."""
+    g = p.add_argument_group("robot")
+    g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
+                   "robot, robot/ko2016.toml)")
+    g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N "
+                   "(default: the robot file's, 2.5 N)")
+    g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
+                   "N s/m (default: the robot file's, 17.5 N s/m)")
+
+
+def add_gait_options(p: argparse.ArgumentParser) -> None:
+    """Add the ``gait`` option group: ``--Am``, ``--Om``, ``--phim`` (deg) and ``--tp`` (s)."""
+    gg = p.add_argument_group("gait")
+    gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
+                    help="sprawl swing amplitude, deg, >= 0 (default 0)")
+    gg.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
+                    help="sprawl offset, deg (default -5)")
+    gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
+                    help="phase between sprawl and arm length, deg (default 180)")
+    gg.add_argument("--tp", type=float, default=2.0, metavar="S",
+                    help="actuation period (one stride), s, > 0 (default 2)")
+
+
+def robot_from_args(args: argparse.Namespace) -> RobotParams:
+    """The robot of ``--robot`` with the ``--F`` and ``--C`` overrides (InputError if bad)."""
+    robot = load_robot(args.robot)
+    changes = {}
+    for name, unit in (("F", "N"), ("C", "N s/m")):
+        v = getattr(args, name)
+        if v is not None:
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(f"--{name} = {v} must be a finite number >= 0 ({unit})")
+            changes[name] = float(v)
+    return robot.replace(**changes) if changes else robot
+
+
+def add_export_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``export`` and ``optimize --export``."""
+    g = p.add_argument_group("setpoint table")
+    g.add_argument("--strides", type=int, default=4, metavar="K",
+                   help="gait periods after the ramp, >= 1 (default 4)")
+    g.add_argument("--rate", type=float, metavar="HZ",
+                   help="controller rate, Hz (default: the robot file's, 1000 Hz)")
+    g.add_argument("--claw-overlap", type=float, metavar="S",
+                   help="time both claws are closed at each switch, s (default: the robot "
+                   "file's, 0.05 s)")
+    g.add_argument("--force", action="store_true", help="overwrite existing files")
+
+
+def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
+    """Write the setpoint table of ``gait`` to ``path`` (+ .json); returns a summary line."""
+    from gaitopt.robotio.export import setpoints, write_setpoints
+    from gaitopt.core.fileio import check_output_path
+
+    check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
+                      force=args.force)
+    table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
+                      claw_overlap=args.claw_overlap)
+    out = write_setpoints(table, path, force=args.force)
+    ramp = table.meta["ramp"]
+    pk = table.meta["peak_motor_speed_rpm"]
+    return (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
+            f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
+            f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
+            f"{table.meta['strides']} strides; peak motor speeds arm {pk['arm']:.0f} rpm, "
+            f"sprawl {pk['sprawl']:.0f} rpm")

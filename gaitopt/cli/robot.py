@@ -1,0 +1,95 @@
+"""CLI commands of the robot side: ``gaitopt export`` and ``gaitopt controller``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .options import (EXIT_FAILED, EXIT_OK, add_export_options, add_gait_options,
+                      add_robot_options, export_table, robot_from_args)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """``gaitopt export``: a gait's motor setpoint table for the real-time controller."""
+    from gaitopt.core.gait import Gait
+
+    robot = robot_from_args(args)
+    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    print(export_table(gait, robot, args, args.output))
+    return EXIT_OK
+
+
+def cmd_controller(args: argparse.Namespace) -> int:
+    """``gaitopt controller``: run the sbRIO-style loop on a table, closed with the model."""
+    from gaitopt.robotio.closedloop import run_closed_loop
+    from gaitopt.core.fileio import check_output_path, write_atomic
+    from gaitopt.views.report import dumps
+
+    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    robot = robot_from_args(args)
+    res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
+                          claw_delay_s=args.claw_delay)
+    if plot is not None and len(res.t) > 1:
+        from gaitopt.views.plotting import plot_closed_loop
+
+        write_atomic(plot, lambda tmp: plot_closed_loop(res).savefig(tmp, dpi=120, format="png"))
+    d = res.to_dict()
+    if args.json:
+        print(dumps(d))
+    else:
+        from gaitopt.views.report import signed_pair
+
+        vi, va = d["velocity_ideal"], d["velocity_achieved"]
+        print(f"status: {res.status}: {res.message}")
+        print(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "
+              f"{signed_pair(va, 4)} m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
+        tr = d["tracking"]
+        for m in ("L", "R", "S"):
+            e = tr[f"motor_{m}"]
+            print(f"motor {m}: tracking error rms {e['rms_rad']:.4f} rad, peak "
+                  f"{e['peak_rad']:.4f} rad")
+        for a in ("L", "R"):
+            e = tr[f"arm_{a}"]
+            print(f"arm {a}: length error rms {e['rms_mm']:.3f} mm, peak {e['peak_mm']:.3f} mm")
+        print(f"sprawl: error rms {tr['sprawl']['rms_deg']:.3f} deg, peak "
+              f"{tr['sprawl']['peak_deg']:.3f} deg")
+        print(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current {d['peak_current_A']:.2f} A;"
+              f" {d['switches']} hand switches; wall time {d['wall_time_s']:.2f} s")
+    if not res.success:
+        print(f"gaitopt controller: {res.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``export`` and ``controller`` subcommands."""
+    ex = sub.add_parser("export", help="write a gait's motor setpoint table (CSV + JSON)",
+                        description="Write the motor setpoint table of a gait for the robot's "
+                        "real-time controller: motor angles (rad) and encoder counts at the "
+                        "controller rate, claw commands, from rest at the home pose through a "
+                        "ramp into the gait; plus a JSON sidecar with the metadata.")
+    add_gait_options(ex)
+    add_export_options(ex)
+    ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
+                    help="table to write (its sidecar is FILE.json)")
+    add_robot_options(ex)
+    ex.set_defaults(func=cmd_export)
+
+    co = sub.add_parser("controller", help="run the simulated sbRIO loop on a setpoint table",
+                        description="Run the fixed-rate position loop (PID with feed-forward "
+                        "per motor on encoder counts, saturated PWM voltage) on a setpoint "
+                        "table, driving DC-motor models whose achieved arm motion drives the "
+                        "hybrid climbing model; report the achieved climb and tracking.")
+    co.add_argument("table", metavar="FILE.csv", help="setpoint table from 'gaitopt export'")
+    co.add_argument("--ideal", action="store_true",
+                    help="infinite-bandwidth motors: the achieved motion is the table's")
+    co.add_argument("--backlash-deg", type=float, default=0.0, metavar="DEG",
+                    help="sprawl backlash half-width, deg, >= 0 (the paper saw about 5; "
+                    "default 0)")
+    co.add_argument("--claw-delay", type=float, default=0.0, metavar="S",
+                    help="claw servo delay, s, >= 0 and <= the claw overlap (default 0)")
+    add_robot_options(co)
+    co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
+                    "ideal vs achieved COM trajectory, as a PNG")
+    co.set_defaults(func=cmd_controller)

@@ -1,0 +1,66 @@
+"""``gaitopt simulate``: forward-simulate one gait and report its climb."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_output_path, write_atomic, write_text_atomic
+from gaitopt.core.gait import Gait
+
+from .options import EXIT_FAILED, EXIT_OK, add_gait_options, add_robot_options, robot_from_args
+
+
+def register(sub: Any) -> None:
+    """Add the ``simulate`` subcommand."""
+    sim = sub.add_parser("simulate", help="forward-simulate a gait",
+                         description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
+                         "left hand attached at the origin and print its climbing velocity.")
+    add_gait_options(sim)
+    sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
+                     "(default 8; the steady velocity leaves the first stride out)")
+    sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
+                     help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
+    sim.add_argument("--method", choices=("rk4", "cvodes"), default="rk4",
+                     help="integrator: compiled fixed-step RK4 (default) or CVODES rtol 1e-10")
+    add_robot_options(sim)
+    out = sim.add_argument_group("output")
+    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    out.add_argument("--plot", metavar="FILE.png", help="write the COM trajectory, footholds "
+                     "and body poses as a PNG")
+    out.add_argument("--csv", metavar="FILE.csv", help="write the sampled trajectory as CSV")
+    sim.set_defaults(func=cmd_simulate)
+
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``gaitopt simulate``: forward-simulate one gait."""
+    from gaitopt.views.plotting import plot_climb
+    from gaitopt.views.report import dumps, sim_csv, sim_dict, sim_summary
+    from gaitopt.simulation import simulate
+
+    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    csv = check_output_path(args.csv, "--csv", (".csv",)) if args.csv else None
+    if not math.isfinite(args.theta_b0):
+        raise InputError(f"--theta-b0 = {args.theta_b0} must be a finite angle in (-90, 90) deg")
+    if args.steps < 1:
+        raise InputError(f"--steps = {args.steps} must be an integer >= 1")
+    robot = robot_from_args(args)
+    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    if not -90 < args.theta_b0 < 90:
+        raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")
+    result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
+                      method=args.method)
+    if result.success:
+        if plot is not None:
+            write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130, format="png"))
+        if csv is not None:
+            write_text_atomic(csv, sim_csv(result))
+    print(dumps(sim_dict(result)) if args.json else sim_summary(result))
+    if not result.success:
+        print(f"gaitopt simulate: {result.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK

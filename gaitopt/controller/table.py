@@ -1,0 +1,130 @@
+"""The setpoint table as the robot reads it: CSV plus JSON sidecar, validated.
+
+This is the robot side of the one contract between design and robot: it reads only the table
+written by ``gaitopt export``, its sidecar and the robot description, and nothing of
+gaitopt's model, simulation or optimiser.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.robot import RobotParams
+
+REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
+
+
+@dataclass
+class Table:
+    """A validated setpoint table.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Tick times, s (uniform at ``rate``).
+    phi : ndarray (3, n)
+        Motor-shaft angle setpoints (left arm, right arm, sprawl), rad.
+    enc : ndarray (3, n) of int
+        The same in quadrature counts.
+    claw : ndarray (2, n) of int
+        Claw commands (left, right), 1 closed.
+    rate : float
+        Tick rate, Hz.
+    meta : dict
+        The JSON sidecar.
+    columns : dict
+        Every column of the CSV as float arrays (model-side columns included).
+    """
+
+    t: np.ndarray
+    phi: np.ndarray
+    enc: np.ndarray
+    claw: np.ndarray
+    rate: float
+    meta: dict
+    columns: dict
+
+
+def load_table(path: str | Path, robot: RobotParams) -> Table:
+    """Read and validate a setpoint table and its sidecar ``path.json``.
+
+    Raises
+    ------
+    InputError
+        Missing file or column, a non-numeric or non-finite value (row named), time that is
+        not increasing at the sidecar's rate (row named), a sidecar for another robot file.
+    """
+    p = Path(path)
+    side = p.with_suffix(".json")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"setpoint table {str(p)!r} cannot be read: {exc.strerror}") from None
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise InputError(f"setpoint table {p}: empty file")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise InputError(f"setpoint table {p}: missing column(s) {', '.join(missing)}")
+    if len(rows) < 3:
+        raise InputError(f"setpoint table {p}: needs at least 2 data rows")
+    data = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise InputError(f"setpoint table {p}: row {i} has {len(row)} fields, "
+                             f"header has {len(header)}")
+        try:
+            vals = [float(v) for v in row]
+        except ValueError:
+            raise InputError(f"setpoint table {p}: row {i} has a non-numeric value") from None
+        bad = [header[j] for j, v in enumerate(vals) if not math.isfinite(v)]
+        if bad:
+            raise InputError(f"setpoint table {p}: row {i}, field {bad[0]} is not finite")
+        data[i - 2] = vals
+    cols = {h: data[:, j] for j, h in enumerate(header)}
+    rate = meta.get("rate_hz")
+    if not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise InputError(f"sidecar {side}: rate_hz must be a positive number, got {rate!r}")
+    t = cols["t"]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise InputError(f"setpoint table {p}: row {int(np.argmax(dt <= 0)) + 3}: time t is not "
+                         "increasing")
+    off = np.abs(dt - 1.0 / rate) > 1e-6 / rate + 1e-9
+    if np.any(off):
+        k = int(np.argmax(off))
+        raise InputError(f"setpoint table {p}: row {k + 3}: time step {dt[k]:.6g} s does not "
+                         f"match the sidecar's rate_hz = {rate:g} (step {1 / rate:.6g} s)")
+    rob_meta = meta.get("robot", {})
+    if rob_meta.get("sha256") != robot.sha256:
+        raise InputError(f"sidecar {side}: made for robot file {rob_meta.get('file')!r} "
+                         f"(sha256 {str(rob_meta.get('sha256'))[:12]}...), not for "
+                         f"{robot.source} (sha256 {robot.sha256[:12]}...)")
+    for c in ("claw_L", "claw_R"):
+        if not np.isin(cols[c], (0.0, 1.0)).all():
+            k = int(np.argmax(~np.isin(cols[c], (0.0, 1.0))))
+            raise InputError(f"setpoint table {p}: row {k + 2}, field {c} must be 0 or 1")
+    phi = np.vstack([cols["phi_L"], cols["phi_R"], cols["phi_S"]])
+    enc = np.vstack([cols["enc_L"], cols["enc_R"], cols["enc_S"]]).astype(np.int64)
+    claw = np.vstack([cols["claw_L"], cols["claw_R"]]).astype(np.int64)
+    return Table(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta, columns=cols)
+
+
+def table_sha256(path: str | Path) -> str:
+    """SHA-256 of a table file (the sidecar records it as ``csv_sha256``)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -1,0 +1,190 @@
+"""Gait design problems: a target, bounds, regularisation weights and solver settings.
+
+A problem is plain data, validated once, before any solver is built, and readable from TOML:
+
+.. code-block:: toml
+
+    name = "fastest-vertical"
+    [target]
+    heading_deg = 90        # 90 = straight up, 0 = right
+    speed = "max"           # m/s, or "max" for the fastest gait on the heading
+    # velocity = [vx, vy]   # m/s, instead of heading_deg + speed
+    [weights]
+    swing = 0.0             # weight on (Am / 10 deg)^2: prefer a gentler sprawl swing
+    motor_speed = 0.0       # weight on the sum of (peak motor speed / its limit)^2
+    [bounds]                # tighten the robot's limits (never widen them)
+    Am_deg = [0, 30]
+    Om_deg = [-5, 35]
+    phim_deg = [0, 360]
+    tp_s = [0.5, 4.0]
+    [solver]
+    nodes_per_phase = 4     # shooting nodes per stance phase (a divisor of 40)
+    starts = 6              # IPOPT starts seeded from a coarse sweep
+    verify_steps = 20       # steps of the independent verification simulation
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_keys, read_toml
+
+STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
+
+_SECTIONS = {
+    "target": {"heading_deg", "speed", "velocity"},
+    "weights": {"swing", "motor_speed"},
+    "bounds": {"Am_deg", "Om_deg", "phim_deg", "tp_s"},
+    "solver": {"nodes_per_phase", "starts", "verify_steps"},
+}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A gait design problem (angles in deg, times in s, speeds in m/s).
+
+    Attributes
+    ----------
+    heading_deg : float
+        Desired climbing direction, deg (90 = straight up, 0 = right, -90 = down).
+    speed : float or None
+        Desired speed along the heading, m/s (> 0); None asks for the fastest gait.
+    swing_weight, motor_speed_weight : float
+        Regularisation weights (>= 0) on (Am / 10 deg)^2 and on the sum of the squared peak
+        motor speeds over their limits; the speed terms of the objective are in units of
+        0.1 m/s, so a weight of 1 trades (Am = 10 deg) for 0.1 m/s of speed.
+    Am_deg, Om_deg, phim_deg, tp_s : tuple of float
+        (lower, upper) bounds; the robot file's limits apply as well.
+    nodes_per_phase : int
+        Multiple-shooting nodes per stance phase (a divisor of 40).
+    starts : int
+        Number of IPOPT starts, seeded from the best points of a coarse sweep.
+    verify_steps : int
+        Steps of the verifying forward simulation from the upright start (>= 8).
+    name, description : str
+        Labels.
+    """
+
+    heading_deg: float = 90.0
+    speed: float | None = None
+    swing_weight: float = 0.0
+    motor_speed_weight: float = 0.0
+    Am_deg: tuple[float, float] = (0.0, 30.0)
+    Om_deg: tuple[float, float] = (-5.0, 35.0)
+    phim_deg: tuple[float, float] = (0.0, 360.0)
+    tp_s: tuple[float, float] = (0.5, 4.0)
+    nodes_per_phase: int = 4
+    starts: int = 6
+    verify_steps: int = 20
+    name: str = "cli"
+    description: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        _check_finite("heading_deg", self.heading_deg, "deg")
+        if self.speed is not None:
+            _check_finite("speed", self.speed, "m/s")
+            if self.speed <= 0:
+                raise InputError(f"speed = {self.speed:g} m/s must be > 0 m/s (or 'max')")
+        for name in ("swing_weight", "motor_speed_weight"):
+            v = getattr(self, name)
+            _check_finite(name, v, "")
+            if v < 0:
+                raise InputError(f"{name} = {v:g} must be >= 0")
+        for name in ("Am_deg", "Om_deg", "phim_deg", "tp_s"):
+            lo, hi = _pair(name, getattr(self, name))
+            if lo > hi:
+                raise InputError(f"bounds.{name} = [{lo:g}, {hi:g}]: lower bound exceeds upper")
+        if self.Am_deg[0] < 0:
+            raise InputError(f"bounds.Am_deg lower bound {self.Am_deg[0]:g} must be >= 0 deg")
+        if self.tp_s[0] <= 0:
+            raise InputError(f"bounds.tp_s lower bound {self.tp_s[0]:g} must be > 0 s")
+        for name, lo in (("nodes_per_phase", 1), ("starts", 1), ("verify_steps", 8)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise InputError(f"solver.{name} = {v!r} must be an integer >= {lo}")
+        if STEPS_PER_PHASE % self.nodes_per_phase:
+            raise InputError(f"solver.nodes_per_phase = {self.nodes_per_phase} must divide "
+                             f"{STEPS_PER_PHASE} (the RK4 steps per phase)")
+
+    @property
+    def target_text(self) -> str:
+        """Human description of the target."""
+        what = "fastest" if self.speed is None else f"{self.speed:g} m/s"
+        return f"{what} on heading {self.heading_deg:g} deg"
+
+
+def _check_finite(name: str, v: Any, unit: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{name} must be a finite number{' (' + unit + ')' if unit else ''}, "
+                         f"got {v!r}")
+
+
+def _pair(name: str, v: Any) -> tuple[float, float]:
+    if not (isinstance(v, (tuple, list)) and len(v) == 2):
+        raise InputError(f"bounds.{name} must be a pair [lower, upper], got {v!r}")
+    for x in v:
+        _check_finite(f"bounds.{name}", x, "")
+    return float(v[0]), float(v[1])
+
+
+def problem_from_target(heading_deg: float | None = None, speed: float | None = None,
+                        velocity: tuple[float, float] | None = None,
+                        **kwargs: Any) -> Problem:
+    """Build a Problem from a heading (with a speed or fastest) or a velocity vector (m/s)."""
+    if velocity is not None:
+        if heading_deg is not None or speed is not None:
+            raise InputError("give either velocity, or heading_deg with an optional speed")
+        vx, vy = _pair("velocity", velocity)
+        if math.hypot(vx, vy) == 0:
+            raise InputError("velocity must not be zero (m/s)")
+        heading_deg, speed = math.degrees(math.atan2(vy, vx)), math.hypot(vx, vy)
+    return Problem(heading_deg=90.0 if heading_deg is None else heading_deg, speed=speed,
+                   **kwargs)
+
+
+def load_problem(path: str | Path, **overrides: Any) -> Problem:
+    """Read and validate a problem TOML file; ``overrides`` replace its fields.
+
+    Raises
+    ------
+    InputError
+        Missing file, invalid TOML, unknown or ill-typed key, inconsistent bounds.
+    """
+    p = Path(path)
+    data = read_toml(p, "problem file")
+    kw: dict[str, Any] = {"name": data.pop("name", p.stem),
+                          "description": data.pop("description", "")}
+    check_keys(data, ["name", "description", *_SECTIONS], f"problem file {p}")
+    for sec, keys in _SECTIONS.items():
+        table = data.get(sec, {})
+        if not isinstance(table, dict):
+            raise InputError(f"problem file {p}: {sec} must be a table [{sec}]")
+        check_keys(table, sorted(keys), f"problem file {p}", sec)
+    target = data.get("target", {})
+    speed = target.get("speed", "max")
+    if speed == "max":
+        speed = None
+    elif isinstance(speed, str):
+        raise InputError(f"problem file {p}: target.speed must be a number (m/s) or \"max\"")
+    weights = data.get("weights", {})
+    kw.update(swing_weight=weights.get("swing", 0.0),
+              motor_speed_weight=weights.get("motor_speed", 0.0))
+    for key, v in data.get("bounds", {}).items():
+        kw[key] = tuple(_pair(key, v))
+    kw.update(data.get("solver", {}))
+    kw.update(overrides)
+    try:
+        if "velocity" in target:
+            if "heading_deg" in target or "speed" in target:
+                raise InputError("give target.velocity or target.heading_deg/speed, not both")
+            return problem_from_target(velocity=target["velocity"], **kw)
+        return problem_from_target(heading_deg=target.get("heading_deg", 90.0), speed=speed,
+                                   **kw)
+    except InputError as exc:
+        raise InputError(f"problem file {p}: {exc}") from None
+    except TypeError as exc:
+        raise InputError(f"problem file {p}: {exc}") from None

@@ -1,0 +1,199 @@
+"""Robot descriptions: the TOML file of Table 1, resistance, drive and limits.
+
+The schema is fixed: every key below is required and an unknown key is an error, so a typo
+in a robot file cannot silently fall back to a default. Angles are given in degrees in the
+file and stored in radians; speeds in rpm in the file and stored in rad/s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_keys, read_toml_bytes
+
+#: Schema: section -> key -> (attribute, unit, check, allowed-range text, to-SI factor).
+_POS = (lambda v: v > 0, "> 0")
+_NONNEG = (lambda v: v >= 0, ">= 0")
+_ANY = (lambda v: True, "finite")
+_DEG = math.pi / 180
+_RPM = 2 * math.pi / 60
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "body": {"m": ("m", "kg", *_POS, 1.0), "Rg": ("Rg", "m", *_POS, 1.0),
+             "a": ("a", "m", *_POS, 1.0),
+             "alpha_deg": ("alpha", "deg", lambda v: -90 < v < 90, "in (-90, 90)", _DEG),
+             "width": ("width", "m", *_POS, 1.0), "length": ("length", "m", *_POS, 1.0)},
+    "arm": {"ln": ("ln", "m", *_NONNEG, 1.0), "l1": ("l1", "m", *_POS, 1.0),
+            "l2": ("l2", "m", *_POS, 1.0)},
+    "resistance": {"F": ("F", "N", *_NONNEG, 1.0), "C": ("C", "N s/m", *_NONNEG, 1.0),
+                   "eps": ("eps", "m/s", *_POS, 1.0)},
+    "environment": {"g": ("g", "m/s^2", *_POS, 1.0)},
+    "drive": {"N": ("N", "", *_POS, 1.0), "Ns": ("Ns", "", *_POS, 1.0),
+              "encoder_ppr": ("encoder_ppr", "pulses/rev", *_POS, 1.0),
+              "home_sprawl_deg": ("home_sprawl", "deg", *_ANY, _DEG)},
+    "limits": {"sprawl_min_deg": ("sprawl_min", "deg", *_ANY, _DEG),
+               "sprawl_max_deg": ("sprawl_max", "deg", *_ANY, _DEG),
+               "arm_motor_speed_max_rpm": ("arm_motor_speed_max", "rpm", *_POS, _RPM),
+               "sprawl_motor_speed_max_rpm": ("sprawl_motor_speed_max", "rpm", *_POS, _RPM),
+               "tp_min": ("tp_min", "s", *_POS, 1.0), "tp_max": ("tp_max", "s", *_POS, 1.0)},
+    "motor": {"voltage_max": ("voltage_max", "V", *_POS, 1.0),
+              "resistance": ("motor_resistance", "ohm", *_POS, 1.0),
+              "kt": ("kt", "N m/A", *_POS, 1.0), "ke": ("ke", "V s/rad", *_POS, 1.0),
+              "inertia": ("motor_inertia", "kg m^2", *_POS, 1.0),
+              "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0)},
+    "controller": {"rate_hz": ("control_rate", "Hz", *_POS, 1.0),
+                   "kp": ("kp", "V/rad", *_NONNEG, 1.0), "kd": ("kd", "V s/rad", *_NONNEG, 1.0),
+                   "ki": ("ki", "V/(rad s)", *_NONNEG, 1.0),
+                   "claw_overlap_s": ("claw_overlap", "s", *_NONNEG, 1.0)},
+}
+
+DEFAULT_ROBOT = "ko2016.toml"
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Physical description of the climbing robot, SI units (angles rad, speeds rad/s).
+
+    Attributes follow the paper's Table 1 (m, Rg, a, alpha, ln, l1, l2), the fitted
+    resistance (F in N, C in N s/m) with the Coulomb regularisation eps (m/s), gravity g,
+    the drive ratios N and Ns with the encoder resolution and the home sprawl, the assumed
+    limits, the assumed DC-motor constants and the assumed controller settings. ``name``, ``source`` and ``sha256`` identify the file.
+    """
+
+    name: str
+    m: float
+    Rg: float
+    a: float
+    alpha: float
+    width: float
+    length: float
+    ln: float
+    l1: float
+    l2: float
+    F: float
+    C: float
+    eps: float
+    g: float
+    N: float
+    Ns: float
+    encoder_ppr: float
+    home_sprawl: float
+    sprawl_min: float
+    sprawl_max: float
+    arm_motor_speed_max: float
+    sprawl_motor_speed_max: float
+    tp_min: float
+    tp_max: float
+    voltage_max: float
+    motor_resistance: float
+    kt: float
+    ke: float
+    motor_inertia: float
+    motor_friction: float
+    control_rate: float
+    kp: float
+    kd: float
+    ki: float
+    claw_overlap: float
+    source: str = "<builtin>"
+    sha256: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self, self.source)
+
+    def replace(self, **changes: float) -> "RobotParams":
+        """Copy with some attributes changed (SI units), validated again.
+
+        Raises
+        ------
+        InputError
+            For an unknown attribute or a value out of range.
+        """
+        names = {f.name for f in dataclasses.fields(self)}
+        for key in changes:
+            if key not in names:
+                raise InputError(f"unknown robot parameter {key!r}; allowed: {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def sprawl_geometry_limits(self) -> tuple[float, float]:
+        """Open interval of sprawl angles (rad) for which the arm triangle is not degenerate.
+
+        The shoulder angle theta_m + alpha + pi/2 of eq. (1) must lie in (0, pi).
+        """
+        return (-self.alpha - math.pi / 2, math.pi / 2 - self.alpha)
+
+
+def _validate(rp: RobotParams, where: str) -> None:
+    for section, keys in SCHEMA.items():
+        for key, (attr, unit, check, allowed, factor) in keys.items():
+            v = getattr(rp, attr)
+            shown = v / factor
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and check(shown)):
+                u = f" {unit}" if unit else ""
+                raise InputError(f"{where}: {section}.{key} = {shown!r} must be {allowed}{u}")
+    if rp.l2 <= rp.l1:
+        raise InputError(f"{where}: arm.l2 = {rp.l2} m must be > arm.l1 = {rp.l1} m "
+                         "(otherwise the crank-slider cannot close)")
+    if rp.sprawl_min >= rp.sprawl_max:
+        raise InputError(f"{where}: limits.sprawl_min_deg must be < limits.sprawl_max_deg")
+    if rp.tp_min >= rp.tp_max:
+        raise InputError(f"{where}: limits.tp_min must be < limits.tp_max")
+
+
+def default_robot_path() -> Path:
+    """Path of the robot file shipped with gaitopt (the paper's robot).
+
+    An installed gaitopt carries the repository's ``robot/`` folder as the data package
+    ``gaitopt.robots``; run from a source checkout, the file is read from ``robot/`` itself.
+    """
+    try:
+        return Path(str(resources.files("gaitopt.robots").joinpath(DEFAULT_ROBOT)))
+    except ModuleNotFoundError:  # a source checkout: gaitopt/ beside robot/
+        return Path(__file__).resolve().parents[2] / "robot" / DEFAULT_ROBOT
+
+
+def load_robot(path: str | Path | None = None) -> RobotParams:
+    """Read and validate a robot TOML file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Robot file; default: the paper's robot, ``robot/ko2016.toml``.
+
+    Returns
+    -------
+    RobotParams
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, invalid TOML, a missing or unknown key, a value out of
+        its range. The message is one line naming the file and the key.
+    """
+    p = Path(path) if path is not None else default_robot_path()
+    data, raw = read_toml_bytes(p, "robot file")
+    values: dict[str, object] = {}
+    check_keys(data, sorted(set(SCHEMA) | {"name"}), f"robot file {p}")
+    name = data.get("name", p.stem)
+    if not isinstance(name, str):
+        raise InputError(f"robot file {p}: name must be a string")
+    for section, keys in SCHEMA.items():
+        sec = data.get(section)
+        if not isinstance(sec, dict):
+            raise InputError(f"robot file {p}: missing section [{section}]")
+        check_keys(sec, list(keys), f"robot file {p}", section)
+        for key, (attr, unit, _check, _allowed, factor) in keys.items():
+            if key not in sec:
+                raise InputError(f"robot file {p}: missing key {section}.{key} ({unit or 'number'})")
+            v = sec[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"robot file {p}: {section}.{key} must be a number, got {v!r}")
+            values[attr] = float(v) * factor
+    return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
+                       **values)  # type: ignore[arg-type]

@@ -1,0 +1,147 @@
+"""The robot's drive (section 9, eq. 15): motor angles, arm geometry from them, motor loads.
+
+The arm motors turn continuously, phi_L / N = omega t (eq. 15); the crank angle that sets the
+arm length is measured from the slider's rail, which turns with the sprawl, so
+c = phi / N - (theta_m - theta_m_home) + c_home (eq. 14 with the home calibration). The sprawl
+motor drives both arms through a reduction Ns: theta_m - theta_m_home = phi_S / Ns.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import acceleration_from_coefficients, resistance_force
+from .kinematics import LEFT, RIGHT, arm_direction, body_angle, crank_slider, hand_geometry
+from .params import N_PARAM, unpack
+
+#: Crank angle of each arm at the home pose (rad): left at full extension, right retracted.
+CRANK_HOME = {LEFT: 0.0, RIGHT: ca.pi}
+
+
+def peak_motor_speeds(Am: Any, tp: Any, N: float, Ns: float) -> dict[str, Any]:
+    """Peak motor-shaft speeds of a gait, rad/s: arm N omega (eq. 15), sprawl Ns Am omega.
+
+    The arm motors turn at the constant N omega; the sprawl theta_m = Am cos(omega t + phim)
+    + Om peaks at Am omega, times the reduction Ns at the motor. Works on floats and CasADi
+    symbols (the optimiser's constraints).
+    """
+    w = 2 * ca.pi / tp
+    return {"arm": N * w, "sprawl": Ns * Am * w}
+
+
+def gait_motor_angles(gait: Any, robot: Any, s: np.ndarray) -> np.ndarray:
+    """Motor-shaft angles (phi_L, phi_R, phi_S) in rad at gait times s (s), shape (3, n).
+
+    phi_L = phi_R = N (omega s + Om - theta_m_home) (eq. 15 with the home constant; the right
+    crank's home is half a turn from the left's), phi_S = Ns (theta_m(s) - theta_m_home).
+    """
+    w = 2 * math.pi / gait.tp
+    thm = gait.Am * np.cos(w * s + gait.phim) + gait.Om  # (13)
+    arm = robot.N * (w * s + gait.Om - robot.home_sprawl)  # (15)
+    return np.vstack([arm, arm, robot.Ns * (thm - robot.home_sprawl)])
+
+
+@lru_cache(maxsize=None)
+def drive_jets() -> ca.Function:
+    """Arm geometry from the achieved motor angles and their time derivatives (section 9).
+
+    Derivatives by AD (chain rule through ``jtimes``).
+
+    Returns
+    -------
+    casadi.Function
+        ``jets(q[3], qd[3], qdd[3], p, home, N) -> (u[2], ud[2], r[2], rd[2], rdd[2], psi[2],
+        drive[2], du_dc[2])`` with q = (phi_L rad, phi_R rad, theta_m rad) and derivatives;
+        per arm (left, right): length u (m) and rate, hand-COM distance r (eq. 1) with its
+        first and second derivatives, hand angle psi (eq. 4), the EOM drive term
+        side Rg^2 (psi_dd + theta_m_dd) (rad/s^2, cf.
+        :func:`gaitopt.model.dynamics.stance_coefficients`) and the crank-slider slope
+        du/dc (m/rad).
+    """
+    qv, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+    p = ca.SX.sym("p", N_PARAM)
+    home, n_ratio = ca.SX.sym("home"), ca.SX.sym("N")
+    q = unpack(p)
+    thm = qv[2]
+    outs: dict[str, list[ca.SX]] = {k: [] for k in ("u", "ud", "r", "rd", "rdd", "psi", "drive",
+                                                    "du_dc")}
+
+    def dt(e: ca.SX) -> ca.SX:
+        return ca.jtimes(e, qv, qd)
+
+    def dtt(e: ca.SX) -> ca.SX:
+        return ca.jtimes(dt(e), qv, qd) + ca.jtimes(e, qv, qdd)
+
+    for i, side in enumerate((LEFT, RIGHT)):
+        c = qv[i] / n_ratio - (thm - home) + CRANK_HOME[side]  # (14) with the home constant
+        u = crank_slider(c, q)
+        r, psi = hand_geometry(u, thm, q)
+        outs["u"].append(u), outs["ud"].append(dt(u))
+        outs["r"].append(r), outs["rd"].append(dt(r)), outs["rdd"].append(dtt(r))
+        outs["psi"].append(psi)
+        outs["drive"].append(side * q["Rg"] ** 2 * (dtt(psi) + dtt(thm)))
+        outs["du_dc"].append(ca.jacobian(u, qv[i]) * n_ratio)
+    names = list(outs)
+    return ca.Function("drive_jets", [qv, qd, qdd, p, home, n_ratio],
+                       [ca.cse(ca.vertcat(*outs[k])) for k in names],
+                       ["q", "qd", "qdd", "p", "home", "N"], names)
+
+
+def attached(v: Any, side: Any) -> Any:
+    """The attached arm's entry of a (left, right) pair; ``side`` +1 or -1, may be symbolic."""
+    left = (side + 1) / 2
+    return left * v[0] + (1 - left) * v[1]
+
+
+@lru_cache(maxsize=None)
+def motor_load() -> ca.Function:
+    """Motor load torques from the wall's force on the attached hand, and their slope.
+
+    The wall's force on the attached hand is F = m a_COM - m g - F_resistance; its component
+    along the arm (tension T) loads the crank through the crank-slider slope
+    (tau = -T du/dc / N), its moment about the shoulder loads the sprawl drive. Gearbox
+    losses and the arms' mass are neglected.
+
+    Returns
+    -------
+    casadi.Function
+        ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], dtau_dqdd[3x3])``:
+        torques at the three motor shafts (N m) for the body in stance state x with the arms
+        moving as (q, qd, qdd), and their derivative with respect to qdd (the body's inertia
+        reflected through the drives: the load is affine in qdd).
+    """
+    x, side = ca.SX.sym("x", 2), ca.SX.sym("side")
+    qv, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+    p = ca.SX.sym("p", N_PARAM)
+    home, n_arm, n_spr = ca.SX.sym("home"), ca.SX.sym("N"), ca.SX.sym("Ns")
+    j = drive_jets()(q=qv, qd=qd, qdd=qdd, p=p, home=home, N=n_arm)
+    r, rd, rdd = (attached(j[k], side) for k in ("r", "rd", "rdd"))
+    psi, u, du_dc = (attached(j[k], side) for k in ("psi", "u", "du_dc"))
+    c = ca.vertcat(r, rd, attached(j["drive"], side))
+    th, thd = x[0], x[1]
+    thdd = acceleration_from_coefficients(x, c, p)
+    pr = unpack(p)
+    e_r = ca.vertcat(ca.cos(th), ca.sin(th))
+    e_t = ca.vertcat(-ca.sin(th), ca.cos(th))
+    f_res = resistance_force(r, rd, thd, pr)
+    acc = (rdd - r * thd**2) * e_r + (r * thdd + 2 * rd * thd) * e_t
+    f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
+    thm = qv[2]
+    thb = body_angle(side, th, psi, thm)
+    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
+    e_arm = rot @ ca.vertcat(*arm_direction(side, thm))  # shoulder -> hand, world
+    tension = ca.dot(f_pin, e_arm)
+    moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder
+    tau_arm = -tension * du_dc / n_arm  # crank power -T u_dot, the motor's share
+    tau_spr = (-side * moment + tension * du_dc) / n_spr  # holds the arm and turns the rail
+    left = (side + 1) / 2
+    tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
+    ins = [x, side, qv, qd, qdd, p, home, n_arm, n_spr]
+    names = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
+    return ca.Function("motor_load", ins, [tau, ca.jacobian(tau, qdd)], names,
+                       ["tau", "dtau_dqdd"])

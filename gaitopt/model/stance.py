@@ -1,0 +1,187 @@
+"""Stance-phase integrators and the step map (one stance phase plus its hand switch).
+
+Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.stance_ode`):
+
+* ``"rk4"`` (default): classical 4th-order Runge-Kutta with fixed steps, written as a CasADi
+  graph (``mapaccum`` of one step). Unlike ``integrator('rk')`` it can be C-code generated and
+  compiled (see :mod:`gaitopt.codegen`), and it evaluates the state-independent part of the
+  EOM once per stage time instead of once per stage.
+* ``"cvodes"``: CasADi's SUNDIALS CVODES interface with tight tolerances, the reference.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from gaitopt import model
+
+#: Samples (output intervals) per stance phase in the default simulation.
+DEFAULT_SAMPLES = 20
+#: RK4 steps per output interval in the default simulation (40 steps per phase).
+DEFAULT_SUBSTEPS = 2
+#: CVODES tolerances of the reference integrator.
+CVODES_OPTS = {"abstol": 1e-12, "reltol": 1e-10}
+
+
+@lru_cache(maxsize=None)
+def phase_integrator(side: int, samples: int = DEFAULT_SAMPLES,
+                     substeps: int = DEFAULT_SUBSTEPS, method: str = "rk4") -> ca.Function:
+    """Integrator of one stance phase over normalised time tau in [0, 1].
+
+    Parameters
+    ----------
+    side : int
+        :data:`gaitopt.model.LEFT` (+1) or :data:`gaitopt.model.RIGHT` (-1).
+    samples : int
+        Number of equal output intervals; the state is returned at tau = k / samples,
+        k = 1..samples.
+    substeps : int
+        RK4 steps per output interval (``"rk4"`` only).
+    method : {"rk4", "cvodes"}
+        Integration scheme.
+
+    Returns
+    -------
+    casadi.Function
+        ``I(x0[2], pp[N_PARAM + 2]) -> xf[2 x samples]``; pp = (p, ta, h) with ta the start
+        time (s) and h the duration (s) of the interval; x = (theta rad, theta_dot rad/s).
+    """
+    dae = model.stance_ode(side)
+    if method == "cvodes":
+        grid = list(np.linspace(0.0, 1.0, samples + 1)[1:])
+        tag = "L" if side == model.LEFT else "R"
+        integ = ca.integrator(f"stance_{tag}", "cvodes", dae, 0.0, grid, CVODES_OPTS)
+        x0 = ca.MX.sym("x0", 2)
+        pp = ca.MX.sym("pp", model.N_PARAM + 2)
+        return ca.Function(f"phase_{tag}_cvodes", [x0, pp],
+                           [integ(x0=x0, p=pp)["xf"]], ["x0", "pp"], ["xf"])
+    if method != "rk4":
+        raise ValueError(f"method must be 'rk4' or 'cvodes', got {method!r}")
+    tables = phase_tables(side, samples, substeps)
+    core = rk4_core(samples, substeps)
+    x0 = ca.MX.sym("x0", 2)
+    pp = ca.MX.sym("pp", model.N_PARAM + 2)
+    p, ta, h = pp[:model.N_PARAM], pp[model.N_PARAM], pp[model.N_PARAM + 1]
+    coefs, _ = tables(p, ta, h)
+    name = f"phase_{'L' if side == model.LEFT else 'R'}_rk4"
+    return ca.Function(name, [x0, pp], [core(x0, coefs, p, h)], ["x0", "pp"], ["xf"])
+
+
+@lru_cache(maxsize=None)
+def phase_tables(side: int, samples: int = DEFAULT_SAMPLES,
+                 substeps: int = DEFAULT_SUBSTEPS) -> ca.Function:
+    """The state-independent quantities of one stance interval, tabulated.
+
+    The prescribed motion depends on time only, and periodically (period tp), so these tables
+    are the same for every step of the same hand and are computed once per side.
+
+    Returns
+    -------
+    casadi.Function
+        ``tables(p, ta, h) -> (coefs[3 x 2n+1], kin[3 x S+1])``: the EOM coefficients
+        (r, r_dot, drive; :func:`gaitopt.model.stance_coefficients`) at the RK4 step ends and
+        midpoints (n = samples x substeps steps), and (r m, psi rad, theta_m rad) of the
+        attached arm at the S + 1 sample times of [ta, ta + h].
+    """
+    n = samples * substeps
+    t = ca.SX.sym("t")
+    p_sx = ca.SX.sym("p", model.N_PARAM)
+    # ca.cse merges the repeated subexpressions that AD leaves (about a third fewer operations)
+    coef = ca.Function("coef", [t, p_sx], [ca.cse(model.stance_coefficients(side, t, p_sx))])
+    k = model.kinematics()(t=t, p=p_sx)
+    s = "L" if side == model.LEFT else "R"
+    kin = ca.Function("kin", [t, p_sx], [ca.cse(ca.vertcat(k["r" + s], k["psi" + s], k["thm"]))])
+    p = ca.MX.sym("p", model.N_PARAM)
+    ta, h = ca.MX.sym("ta"), ca.MX.sym("h")
+    coefs = coef.map(2 * n + 1)(ta + h * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T, p)
+    kins = kin.map(samples + 1)(ta + h * ca.DM(np.linspace(0.0, 1.0, samples + 1)).T, p)
+    return ca.Function(f"tables_{s}_{samples}x{substeps}", [p, ta, h], [coefs, kins],
+                       ["p", "ta", "h"], ["coefs", "kin"])
+
+
+@lru_cache(maxsize=None)
+def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -> ca.Function:
+    """Classical fixed-step RK4 of the stance ODE with tabulated coefficients.
+
+    Returns
+    -------
+    casadi.Function
+        ``rk4(x0[2], coefs[3 x 2n+1], p, h) -> xf[2 x samples]``: n = samples x substeps steps
+        of size h / n; coefs from :func:`phase_tables` (step ends and midpoints, so each
+        distinct stage time is evaluated once); the state after every ``substeps`` steps.
+    """
+    n = samples * substeps
+    p_sx = ca.SX.sym("p", model.N_PARAM)
+    x, dt = ca.SX.sym("x", 2), ca.SX.sym("dt")
+    c0, cm, c1 = ca.SX.sym("c0", 3), ca.SX.sym("cm", 3), ca.SX.sym("c1", 3)
+
+    def f(xx: ca.SX, c: ca.SX) -> ca.SX:
+        return ca.vertcat(xx[1], model.acceleration_from_coefficients(xx, c, p_sx))
+
+    k1 = f(x, c0)
+    k2 = f(x + dt / 2 * k1, cm)
+    k3 = f(x + dt / 2 * k2, cm)
+    k4 = f(x + dt * k3, c1)
+    step = ca.Function("rk4_step", [x, c0, cm, c1, p_sx, dt],
+                       [ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))])
+    x0, coefs = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 3, 2 * n + 1)
+    p, h = ca.MX.sym("p", model.N_PARAM), ca.MX.sym("h")
+    xs = step.mapaccum(n)(x0, coefs[:, 0:2 * n:2], coefs[:, 1:2 * n:2], coefs[:, 2:2 * n + 1:2],
+                          p, h / n)
+    return ca.Function(f"rk4_{samples}x{substeps}", [x0, coefs, p, h],
+                       [xs[:, substeps - 1::substeps]], ["x0", "coefs", "p", "h"], ["xf"])
+
+
+@lru_cache(maxsize=None)
+def chain_map(steps: int, samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS,
+              method: str = "rk4") -> ca.Function:
+    """The whole hybrid run: ``steps`` stance phases from rest, chained by the reset map.
+
+    Starts at t = 0 with the left hand attached at the origin, theta_dot = 0 and the body
+    orientation thb0 (section 7); step k covers [k tp/2, (k + 1) tp/2] on alternating hands.
+    Each step is its side's stance integrator followed by the reset map (eqs. 9-12); the
+    time-only tables (:func:`phase_tables`) are computed once per side, since the prescribed
+    motion has period tp.
+
+    Returns
+    -------
+    casadi.Function
+        ``sim(p, thb0) -> (X[2 x steps(S+1)], com[2 x steps(S+1)], thb[1 x steps(S+1)],
+        footholds[2 x steps+1])`` with S = samples: the stance state (theta rad, theta_dot
+        rad/s), COM (m) and body orientation theta_b (rad) on each step's sample grid (start
+        included), and the footholds (m).
+    """
+    p = ca.MX.sym("p", model.N_PARAM)
+    thb0 = ca.MX.sym("thb0")
+    half = p[model.PARAM_NAMES.index("tp")] / 2
+    x = ca.vertcat(model.initial_stance_angle()(0, thb0, p), 0)
+    hand = ca.DM.zeros(2)
+    tables = {side: phase_tables(side, samples, substeps)(p, (0 if side == model.LEFT else half),
+                                                          half)
+              for side in (model.LEFT, model.RIGHT)}
+    if method == "rk4":
+        core = rk4_core(samples, substeps)
+        integrate = {side: (lambda xx, s=side: core(xx, tables[s][0], p, half))
+                     for side in tables}
+    else:
+        integ = {side: phase_integrator(side, samples, substeps, method) for side in tables}
+        integrate = {side: (lambda xx, s=side, ta=ta: integ[s](xx, ca.vertcat(p, ta, half)))
+                     for side, ta in ((model.LEFT, 0), (model.RIGHT, half))}
+    xs, coms, thbs, footholds = [], [], [], [hand]
+    side = model.LEFT
+    for k in range(steps):
+        X = ca.horzcat(x, integrate[side](x))
+        kin = tables[side][1]  # r, psi, theta_m at the samples: the same for every step of a side
+        coms.append(ca.repmat(hand, 1, samples + 1)
+                    + ca.repmat(kin[0, :], 2, 1) * ca.vertcat(ca.cos(X[0, :]), ca.sin(X[0, :])))
+        thbs.append(X[0, :] - side * (kin[1, :] + kin[2, :]) + ca.pi / 2)  # section 3
+        x, hand = model.reset_map(side)((k + 1) * half, X[:, -1], hand, p)
+        xs.append(X), footholds.append(hand)
+        side = -side
+    name = f"sim_{method}_{steps}steps_{samples}x{substeps}"
+    return ca.Function(name, [p, thb0], [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs),
+                                         ca.horzcat(*footholds)],
+                       ["p", "thb0"], ["X", "com", "thb", "footholds"])

@@ -1,0 +1,105 @@
+"""Multiple shooting over one stride of the hybrid model.
+
+Decision variables: the gait w = (Am, Om, phim, tp) and the stance state (theta, theta_dot) at
+M shooting nodes of each stance phase, XL (left, t = j tp/(2M)) and XR (right, t = tp/2 +
+j tp/(2M)), j = 0..M-1. Constraints: continuity inside each phase (the same RK4 as the
+simulation), the reset map between the phases (eqs. 9-12) and periodicity across the stride
+(the state after the right-to-left switch at t = tp equals XL[0], in the left hand's frame).
+Each node interval uses ``STEPS_PER_PHASE / M`` RK4 steps, so the periodic orbit found here is
+a periodic orbit of the default simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from gaitopt import model
+
+from gaitopt.model import stance
+from gaitopt.core.problem import STEPS_PER_PHASE
+
+
+@dataclass(frozen=True)
+class Stride:
+    """Symbolic stride of the transcription (CasADi MX expressions).
+
+    Attributes
+    ----------
+    z : MX
+        All decision variables: vertcat(w, vec(XL), vec(XR)).
+    w, XL, XR : MX
+        Gait (4), left nodes (2 x M), right nodes (2 x M).
+    defects : MX
+        Continuity, reset and periodicity defects (4M), all zero on a periodic orbit.
+    velocity : MX
+        Stride velocity (m/s): foothold displacement over the stride divided by tp.
+    phys : MX
+        Physical parameters (symbolic, :data:`gaitopt.model.PHYS_NAMES`).
+    """
+
+    z: ca.MX
+    w: ca.MX
+    XL: ca.MX
+    XR: ca.MX
+    defects: ca.MX
+    velocity: ca.MX
+    phys: ca.MX
+
+
+def stride(nodes: int) -> Stride:
+    """Build the multiple-shooting transcription of one stride with ``nodes`` per phase."""
+    substeps = STEPS_PER_PHASE // nodes
+    w = ca.MX.sym("w", 4)
+    phys = ca.MX.sym("phys", len(model.PHYS_NAMES))
+    XL, XR = ca.MX.sym("XL", 2, nodes), ca.MX.sym("XR", 2, nodes)
+    p = ca.vertcat(w, phys)
+    tp = w[3]
+    h = tp / (2 * nodes)
+    core = stance.rk4_core(1, substeps)
+    defects, feet = [], []
+    for side, X, t0 in ((model.LEFT, XL, 0), (model.RIGHT, XR, tp / 2)):
+        tables = stance.phase_tables(side, 1, substeps)
+        nxt = XR if side == model.LEFT else XL
+        for j in range(nodes):
+            coefs, _ = tables(p, t0 + j * h, h)
+            x_end = core(X[:, j], coefs, p, h)
+            if j < nodes - 1:
+                defects.append(X[:, j + 1] - x_end)  # continuity inside the phase
+            else:
+                x_new, foot = model.reset_map(side)(t0 + tp / 2, x_end, ca.DM.zeros(2), p)
+                defects.append(nxt[:, 0] - x_new)  # reset (L->R), periodicity (R->L)
+                feet.append(foot)
+    velocity = (feet[0] + feet[1]) / tp  # two foothold displacements per stride
+    z = ca.vertcat(w, ca.vec(XL), ca.vec(XR))
+    return Stride(z=z, w=w, XL=XL, XR=XR, defects=ca.vertcat(*defects), velocity=velocity,
+                  phys=phys)
+
+
+@lru_cache(maxsize=None)
+def stride_map(nodes: int) -> ca.Function:
+    """Poincare map of the stride at t = 0 and its Jacobian (Floquet matrix).
+
+    Returns
+    -------
+    casadi.Function
+        ``P(x0[2], w[4], phys) -> (x1[2], J[2x2], v[2])``: the left-stance state one stride
+        after x0 (same RK4 discretisation as :func:`stride`), d x1 / d x0 by AD, and the
+        stride velocity (m/s).
+    """
+    substeps = STEPS_PER_PHASE // nodes
+    x0 = ca.MX.sym("x0", 2)
+    w = ca.MX.sym("w", 4)
+    phys = ca.MX.sym("phys", len(model.PHYS_NAMES))
+    p = ca.vertcat(w, phys)
+    tp = w[3]
+    x, feet = x0, []
+    for side, t0 in ((model.LEFT, 0), (model.RIGHT, tp / 2)):
+        coefs, _ = stance.phase_tables(side, nodes, substeps)(p, t0, tp / 2)
+        x = stance.rk4_core(nodes, substeps)(x, coefs, p, tp / 2)[:, -1]
+        x, foot = model.reset_map(side)(t0 + tp / 2, x, ca.DM.zeros(2), p)
+        feet.append(foot)
+    return ca.Function("stride_map", [x0, w, phys], [x, ca.jacobian(x, x0), (feet[0] + feet[1]) / tp],
+                       ["x0", "w", "phys"], ["x1", "J", "v"])

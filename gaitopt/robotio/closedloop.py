@@ -1,0 +1,410 @@
+"""Closed-loop simulation: the sbRIO position loop, DC motors and the hybrid climbing model.
+
+Per control tick (dt = 1 / rate):
+
+1. the controller (:mod:`robot.controller`, which sees only the table, the robot file and
+   the encoder counts) returns three saturated PWM voltages and the claw commands;
+2. each DC motor (armature resistance R, torque and back-EMF constants kt, ke, rotor inertia
+   J, viscous friction b; inductance neglected) is advanced exactly over the tick with the
+   voltage and the load torque held: J phi'' = kt (V - ke phi') / R - b phi' - tau_load;
+3. the sprawl output follows the sprawl motor through an optional backlash (dead band of
+   +-backlash: the output is held inside the gap and dragged at its edges);
+4. the arm lengths and sprawl that the motors achieve (with their AD derivatives,
+   :func:`gaitopt.model.drive_jets`) drive the stance EOM over the tick (RK4 with the
+   coefficients at the tick ends and their mean at the midpoint);
+5. a hand switch (reset map, eqs. 9-12, with the achieved geometry) happens when the
+   swinging hand's claws close, after the optional servo delay;
+6. the load on the motors for the next tick comes from the force the wall puts on the
+   attached hand, F = m a_COM - m g - F_resistance: its component along the arm (tension T)
+   loads the crank through the crank-slider slope (tau = -T du/dc / N), its moment about
+   the shoulder loads the sprawl drive. Gearbox losses and the arms' mass are neglected.
+
+With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
+the loop reproduces the open-loop model.
+
+Steps 2-4 and 6 are one compiled CasADi Function (:func:`control_tick`), evaluated into fixed
+buffers (:class:`gaitopt.model.codegen.BufferedCaller`); Python runs the controller and the claws.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from gaitopt import model
+
+from gaitopt.model import stance
+from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
+from gaitopt.core.errors import InputError
+from gaitopt.robotio.export import counts_per_rad
+from gaitopt.core.gait import Gait
+from gaitopt.model.params import param_vector
+from gaitopt.core.robot import RobotParams
+from gaitopt.simulation import simulate, steady_velocity
+
+
+def _symbols() -> dict[str, ca.SX]:
+    names = {"x": 2, "side": 1, "c0": 3, "q": 3, "qd": 3, "qdd": 3, "hand": 2,
+             "p": model.N_PARAM, "home": 1, "N": 1, "Ns": 1, "dt": 1}
+    return {k: ca.SX.sym(k, n) for k, n in names.items()}
+
+
+def _attached(v: ca.SX, side: ca.SX) -> ca.SX:
+    left = (side + 1) / 2
+    return left * v[0] + (1 - left) * v[1]
+
+
+@lru_cache(maxsize=None)
+def plant_tick() -> ca.Function:
+    """One tick of the body in stance, driven by the achieved motor motion.
+
+    ``tick(x[2], side, c0[3], q[3], qd[3], qdd[3], hand[2], p, home, N, dt) ->
+    (x1[2], c1[3], com[2], thb, geo[7], u[2])``: q = (phi_L rad, phi_R rad, theta_m rad) at
+    the tick end with derivatives; the stance state after the tick (RK4 with the EOM
+    coefficients c0 at the start, c1 at the end and their mean at the midpoint), c1 = (r,
+    r_dot, drive) of the attached arm, the COM (m), theta_b (rad), the geometry for a switch
+    (r_L, r_R, rd_L, rd_R, psi_L, psi_R, theta_m) and the achieved arm lengths (m).
+    """
+    s = _symbols()
+    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
+                           N=s["N"])
+    side = s["side"]
+    r, psi = _attached(j["r"], side), _attached(j["psi"], side)
+    c1 = ca.vertcat(r, _attached(j["rd"], side), _attached(j["drive"], side))
+    c0 = s["c0"]
+    x1 = stance.rk4_core(1, 1)(s["x"], ca.horzcat(c0, (c0 + c1) / 2, c1), s["p"], s["dt"])
+    com = s["hand"] + r * ca.vertcat(ca.cos(x1[0]), ca.sin(x1[0]))
+    thb = x1[0] - side * (psi + s["q"][2]) + ca.pi / 2  # section 3
+    geo = ca.vertcat(j["r"], j["rd"], j["psi"], s["q"][2])
+    ins = ["x", "side", "c0", "q", "qd", "qdd", "hand", "p", "home", "N", "dt"]
+    return ca.Function("plant_tick", [s[k] for k in ins], [x1, c1, com, thb, geo, j["u"]],
+                       ins, ["x1", "c1", "com", "thb", "geo", "u"])
+
+
+@lru_cache(maxsize=None)
+def plant_load() -> ca.Function:
+    """Motor load torques from the wall's force on the attached hand, and their slope.
+
+    ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], dtau_dqdd[3x3])``:
+    torques at the three motor shafts (N m) for the body in stance state x with the arms
+    moving as (q, qd, qdd), and their derivative with respect to qdd (the body's inertia
+    reflected through the drives: the load is affine in qdd, and the motor update uses
+    this slope implicitly, which keeps the coupled loop stable).
+    """
+    s = _symbols()
+    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
+                           N=s["N"])
+    side, x, p = s["side"], s["x"], s["p"]
+    r, rd, rdd = (_attached(j[k], side) for k in ("r", "rd", "rdd"))
+    psi, u, du_dc = (_attached(j[k], side) for k in ("psi", "u", "du_dc"))
+    c = ca.vertcat(r, rd, _attached(j["drive"], side))
+    th, thd = x[0], x[1]
+    thdd = model.acceleration_from_coefficients(x, c, p)
+    pr = {name: p[i] for i, name in enumerate(model.PARAM_NAMES)}
+    e_r = ca.vertcat(ca.cos(th), ca.sin(th))
+    e_t = ca.vertcat(-ca.sin(th), ca.cos(th))
+    speed = ca.sqrt(rd**2 + r**2 * thd**2 + pr["eps"] ** 2)
+    f_res = -pr["F"] * r * thd / speed - pr["C"] * r * thd  # Q / r: force along e_theta, N
+    acc = (rdd - r * thd**2) * e_r + (r * thdd + 2 * rd * thd) * e_t
+    f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
+    thm = s["q"][2]
+    thb = th - side * (psi + thm) + ca.pi / 2
+    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
+    e_arm = rot @ ca.vertcat(-side * ca.sin(thm), ca.cos(thm))  # shoulder -> hand, world
+    tension = ca.dot(f_pin, e_arm)
+    moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder
+    tau_arm = -tension * du_dc / s["N"]  # crank power -T u_dot, the motor's share
+    tau_spr = (-side * moment + tension * du_dc) / s["Ns"]  # holds the arm and turns the rail
+    left = (side + 1) / 2
+    tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
+    ins = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
+    return ca.Function("plant_load", [s[k] for k in ins], [tau, ca.jacobian(tau, s["qdd"])],
+                       ins, ["tau", "dtau_dqdd"])
+
+
+@lru_cache(maxsize=None)
+def _switch() -> ca.Function:
+    side, x, hand = ca.SX.sym("side"), ca.SX.sym("x", 2), ca.SX.sym("hand", 2)
+    r_old, rd_old, r_new = ca.SX.sym("r_old"), ca.SX.sym("rd_old"), ca.SX.sym("r_new")
+    psi_sum, thm = ca.SX.sym("psi_sum"), ca.SX.sym("thm")
+    x_new, hand_new = model.switch_state(side, x, hand, r_old, rd_old, r_new, psi_sum, thm)
+    return ca.Function("switch", [side, x, hand, r_old, rd_old, r_new, psi_sum, thm],
+                       [x_new, hand_new])
+
+
+@lru_cache(maxsize=None)
+def control_tick() -> ca.Function:
+    """One control tick: motors (with the body's load), sprawl backlash, then the body.
+
+    ``tick(x[2], side, c0[3], hand[2], phi[3], w[3], y, engaged, volts[3], ref[9], ideal,
+    motor[6], p, home, N, Ns, dt) -> (x1[2], c1[3], com[2], geo[7], u[2], phi1[3], w1[3],
+    y1, engaged1, current[3], q1[3], qd1[3], qdd1[3])``. State at the tick start: body
+    stance state x, EOM coefficients c0, attached hand position (m) and side; motor shaft
+    angles phi (rad) and speeds w (rad/s); sprawl output y (rad) and whether the backlash
+    is engaged. ``volts``: the PWM voltages held over the tick (V); ``ref``: the table's
+    (phi, phi_dot, phi_ddot) at the tick's end, used instead of the motors when ``ideal``
+    is 1; ``motor`` = (J kg m^2, kt N m/A,
+    ke V s/rad, R ohm, b N m s/rad, backlash half-width rad).
+
+    The motor update is implicit Euler in the speeds with the load's reflected inertia (the
+    load is affine in the acceleration: tau = tau0 + S a, from :func:`plant_load` at the
+    tick-start state with zero acceleration), J a = kt (V - ke w) / R - b w - tau; the angle
+    is advanced with the trapezoidal rule. Inside the backlash gap the sprawl drive carries
+    no load and the sprawl output holds still; at the gap's edges it is dragged along.
+    """
+    s = _symbols()
+    v = {k: ca.SX.sym(k, n) for k, n in (("phi", 3), ("w", 3), ("y", 1), ("engaged", 1),
+                                          ("volts", 3), ("ref", 9), ("ideal", 1),
+                                          ("motor", 6))}
+    J, kt, ke, R, b, gap = (v["motor"][i] for i in range(6))
+    phi, w, y, dt = v["phi"], v["w"], v["y"], s["dt"]
+    to_q = ca.vertcat(1, 1, 1 / s["Ns"])  # motor shaft -> (phi_L, phi_R, theta_m)
+    mask0 = ca.diag(ca.vertcat(1, 1, v["engaged"]))  # no sprawl load inside the gap
+    q0, qd0 = ca.vertcat(phi[0], phi[1], y), mask0 @ (w * to_q)
+    tau0, slope = plant_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
+                               s["N"], s["Ns"])
+    tau0, slope = mask0 @ tau0, mask0 @ slope @ ca.diag(to_q) @ mask0
+    eye = ca.DM.eye(3)
+    inertia = J * eye + slope
+    rhs = inertia @ w + dt * (kt * v["volts"] / R - tau0)
+    w_m = ca.solve(inertia + dt * (kt * ke / R + b) * eye, rhs)  # implicit Euler
+    ideal = v["ideal"]
+    ref = v["ref"]
+    phi1 = ca.if_else(ideal, ref[0:3], phi + dt * (w + w_m) / 2)
+    w1 = ca.if_else(ideal, ref[3:6], w_m)
+    acc1 = ca.if_else(ideal, ref[6:9], (w_m - w) / dt)
+    xin = s["home"] + phi1[2] / s["Ns"]  # sprawl input side of the backlash
+    push, pull = xin - y >= gap, xin - y <= -gap
+    y1 = ca.if_else(push, xin - gap, ca.if_else(pull, xin + gap, y))
+    engaged1 = ca.logic_or(push, pull)
+    mask1 = ca.diag(ca.vertcat(1, 1, engaged1))
+    q1, qd1, qdd1 = ca.vertcat(phi1[0], phi1[1], y1), mask1 @ (w1 * to_q), mask1 @ (acc1 * to_q)
+    x1, c1, com, _thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
+                                             s["hand"], s["p"], s["home"], s["N"], dt)
+    current = ca.if_else(ideal, ca.DM.zeros(3), (v["volts"] - ke * w1) / R)
+    ins = {**{k: s[k] for k in ("x", "side", "c0", "hand")}, **v,
+           **{k: s[k] for k in ("p", "home", "N", "Ns", "dt")}}
+    order = ["x", "side", "c0", "hand", "phi", "w", "y", "engaged", "volts", "ref", "ideal",
+             "motor", "p", "home", "N", "Ns", "dt"]
+    outs = {"x1": x1, "c1": c1, "com": com, "geo": geo, "u": u, "phi1": phi1, "w1": w1,
+            "y1": y1, "engaged1": engaged1, "current": current, "q1": q1, "qd1": qd1,
+            "qdd1": qdd1}
+    return ca.Function("control_tick", [ins[k] for k in order], list(outs.values()), order,
+                       list(outs))
+
+
+_local = threading.local()  # the callers hold buffers: one set per thread
+
+
+def _callers() -> tuple[NumpyCaller, BufferedCaller]:
+    if not hasattr(_local, "callers"):
+        _local.callers = (NumpyCaller(compiled(plant_tick())),
+                          BufferedCaller(compiled(control_tick())))
+    return _local.callers
+
+
+@dataclass
+class ClosedLoopResult:
+    """Outcome of :func:`run_closed_loop` (SI units unless a name says otherwise).
+
+    The arrays are sampled at the table's instants ``t`` (the last axis): the achieved
+    state at t[j] next to the setpoint at t[j]; ``voltage`` is the PWM held over the tick
+    that ends at t[j] (0 at t[0]), ``current`` the armature current at t[j]. The sprawl
+    backlash starts centred in its gap (an assumption: the paper does not say where the
+    play sits after homing), so the first motion of the sprawl motor up to the half-width
+    moves no arm.
+    """
+
+    status: str
+    message: str
+    gait: Gait
+    t: np.ndarray
+    phi_ref: np.ndarray
+    phi: np.ndarray
+    voltage: np.ndarray
+    current: np.ndarray
+    u_ref: np.ndarray
+    u: np.ndarray
+    theta_m_ref: np.ndarray
+    theta_m: np.ndarray
+    com: np.ndarray
+    footholds: np.ndarray
+    switch_times: np.ndarray
+    velocity_achieved: np.ndarray
+    velocity_ideal: np.ndarray
+    ideal_com: np.ndarray
+    wall_time_s: float = 0.0
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when the run completed with the robot holding on."""
+        return self.status == "success"
+
+    def tracking(self) -> dict[str, dict[str, float]]:
+        """RMS and peak tracking errors per motor (motor rad) and at the arm (mm, deg)."""
+        out: dict[str, dict[str, float]] = {}
+        for i, name in enumerate(("L", "R", "S")):
+            e = self.phi[i] - self.phi_ref[i]
+            out[f"motor_{name}"] = {"rms_rad": float(np.sqrt(np.mean(e**2))),
+                                    "peak_rad": float(np.max(np.abs(e)))}
+        for i, name in enumerate(("L", "R")):
+            e = (self.u[i] - self.u_ref[i]) * 1e3
+            out[f"arm_{name}"] = {"rms_mm": float(np.sqrt(np.mean(e**2))),
+                                  "peak_mm": float(np.max(np.abs(e)))}
+        e = np.degrees(self.theta_m - self.theta_m_ref)
+        out["sprawl"] = {"rms_deg": float(np.sqrt(np.mean(e**2))),
+                         "peak_deg": float(np.max(np.abs(e)))}
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (the CLI's ``--json`` object)."""
+        va, vi = self.velocity_achieved, self.velocity_ideal
+        return {"status": self.status, "message": self.message, "gait": self.gait.degrees(),
+                "velocity_ideal": vi.tolist(), "velocity_achieved": va.tolist(),
+                "speed_ideal": float(np.hypot(*vi)), "speed_achieved": float(np.hypot(*va)),
+                "velocity_ratio": float(np.dot(va, vi) / max(np.dot(vi, vi), 1e-300)),
+                "tracking": self.tracking(),
+                "peak_voltage_V": float(np.max(np.abs(self.voltage))),
+                "peak_current_A": float(np.max(np.abs(self.current))),
+                "switches": len(self.switch_times), "wall_time_s": self.wall_time_s,
+                "settings": self.settings,
+                "units": {"velocity": "m/s", "motor": "rad at the motor shaft",
+                          "arm": "mm", "sprawl": "deg"}}
+
+
+def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = False,
+                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0) -> ClosedLoopResult:
+    """Run the position loop on a setpoint table, closed with the motors and the model.
+
+    Parameters
+    ----------
+    table_path : str or Path
+        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.export`.
+    robot : RobotParams
+        Robot description; must be the one the table was made for.
+    ideal : bool
+        Infinite-bandwidth motors: the achieved motion is the table's.
+    backlash_deg : float
+        Sprawl backlash half-width, deg (>= 0; the paper observed about 5).
+    claw_delay_s : float
+        Claw servo delay, s (>= 0, shorter than the claw overlap so a hand always holds).
+
+    Raises
+    ------
+    InputError
+        Bad table or sidecar, or bad options.
+    """
+    from gaitopt.controller import PositionLoop, load_table
+
+    if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
+        raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
+    table = load_table(table_path, robot)
+    overlap = float(table.meta.get("claw_overlap_s", 0.0))
+    if not (math.isfinite(claw_delay_s) and 0 <= claw_delay_s <= overlap):
+        raise InputError(f"claw delay = {claw_delay_s!r} s must be in [0, claw overlap = "
+                         f"{overlap:g}] s, or both hands would be open")
+    try:
+        gd = table.meta["gait"]
+        gait = Gait.from_degrees(gd["Am"], gd["Om"], gd["phim"], gd["tp"])
+    except (KeyError, TypeError):
+        raise InputError(f"sidecar of {table_path}: field gait (Am, Om, phim, tp) missing") from None
+    wall0 = time.perf_counter()
+    p = np.array(param_vector(gait, robot))
+    n, dt = len(table.t), 1.0 / table.rate
+    loop = PositionLoop(table, robot)
+    tick, step = _callers()  # tick: the EOM coefficients at the start and after a switch;
+    switch = _switch()  # step: everything else, one compiled call per tick
+    arg, res = step.arg, step.res
+    cpr = counts_per_rad(robot)  # the quadrature encoders
+    delay = int(round(claw_delay_s * table.rate))
+    phi_tab = table.phi
+    w_tab = np.gradient(phi_tab, dt, axis=1)
+    a_tab = np.gradient(w_tab, dt, axis=1)
+    ref_tab = np.ascontiguousarray(np.vstack([phi_tab, w_tab, a_tab]).T)  # (n, 9)
+    arg["motor"][:] = (robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
+                       robot.motor_friction, math.radians(backlash_deg))
+    arg["p"][:], arg["home"][:], arg["N"][:] = p, robot.home_sprawl, robot.N
+    arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = robot.Ns, dt, float(ideal)
+    arg["volts"][:], arg["ref"][:] = 0.0, 0.0
+    side, hand = model.LEFT, np.zeros(2)
+    phi = phi_tab[:, 0].copy()
+    y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
+    consts = (p, robot.home_sprawl, robot.N, dt)
+    q = np.array([phi[0], phi[1], y])
+    geo0 = tick(np.zeros(2), side, np.zeros(3), q, np.zeros(3), np.zeros(3), hand, *consts)
+    x = np.array([geo0[4][4, 0] + y - math.pi / 2, 0.0])  # upright: theta_b = 0 (section 7)
+    arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0[1].ravel(), side, hand
+    arg["phi"][:], arg["w"][:], arg["y"][:], arg["engaged"][:] = phi, 0.0, y, 1.0
+    # Records at the table's instants t[j]: the state there; voltage: over the tick ending there.
+    rec_phi, rec_v, rec_i = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    rec_u, rec_thm, rec_com = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2))
+    r0 = geo0[1][0, 0]  # attached hand to COM distance
+    rec_phi[0], rec_u[0], rec_thm[0] = phi, geo0[5].ravel(), y
+    rec_com[0] = hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
+    footholds, switch_times = [hand.copy()], []
+    claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
+    prev_claw = claws[0]
+    new = 1  # index of the swinging hand (right while the left one holds)
+    status, message = "success", f"ran {n - 1} ticks at {table.rate:g} Hz"
+    j = 0
+    for k in range(n - 1):  # the tick from t[k] to t[k + 1]
+        j = k + 1
+        if ideal:
+            arg["ref"][:] = ref_tab[j]  # the motors are where the table says at the tick end
+        else:  # the controller reads the encoders at t[k] and holds its PWM over the tick
+            arg["volts"][:] = rec_v[j] = loop.step(k, np.floor(arg["phi"] * cpr))[0]
+        step()
+        x1 = res["x1"]
+        rec_phi[j], rec_i[j], rec_thm[j] = res["phi1"], res["current"], res["y1"][0]
+        rec_u[j], rec_com[j] = res["u"], res["com"]
+        if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
+            status, message = "failed", f"the body motion diverged at t = {table.t[j]:.3f} s"
+            break
+        arg["x"][:], arg["c0"][:], arg["phi"][:] = x1, res["c1"], res["phi1"]
+        arg["w"][:], arg["y"][:], arg["engaged"][:] = res["w1"], res["y1"], res["engaged1"]
+        claw = claws[max(j - delay, 0)]  # the servos act after their delay
+        if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
+            g = res["geo"]
+            i_old, i_new = 1 - new, new
+            xn, hn = switch(side, x1, hand, g[i_old], g[2 + i_old], g[i_new], g[4] + g[5], g[6])
+            x, hand = np.array(xn).ravel(), np.array(hn).ravel()
+            side, new = -side, 1 - new
+            footholds.append(hand.copy())
+            switch_times.append(table.t[j])
+            c0 = tick(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
+                      *consts)[1].ravel()  # coefficients of the new stance
+            arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, side, hand
+        elif claw[0] == 0 and claw[1] == 0:
+            status, message = "failed", f"both hands open at t = {table.t[j]:.3f} s"
+            break
+        prev_claw = claw
+    m = j + 1
+    fh = np.array(footholds)
+    steps = len(fh) - 1
+    va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == "success"
+          else np.full(2, np.nan))
+    ideal_run = simulate(gait, robot, steps=max(steps, 1))
+    vi = ideal_run.velocity if ideal_run.success else np.full(2, np.nan)
+    cols = table.columns
+    u_ref = np.vstack([cols.get("u_L", np.full(n, np.nan)), cols.get("u_R", np.full(n, np.nan))])
+    thm_ref = cols.get("theta_m", robot.home_sprawl + table.phi[2] / robot.Ns)
+    t0 = float(table.meta.get("gait_start_s", 0.0))
+    ideal_com = ideal_run.com + (fh[0] - ideal_run.footholds[0])
+    return ClosedLoopResult(
+        status=status, message=message, gait=gait, t=table.t[:m], phi_ref=table.phi[:, :m],
+        phi=rec_phi[:m].T, voltage=rec_v[:m].T, current=rec_i[:m].T,
+        u_ref=u_ref[:, :m], u=rec_u[:m].T, theta_m_ref=thm_ref[:m], theta_m=rec_thm[:m],
+        com=rec_com[:m], footholds=fh, switch_times=np.array(switch_times),
+        velocity_achieved=va, velocity_ideal=vi, ideal_com=ideal_com,
+        wall_time_s=time.perf_counter() - wall0,
+        settings={"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,
+                  "rate_hz": table.rate, "gait_start_s": t0})

@@ -1,0 +1,207 @@
+"""Running a sweep: chunks in order (locally or on dask), into memory or a resumable CSV."""
+
+
+from __future__ import annotations
+
+import itertools
+import os
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_output_path, write_text_atomic
+from gaitopt.core.robot import RobotParams, load_robot
+from .evaluate import default_threads, evaluate_block
+from .grid import MAX_STEPS, Grid, make_grid
+from .table import CHUNK_SIZE, HEADER, SweepResult, append_rows, format_rows, read_prefix
+
+
+# ------------------------------------------------------------------------ chunk scheduling
+def check_settings(steps: int, chunk_size: int, threads: int, cli: bool = False) -> None:
+    """Raise InputError for a step count, chunk size or thread count out of range."""
+    for name, v, lo, hi in (("steps", steps, 1, MAX_STEPS), ("chunk_size", chunk_size, 1, 100_000),
+                            ("threads", threads, 1, 256)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+            shown = "--" + name.replace("_", "-") if cli else name
+            raise InputError(f"{shown} must be an integer in {lo}..{hi}, got {v!r}")
+
+
+def _chunks(grid: Grid, robot: RobotParams, steps: int, start: int, chunk_size: int,
+            threads: int, dask_client: Any = None
+            ) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, list[str]]]:
+    """Yield (i0, i1, inputs, velocity, reasons) for the chunks from ``start`` on, in order."""
+    bounds = [(i0, min(i0 + chunk_size, len(grid))) for i0 in range(start, len(grid), chunk_size)]
+    if dask_client is None:
+        for i0, i1 in bounds:
+            block = grid.block(i0, i1)
+            yield (i0, i1, block, *evaluate_block(block, robot, steps, threads))
+        return
+    try:
+        from distributed import as_completed
+    except ImportError:
+        raise InputError(NO_DASK) from None
+    try:
+        window = 2 * max(1, sum(dask_client.nthreads().values())) + 2
+    except Exception:  # noqa: BLE001 - an unusual client: a fixed window
+        window = 8
+    todo = iter(enumerate(bounds))
+    futures: dict[Any, int] = {}
+
+    def submit(ac: Any = None) -> None:
+        for k, (i0, i1) in itertools.islice(todo, 1):
+            fut = dask_client.submit(evaluate_block, grid.block(i0, i1), robot, steps, 1,
+                                     pure=False)
+            futures[fut] = k
+            if ac is not None:
+                ac.add(fut)
+
+    for _ in range(window):
+        submit()
+    done: dict[int, tuple[np.ndarray, list[str]]] = {}
+    nxt = 0
+    ac = as_completed(list(futures))
+    for fut in ac:
+        k = futures.pop(fut)
+        done[k] = fut.result()
+        submit(ac)
+        while nxt in done:
+            i0, i1 = bounds[nxt]
+            yield (i0, i1, grid.block(i0, i1), *done.pop(nxt))
+            nxt += 1
+
+
+NO_DASK = ("dask is not installed: the --dask option (dask_client) needs dask.distributed, "
+            "pip install 'gaitopt[dask]'")
+
+
+def sweep(grid: Mapping[str, object] | Grid, robot: RobotParams | None = None, steps: int = 8,
+          *, zip: bool = False, chunk_size: int = CHUNK_SIZE, threads: int | None = None,
+          dask_client: Any = None, progress: bool | None = False) -> SweepResult:
+    """Simulate every point of a parameter grid.
+
+    Parameters
+    ----------
+    grid : mapping of str to values, or Grid
+        Parameter name to values (see :func:`make_grid`): Am, Om, phim in deg, tp in s, F in
+        N, C in N s/m, theta_b0 in deg; the others take their defaults.
+    robot : RobotParams, optional
+        Default: the paper's robot.
+    steps : int
+        Stance phases per simulation (1..200); the steady velocity leaves the first stride out.
+    zip : bool
+        Pair the swept lists element by element instead of their Cartesian product.
+    chunk_size : int
+        Points per compiled call.
+    threads : int, optional
+        Threads per compiled call; default: the CPUs available.
+    dask_client : distributed.Client, optional
+        Compute the chunks on this dask cluster (one task per chunk, same code).
+    progress : bool or None
+        Progress bar on stderr: False off (default), None on a terminal only, True always.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    InputError
+        For a bad grid or setting; a point that cannot be simulated is a failed row instead.
+    """
+    from gaitopt.core.progress import Progress
+
+    robot = load_robot() if robot is None else robot
+    g = grid if isinstance(grid, Grid) else make_grid(grid, robot, zip=zip)
+    threads = default_threads() if threads is None else threads
+    check_settings(steps, chunk_size, threads)
+    velocity = np.full((len(g), 2), np.nan)
+    reasons = [""] * len(g)
+    with Progress(len(g), "sweep", enabled=progress) as bar:
+        for i0, i1, _, v, r in _chunks(g, robot, steps, 0, chunk_size, threads, dask_client):
+            velocity[i0:i1], reasons[i0:i1] = v, r
+            bar.update(i1 - i0)
+    return SweepResult(g, velocity, reasons, steps, robot)
+
+
+def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
+                 robot: RobotParams | None = None, steps: int = 8, *, zip: bool = False,
+                 resume: bool = False, force: bool = False, chunk_size: int = CHUNK_SIZE,
+                 threads: int | None = None, dask_client: Any = None,
+                 progress: bool | None = False,
+                 on_chunk: Callable[[int, int], None] | None = None) -> tuple[SweepResult, int]:
+    """Run a sweep into a CSV file, chunk by chunk, resumable.
+
+    The header is written atomically, then each chunk's rows are appended with one write and
+    fsync'd, so an interruption leaves the header and whole rows (at worst a partial last
+    line, which ``resume`` drops). With ``resume`` the rows present are checked against the
+    grid (the inputs of every row, and the last row recomputed, which catches a different
+    robot or step count) and kept; the rest are computed and appended. The final file is
+    byte-identical to an uninterrupted run's (:meth:`SweepResult.to_csv`).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output CSV (``.csv``).
+    grid, robot, steps, zip, chunk_size, threads, dask_client, progress
+        As for :func:`sweep`.
+    resume : bool
+        Continue from the rows already in ``path`` (a missing file starts afresh).
+    force : bool
+        Overwrite an existing ``path`` (without ``resume``).
+    on_chunk : callable, optional
+        ``on_chunk(done, total)`` after each chunk is on disk (points done, in all).
+
+    Returns
+    -------
+    (SweepResult, int)
+        All rows, and how many were kept from the existing file.
+
+    Raises
+    ------
+    InputError
+        Bad grid or setting, bad path, an existing file without ``force`` or ``resume``, or
+        a file to resume that another sweep made.
+    """
+    from gaitopt.core.progress import Progress
+
+    if resume and force:
+        raise InputError("--resume and --force cannot be combined")
+    robot = load_robot() if robot is None else robot
+    g = grid if isinstance(grid, Grid) else make_grid(grid, robot, zip=zip)
+    threads = default_threads() if threads is None else threads
+    check_settings(steps, chunk_size, threads)
+    p = check_output_path(path, "-o", (".csv",), force=force or resume)
+    velocity = np.full((len(g), 2), np.nan)
+    reasons = [""] * len(g)
+    kept, nbytes = 0, 0
+    if resume and p.exists():
+        kept, nbytes, v, r = read_prefix(p, g)
+        velocity[:kept], reasons[:kept] = v, r
+        if kept:
+            last = evaluate_block(g.block(kept - 1, kept), robot, steps, 1)
+            mine = format_rows(g.block(kept - 1, kept), *last)
+            theirs = format_rows(g.block(kept - 1, kept), v[-1:], r[-1:])
+            if mine != theirs:
+                raise InputError(f"--resume: row {kept} of {str(p)!r} differs from its "
+                                 "recomputation: it was made with another robot or --steps")
+        with open(p, "r+b") as fh:  # drop a partial last line
+            fh.truncate(nbytes)
+    else:
+        write_text_atomic(p, HEADER)
+    fd = os.open(p, os.O_WRONLY | os.O_APPEND)
+    try:
+        with Progress(len(g), "sweep", enabled=progress) as bar:
+            bar.update(kept)
+            for i0, i1, block, v, r in _chunks(g, robot, steps, kept, chunk_size, threads,
+                                               dask_client):
+                append_rows(fd, format_rows(block, v, r))
+                velocity[i0:i1], reasons[i0:i1] = v, r
+                bar.update(i1 - i0)
+                if on_chunk is not None:
+                    on_chunk(i1, len(g))
+    finally:
+        os.close(fd)
+    return SweepResult(g, velocity, reasons, steps, robot), kept

@@ -1,0 +1,140 @@
+"""Human summaries, JSON objects and CSV tables of simulation results."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from gaitopt.simulation import SimResult, arm_state
+
+
+def signed_pair(v, digits: int = 3, width: int = 0) -> str:
+    """``"(+0.000, +0.035)"``: two signed numbers rounded to ``digits``, never ``-0.000``.
+
+    Parameters
+    ----------
+    v : sequence of two floats
+        E.g. a velocity (vx, vy) in m/s; the unit is the caller's to add.
+    digits : int
+        Decimals shown.
+    width : int
+        Minimum width of each number (padded on the left), for aligned columns.
+    """
+    a, b = (round(float(x), digits) + 0.0 for x in v)  # + 0.0 turns -0.0 into 0.0
+    return f"({a:+{width}.{digits}f}, {b:+{width}.{digits}f})"
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe copy: numpy to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def dumps(obj: dict[str, Any]) -> str:
+    """One JSON object on one line (NaN and inf become null)."""
+    return json.dumps(_clean(obj), allow_nan=False)
+
+
+def sim_dict(result: SimResult) -> dict[str, Any]:
+    """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s."""
+    rob = result.robot
+    return {
+        "status": result.status,
+        "message": result.message,
+        "gait": result.gait.degrees(),
+        "steps": result.steps,
+        "theta_b0_deg": math.degrees(result.theta_b0),
+        "robot": {"name": rob.name, "file": rob.source, "F": rob.F, "C": rob.C},
+        "footholds": result.footholds.tolist(),
+        "stride_velocity": result.stride_velocity.tolist(),
+        "velocity": result.velocity.tolist(),
+        "speed": result.speed,
+        "heading_deg": result.heading_deg,
+        "transient_included": result.transient_included,
+        "units": {"footholds": "m", "velocity": "m/s", "speed": "m/s", "heading_deg": "deg",
+                  "gait": "Am, Om, phim in deg; tp in s"},
+    }
+
+
+def sim_summary(result: SimResult) -> str:
+    """A short human-readable summary with a per-stride table."""
+    gd = result.gait.degrees()
+    rob = result.robot
+    lines = [f"gait: Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
+             f"tp {gd['tp']:g} s; {result.steps} steps from theta_b0 "
+             f"{math.degrees(result.theta_b0):g} deg; robot {rob.name} "
+             f"(F {rob.F:g} N, C {rob.C:g} N s/m)"]
+    if not result.success:
+        lines.append(f"FAILED: {result.message}")
+        return "\n".join(lines)
+    vx, vy = (round(float(v), 4) + 0.0 for v in result.velocity)  # no "-0.0000"
+    span = "all steps" if result.transient_included else f"steps 3-{result.steps - result.steps % 2}"
+    lines.append(f"steady velocity: vx {vx:+.4f} m/s, vy {vy:+.4f} m/s; speed {result.speed:.4f}"
+                 f" m/s, heading {result.heading_deg:.1f} deg (over {span})")
+    if result.transient_included:
+        lines.append("note: fewer than 4 steps, so the velocity includes the first-stride transient")
+    if len(result.stride_velocity):
+        lines.append(f"{'stride':>6} {'vx (m/s)':>10} {'vy (m/s)':>10} {'speed (m/s)':>12}"
+                     f" {'heading (deg)':>14}")
+        for i, (sx, sy) in enumerate(result.stride_velocity, start=1):
+            lines.append(f"{i:>6} {sx:>+10.4f} {sy:>+10.4f} {math.hypot(sx, sy):>12.4f}"
+                         f" {math.degrees(math.atan2(sy, sx)):>14.1f}")
+    return "\n".join(lines)
+
+
+def sim_csv(result: SimResult) -> str:
+    """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
+    arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
+    step = np.repeat(np.arange(len(result.footholds) - 1), len(result.t) // max(1, len(result.footholds) - 1))
+    buf = io.StringIO()
+    buf.write("t_s,step,hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,theta_b_rad,"
+              "u_L_m,u_R_m,theta_m_rad,foothold_x_m,foothold_y_m\n")
+    for i in range(len(result.t)):
+        fx, fy = result.footholds[step[i]]
+        buf.write(f"{result.t[i]:.6f},{step[i] + 1},{'L' if result.hand[i] > 0 else 'R'},"
+                  f"{result.theta[i]:.9f},{result.theta_dot[i]:.9f},{result.com[i, 0]:.9f},"
+                  f"{result.com[i, 1]:.9f},{result.theta_b[i]:.9f},{arms['uL'][i]:.9f},"
+                  f"{arms['uR'][i]:.9f},{arms['thm'][i]:.9f},{fx:.9f},{fy:.9f}\n")
+    return buf.getvalue()
+
+
+def opt_summary(sol) -> str:
+    """A short human-readable summary of a :class:`gaitopt.optim.optimizer.GaitSolution`."""
+    pr = sol.problem
+    lines = [f"target: {pr.target_text} (problem {pr.name})",
+             f"status: {sol.status}: {sol.message}"]
+    if sol.gait is None:
+        lines.append(f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged; "
+                     f"solve time {sol.solve_time_s:.2f} s")
+        return "\n".join(lines)
+    gd = sol.gait.degrees()
+    vv = sol.verified_velocity
+    mult = ", ".join(f"{abs(m):.3f}" for m in sol.floquet_multipliers)
+    rob_lim = sol.peak_motor_speed_rpm
+    lines += [
+        f"gait: Am {gd['Am']:.3f} deg, Om {gd['Om']:.3f} deg, phim {gd['phim']:.2f} deg, "
+        f"tp {gd['tp']:.4f} s",
+        f"periodic orbit: v = {signed_pair(sol.velocity, 4)} m/s, speed "
+        f"{sol.speed:.4f} m/s, heading {sol.heading_deg:.2f} deg; periodicity residual "
+        f"{sol.periodicity_residual:.1e}",
+        f"verified by simulation ({sol.verified_steps} steps from upright): v = "
+        f"{signed_pair(vv, 4)} m/s, differs by {math.hypot(*(vv - sol.velocity)):.1e} m/s",
+        f"stability: Floquet multipliers |lambda| = {mult} -> "
+        f"{'stable' if sol.stable else 'NOT stable'}",
+        f"peak motor speeds: arm {rob_lim.get('arm', float('nan')):.0f} rpm, sprawl "
+        f"{rob_lim.get('sprawl', float('nan')):.0f} rpm",
+        f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged (iterations "
+        f"{', '.join(map(str, sol.iterations))}); solve time {sol.solve_time_s:.2f} s",
+    ]
+    return "\n".join(lines)

@@ -1,1 +1,0 @@
-"""Robot descriptions (TOML) of the climbing robot; later also the simulated controller side."""
