@@ -134,19 +134,25 @@ def test_failed_points_are_rows_with_their_reason():
 
 
 def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
+    """A compiled call that raises for the whole chunk is retried gait by gait."""
+    from gaitopt import simulation
+
     grid = {"Om": [-5, 40], "tp": [1, 4], "C": [17.5, 1000]}
     ref = sw.sweep(grid)
-    real = sweep_eval._batch_caller
+    real = simulation.runner
+    failed = []
 
-    def failing(steps, n, threads):
-        if n > 1:
-            def boom(*args):
-                raise RuntimeError("simulated evaluation error")
-            return boom
-        return real(steps, n, threads)
+    class Boom:
+        def run(self, *args):
+            failed.append(1)
+            raise RuntimeError("simulated evaluation error")
 
-    monkeypatch.setattr(sweep_eval, "_batch_caller", failing)
+    def failing(samples, substeps, method, use_compiled, n, threads):
+        return Boom() if n > 1 else real(samples, substeps, method, use_compiled, n, threads)
+
+    monkeypatch.setattr(simulation, "runner", failing)
     res = sw.sweep(grid)
+    assert failed, "the batched call was not tried"
     np.testing.assert_array_equal(res.velocity, ref.velocity)
     assert res.success.tolist() == ref.success.tolist()
     assert [bool(r) for r in res.reason] == [bool(r) for r in ref.reason]

@@ -10,7 +10,9 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.version import __version__
@@ -35,12 +37,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: Any = None, line: str | None = None) -> None:
+    """Warnings on the command line: one line on stderr, without the Python source line."""
+    text = str(message)
+    print(text if text.startswith("gaitopt") else f"gaitopt: warning: {text}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gaitopt`` console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return args.func(args)
     except InputError as exc:
         print(f"gaitopt {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_INPUT

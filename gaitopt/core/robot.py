@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import os
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -146,6 +148,7 @@ def _validate(rp: RobotParams, where: str) -> None:
         raise InputError(f"{where}: limits.tp_min must be < limits.tp_max")
 
 
+@lru_cache(maxsize=None)
 def default_robot_path() -> Path:
     """Path of the robot file shipped with gaitopt (the paper's robot).
 
@@ -158,8 +161,16 @@ def default_robot_path() -> Path:
         return Path(__file__).resolve().parents[2] / "robot" / DEFAULT_ROBOT
 
 
+#: Robot files already read: (path, mtime ns, size, inode) -> RobotParams (immutable).
+_read_cache: dict[tuple[str, int, int, int], RobotParams] = {}
+
+
 def load_robot(path: str | Path | None = None) -> RobotParams:
-    """Read and validate a robot TOML file.
+    """Read and validate a robot TOML file (read once; again when the file changes).
+
+    A file is parsed once per process and the result reused while the file's modification
+    time, size and inode stay the same, so ``simulate(gait)`` with the default robot costs
+    the same as with a robot passed in.
 
     Parameters
     ----------
@@ -177,6 +188,22 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
         its range. The message is one line naming the file and the key.
     """
     p = Path(path) if path is not None else default_robot_path()
+    try:
+        st = os.stat(p)
+        key = (str(p), st.st_mtime_ns, st.st_size, st.st_ino)
+    except OSError:
+        key = None  # reading reports the error
+    if key is not None and key in _read_cache:
+        return _read_cache[key]
+    robot = _parse(p)
+    if key is not None:
+        if len(_read_cache) > 64:
+            _read_cache.clear()
+        _read_cache[key] = robot
+    return robot
+
+
+def _parse(p: Path) -> RobotParams:
     data, raw = read_toml_bytes(p, "robot file")
     values: dict[str, object] = {}
     check_keys(data, sorted(set(SCHEMA) | {"name"}), f"robot file {p}")

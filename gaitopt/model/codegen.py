@@ -1,31 +1,45 @@
 """C code generation of CasADi Functions, compiled once and cached on disk.
 
-A Function is generated to C, hashed (source, compiler, flags, CasADi version), compiled with
-the system compiler into ``<cache>/<name>_<hash>.so`` and loaded with ``casadi.external``.
-The hash keys the cache, so a changed model is recompiled and an unchanged one is loaded from
-disk by every later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else
-``$XDG_CACHE_HOME/gaitopt``, else ``~/.cache/gaitopt``.
+Functions are generated to C (several into one library when they belong together), hashed
+with everything the build depends on (the source, the compiler's identity, the flags, the
+CasADi version and, since ``-march=native`` is used, the CPU), compiled with the system
+compiler into ``<cache>/<name>_<hash>.so`` and loaded with ``casadi.external``. The hash keys
+the cache, so a changed model is recompiled and an unchanged one is loaded from disk by every
+later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else ``$XDG_CACHE_HOME/gaitopt``,
+else ``~/.cache/gaitopt``.
 
-When no C compiler is found (or compiling fails) the Function is evaluated by CasADi's own
-virtual machine instead, with one warning per process.
+A library is trusted only with its checksum: after a successful compile its SHA-256 is
+written beside it (``.so.sha256``); a library whose checksum is missing or differs (a
+damaged, truncated or foreign file) is rebuilt before it is loaded. Temporary build folders
+that a killed process left behind are removed when they are more than a day old.
+
+When no C compiler is found, the cache cannot be written, or compiling fails, the Functions
+are evaluated by CasADi's own virtual machine instead (same results, slower), with one
+warning per process.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
+import time
 import warnings
+from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 CFLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
-_loaded: dict[str, ca.Function] = {}
+#: Age (s) after which a leftover temporary build folder in the cache is removed.
+STALE_TMP_S = 24 * 3600
+_loaded: dict[str, list[ca.Function]] = {}
 _warned = False
+_swept: set[Path] = set()
 
 
 def cache_dir() -> Path:
@@ -45,59 +59,147 @@ def find_compiler() -> str | None:
     return None
 
 
-def _fallback(fun: ca.Function, reason: str) -> ca.Function:
+@lru_cache(maxsize=None)
+def build_identity(cc: str) -> str:
+    """What a compiled library depends on besides its source: compiler, flags, CPU, CasADi.
+
+    The compiler is identified by its ``--version`` text (not only its path); with
+    ``-march=native`` the CPU model and feature flags are part of it too.
+    """
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True,
+                                 timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        version = ""
+    cpu = platform.machine()
+    if "-march=native" in CFLAGS:
+        try:
+            info = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
+        except OSError:
+            info = []
+        keep = ("model name", "flags", "cpu family", "model\t", "Features", "CPU part")
+        cpu += "\n" + "\n".join(sorted({ln for ln in info if ln.startswith(keep)}))
+    return "\n".join([cc, version, " ".join(CFLAGS), ca.__version__, cpu])
+
+
+def _fallback(funs: list[ca.Function], reason: str) -> list[ca.Function]:
     global _warned
     if not _warned:
         warnings.warn(f"gaitopt: {reason}; using CasADi's evaluator (slower, same results)",
                       RuntimeWarning, stacklevel=3)
         _warned = True
-    return fun
+    return funs
 
 
-def compiled(fun: ca.Function) -> ca.Function:
-    """Return a compiled, disk-cached equivalent of a code-generatable CasADi Function.
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
-    Parameters
-    ----------
-    fun : casadi.Function
-        Function to compile; its name names the library.
 
-    Returns
-    -------
-    casadi.Function
-        An external Function with the same inputs and outputs, or ``fun`` itself when no
-        compiler is available (a warning says so once) or ``GAITOPT_NO_COMPILE=1`` is set.
-    """
-    if os.environ.get("GAITOPT_NO_COMPILE") == "1":
-        return fun
-    cc = find_compiler()
-    if cc is None:
-        return _fallback(fun, "no C compiler found")
-    name = fun.name()
-    with tempfile.TemporaryDirectory() as tmp:
-        cfile = f"{name}.c"
-        gen = ca.CodeGenerator(cfile, {"with_header": False})
-        gen.add(fun)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, cfile).read_bytes()
-    key = hashlib.sha256(source + repr((cc, CFLAGS, ca.__version__)).encode()).hexdigest()[:16]
-    if key in _loaded:
-        return _loaded[key]
-    lib = cache_dir() / f"{name}_{key}.so"
-    if not lib.exists():
+def _verified(lib: Path) -> bool:
+    """True when ``lib`` and its checksum file exist and agree."""
+    try:
+        return Path(f"{lib}.sha256").read_text().strip() == _sha256(lib)
+    except OSError:
+        return False
+
+
+def _sweep_stale(folder: Path) -> None:
+    """Remove temporary build folders and files older than :data:`STALE_TMP_S` (once a process)."""
+    if folder in _swept:
+        return
+    _swept.add(folder)
+    now = time.time()
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return
+    for e in entries:
+        if not e.name.startswith(("tmp", ".tmp")):
+            continue
+        try:
+            if now - e.lstat().st_mtime > STALE_TMP_S:
+                shutil.rmtree(e) if e.is_dir() else e.unlink()
+        except OSError:
+            pass
+
+
+def _build(cc: str, source: bytes, lib: Path) -> str | None:
+    """Compile ``source`` into ``lib`` with its checksum, atomically; the error text or None."""
+    try:
         lib.parent.mkdir(parents=True, exist_ok=True)
+        _sweep_stale(lib.parent)
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-            src = Path(tmp, f"{name}.c")
+            src = Path(tmp, "unit.c")
             src.write_bytes(source)
             out = Path(tmp, lib.name)
             proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
                                   capture_output=True, text=True)
             if proc.returncode != 0:
-                return _fallback(fun, f"compiling {name} failed ({proc.stderr.strip()[:200]})")
+                first = (proc.stderr.strip().splitlines() or ["no message"])[0]
+                return f"compiling {lib.name} failed ({first[:200]})"
+            digest = Path(tmp, "sum")
+            digest.write_text(_sha256(out) + "\n")
             os.replace(out, lib)  # atomic: concurrent processes never see a partial library
-    ext = ca.external(name, str(lib))
+            os.replace(digest, f"{lib}.sha256")  # last: a library without it is not trusted
+    except OSError as exc:
+        why = ("it is not a folder" if lib.parent.exists() and not lib.parent.is_dir()
+               else exc.strerror or str(exc))
+        return f"cannot write the compile cache {str(lib.parent)!r} ({why})"
+    return None
+
+
+def compiled_library(name: str, funs: list[ca.Function]) -> list[ca.Function]:
+    """Compile several CasADi Functions into one cached library and load them.
+
+    Parameters
+    ----------
+    name : str
+        Name of the library (its file is ``<name>_<hash>.so``).
+    funs : list of casadi.Function
+        Code-generatable Functions; each is loaded back by its own name.
+
+    Returns
+    -------
+    list of casadi.Function
+        External Functions with the same inputs and outputs, in the order given, or the
+        Functions themselves when no compiler is available, the cache cannot be written or
+        compiling fails (a warning says so once), or ``GAITOPT_NO_COMPILE=1`` is set.
+    """
+    funs = list(funs)
+    if os.environ.get("GAITOPT_NO_COMPILE") == "1":
+        return funs
+    cc = find_compiler()
+    if cc is None:
+        return _fallback(funs, "no C compiler found")
+    with tempfile.TemporaryDirectory() as tmp:
+        cfile = f"{name}.c"
+        gen = ca.CodeGenerator(cfile, {"with_header": False})
+        for f in funs:
+            gen.add(f)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp, cfile).read_bytes()
+    key = hashlib.sha256(source + build_identity(cc).encode()).hexdigest()[:16]
+    if key in _loaded:
+        return _loaded[key]
+    lib = cache_dir() / f"{name}_{key}.so"
+    if not _verified(lib):  # missing, damaged or never finished: (re)build it
+        error = _build(cc, source, lib)
+        if error is not None:
+            return _fallback(funs, error)
+    try:
+        ext = [ca.external(f.name(), str(lib)) for f in funs]
+    except RuntimeError as exc:  # verified but unloadable (e.g. another architecture)
+        return _fallback(funs, f"loading {lib.name} failed ({str(exc).splitlines()[0][:200]})")
     _loaded[key] = ext
     return ext
+
+
+def compiled(fun: ca.Function) -> ca.Function:
+    """Return a compiled, disk-cached equivalent of one code-generatable CasADi Function.
+
+    See :func:`compiled_library` (the library is named after the Function).
+    """
+    return compiled_library(fun.name(), [fun])[0]
 
 
 class NumpyCaller:

@@ -1,10 +1,10 @@
-"""Stance-phase integrators and the step map (one stance phase plus its hand switch).
+"""Stance-phase integrators and the compiled unit of a simulation (one stride).
 
 Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.stance_ode`):
 
 * ``"rk4"`` (default): classical 4th-order Runge-Kutta with fixed steps, written as a CasADi
   graph (``mapaccum`` of one step). Unlike ``integrator('rk')`` it can be C-code generated and
-  compiled (see :mod:`gaitopt.codegen`), and it evaluates the state-independent part of the
+  compiled (see :mod:`gaitopt.model.codegen`), and it evaluates the state-independent part of the
   EOM once per stage time instead of once per stage.
 * ``"cvodes"``: CasADi's SUNDIALS CVODES interface with tight tolerances, the reference.
 """
@@ -22,6 +22,9 @@ from gaitopt import model
 DEFAULT_SAMPLES = 20
 #: RK4 steps per output interval in the default simulation (40 steps per phase).
 DEFAULT_SUBSTEPS = 2
+#: RK4 steps per stance phase in the default simulation (the optimiser's shooting intervals
+#: divide them, so its periodic orbit is one of the simulation's).
+STEPS_PER_PHASE = DEFAULT_SAMPLES * DEFAULT_SUBSTEPS
 #: CVODES tolerances of the reference integrator.
 CVODES_OPTS = {"abstol": 1e-12, "reltol": 1e-10}
 
@@ -136,52 +139,73 @@ def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -
 
 
 @lru_cache(maxsize=None)
-def chain_map(steps: int, samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS,
-              method: str = "rk4") -> ca.Function:
-    """The whole hybrid run: ``steps`` stance phases from rest, chained by the reset map.
+def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS,
+                     method: str = "rk4") -> tuple[ca.Function, ca.Function]:
+    """The compiled unit of a simulation: its start and one stride (two steps).
 
-    Starts at t = 0 with the left hand attached at the origin, theta_dot = 0 and the body
-    orientation thb0 (section 7); step k covers [k tp/2, (k + 1) tp/2] on alternating hands.
-    Each step is its side's stance integrator followed by the reset map (eqs. 9-12); the
-    time-only tables (:func:`phase_tables`) are computed once per side, since the prescribed
-    motion has period tp.
+    A run of any number of steps is the start followed by a run-time loop over strides, so
+    the unit's size (and its compile time) does not depend on the step count. Step k covers
+    [k tp/2, (k + 1) tp/2] on alternating hands, left first (section 7); the prescribed motion
+    has period tp, so every stride is the same function of its initial state and foothold.
 
     Returns
     -------
-    casadi.Function
-        ``sim(p, thb0) -> (X[2 x steps(S+1)], com[2 x steps(S+1)], thb[1 x steps(S+1)],
-        footholds[2 x steps+1])`` with S = samples: the stance state (theta rad, theta_dot
-        rad/s), COM (m) and body orientation theta_b (rad) on each step's sample grid (start
-        included), and the footholds (m).
+    start : casadi.Function
+        ``start(p, thb0) -> (x0[2], cL, kL, cR, kR)``: the initial left-stance state (theta
+        for body orientation thb0 rad, theta_dot 0) and each side's time-only tables
+        (:func:`phase_tables`: EOM coefficients at the RK4 stage times, and r, psi,
+        theta_m at the samples), computed once per run.
+    stride : casadi.Function
+        ``stride(x[2], hand[2], p, cL, kL, cR, kR) -> (X[2 x 2(S+1)], com[2 x 2(S+1)],
+        thb[1 x 2(S+1)], x2[2], feet[2 x 2])`` with S = samples: the stance state (theta rad,
+        theta_dot rad/s), COM (m) and body orientation (rad) on both steps' sample grids
+        (each step's start included), the left-stance state after the stride, and the
+        footholds grabbed at the two switches (m). Each step is its side's integrator
+        followed by the reset map (eqs. 9-12).
     """
+    if method not in ("rk4", "cvodes"):
+        raise ValueError(f"method must be 'rk4' or 'cvodes', got {method!r}")
     p = ca.MX.sym("p", model.N_PARAM)
     thb0 = ca.MX.sym("thb0")
-    half = p[model.PARAM_NAMES.index("tp")] / 2
-    x = ca.vertcat(model.initial_stance_angle()(0, thb0, p), 0)
-    hand = ca.DM.zeros(2)
-    tables = {side: phase_tables(side, samples, substeps)(p, (0 if side == model.LEFT else half),
-                                                          half)
-              for side in (model.LEFT, model.RIGHT)}
+    half = model.unpack(p)["tp"] / 2
+    ta = {model.LEFT: 0, model.RIGHT: half}
+    tabs = [phase_tables(side, samples, substeps)(p, ta[side], half)
+            for side in (model.LEFT, model.RIGHT)]
+    x0 = ca.vertcat(model.initial_stance_angle()(0, thb0, p), 0)
+    tag = f"{method}_{samples}x{substeps}"
+    start = ca.Function(f"sim_start_{tag}", [p, thb0], [x0, *tabs[0], *tabs[1]],
+                        ["p", "thb0"], ["x0", "cL", "kL", "cR", "kR"])
+
+    x_in, hand_in = ca.MX.sym("x", 2), ca.MX.sym("hand", 2)
+    n = samples * substeps
+    coefs = {model.LEFT: ca.MX.sym("cL", 3, 2 * n + 1), model.RIGHT: ca.MX.sym("cR", 3, 2 * n + 1)}
+    kins = {model.LEFT: ca.MX.sym("kL", 3, samples + 1),
+            model.RIGHT: ca.MX.sym("kR", 3, samples + 1)}
     if method == "rk4":
         core = rk4_core(samples, substeps)
-        integrate = {side: (lambda xx, s=side: core(xx, tables[s][0], p, half))
-                     for side in tables}
+
+        def integrate(side: int, xx: ca.MX) -> ca.MX:
+            return core(xx, coefs[side], p, half)
     else:
-        integ = {side: phase_integrator(side, samples, substeps, method) for side in tables}
-        integrate = {side: (lambda xx, s=side, ta=ta: integ[s](xx, ca.vertcat(p, ta, half)))
-                     for side, ta in ((model.LEFT, 0), (model.RIGHT, half))}
-    xs, coms, thbs, footholds = [], [], [], [hand]
-    side = model.LEFT
-    for k in range(steps):
-        X = ca.horzcat(x, integrate[side](x))
-        kin = tables[side][1]  # r, psi, theta_m at the samples: the same for every step of a side
+        integ = {side: phase_integrator(side, samples, substeps, method)
+                 for side in (model.LEFT, model.RIGHT)}
+
+        def integrate(side: int, xx: ca.MX) -> ca.MX:
+            return integ[side](xx, ca.vertcat(p, ta[side], half))
+    x, hand = x_in, hand_in
+    xs, coms, thbs, feet = [], [], [], []
+    for side in (model.LEFT, model.RIGHT):
+        X = ca.horzcat(x, integrate(side, x))
+        r, psi, thm = (kins[side][i, :] for i in range(3))  # the attached arm at the samples
         coms.append(ca.repmat(hand, 1, samples + 1)
-                    + ca.repmat(kin[0, :], 2, 1) * ca.vertcat(ca.cos(X[0, :]), ca.sin(X[0, :])))
-        thbs.append(X[0, :] - side * (kin[1, :] + kin[2, :]) + ca.pi / 2)  # section 3
-        x, hand = model.reset_map(side)((k + 1) * half, X[:, -1], hand, p)
-        xs.append(X), footholds.append(hand)
-        side = -side
-    name = f"sim_{method}_{steps}steps_{samples}x{substeps}"
-    return ca.Function(name, [p, thb0], [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs),
-                                         ca.horzcat(*footholds)],
-                       ["p", "thb0"], ["X", "com", "thb", "footholds"])
+                    + ca.repmat(r, 2, 1) * ca.vertcat(ca.cos(X[0, :]), ca.sin(X[0, :])))
+        thbs.append(model.body_angle(side, X[0, :], psi, thm))  # section 3
+        x, hand = model.reset_map(side)(ta[side] + half, X[:, -1], hand, p)  # (9)-(12)
+        xs.append(X), feet.append(hand)
+    stride = ca.Function(
+        f"sim_stride_{tag}",
+        [x_in, hand_in, p, coefs[model.LEFT], kins[model.LEFT], coefs[model.RIGHT],
+         kins[model.RIGHT]],
+        [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs), x, ca.horzcat(*feet)],
+        ["x", "hand", "p", "cL", "kL", "cR", "kR"], ["X", "com", "thb", "x2", "feet"])
+    return start, stride
