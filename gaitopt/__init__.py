@@ -9,9 +9,10 @@ The library is layered; each layer imports only the ones below it (a test checks
     model       CasADi equations, stance integrators, C code generation  |  controller
     core        robot file, gait, problem, results, file I/O, errors
 
-The names below are the public face (the optimiser, problems, export and the closed loop
-are imported on first use, so ``import gaitopt`` stays light); sweeps are the subpackage
-:mod:`gaitopt.sweep` (``gaitopt.sweep.sweep``, ``gaitopt.sweep.sweep_to_csv``).
+The names below are the public face, each imported on first use (so ``import gaitopt``
+is instant, and the command line can catch a Ctrl-C during the heavy imports of CasADi and
+the model); sweeps are the subpackage :mod:`gaitopt.sweep` (``gaitopt.sweep.sweep``,
+``gaitopt.sweep.sweep_to_csv``).
 """
 
 from __future__ import annotations
@@ -23,14 +24,12 @@ import sys
 import warnings
 from typing import Any
 
-from gaitopt.core.errors import InputError
-from gaitopt.core.gait import Gait
-from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.core.version import __version__
-from gaitopt.simulation import SimResult, simulate
-
-#: Public names imported on first use: name -> module.
+#: Public names, imported on first use: name -> module.
 _LAZY = {
+    "InputError": "gaitopt.core.errors", "Gait": "gaitopt.core.gait",
+    "RobotParams": "gaitopt.core.robot", "load_robot": "gaitopt.core.robot",
+    "__version__": "gaitopt.core.version", "SimResult": "gaitopt.simulation",
+    "simulate": "gaitopt.simulation",
     "GaitOptimizer": "gaitopt.optim.optimizer", "GaitSolution": "gaitopt.optim.optimizer",
     "optimize": "gaitopt.optim.optimizer", "Problem": "gaitopt.core.problem",
     "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.robotio.export",
@@ -81,8 +80,13 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
+    if not name.startswith("_") and importlib.util.find_spec(f"gaitopt.{name}") is not None:
+        return importlib.import_module(f"gaitopt.{name}")  # gaitopt.model, gaitopt.sweep...
     raise AttributeError(f"module 'gaitopt' has no attribute {name!r}")
 
 
-__all__ = ["Gait", "InputError", "RobotParams", "SimResult", "load_robot", "simulate",
-           "__version__", *_LAZY]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+__all__ = list(_LAZY)

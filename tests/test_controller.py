@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -123,17 +124,22 @@ def test_load_matches_statics_of_a_hanging_body():
                                               abs=1e-12)
 
 
-def _table(tmp_path, edit=None, meta_edit=None):
+def _table(tmp_path, edit=None, meta_edit=None, rebind=True):
+    """An exported table, edited; with ``rebind`` the sidecar's csv_sha256 and rows are
+    made to match the edited table (so the checks behind the binding are reached)."""
     path = tmp_path / "t.csv"
     write_setpoints(setpoints(g.Gait.from_degrees(0, -5, 180, 2.0), ROBOT, strides=1), path)
+    side = path.with_suffix(".json")
+    meta = json.loads(side.read_text())
     if edit:
         lines = path.read_text().splitlines()
         path.write_text("\n".join(edit(lines)) + "\n")
+        if rebind:
+            meta.update(csv_sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
+                        rows=len(path.read_text().splitlines()) - 1)
     if meta_edit:
-        side = path.with_suffix(".json")
-        meta = json.loads(side.read_text())
         meta_edit(meta)
-        side.write_text(json.dumps(meta))
+    side.write_text(json.dumps(meta))
     return path
 
 
@@ -169,7 +175,7 @@ BAD = {
     "non-monotonic time": (_swap_rows, None, "row 12"),
     "irregular time": (_skip_row, None, "row 51"),
     "nan": (_nan, None, "row 21, field phi_S"),
-    "non-numeric": (_text, None, "row 8"),
+    "non-numeric": (_text, None, "row 8, column phi_L = 'abc' is not a number"),
     "rate mismatch": (None, lambda m: m.update(rate_hz=500.0), "rate_hz = 500"),
     "other robot": (None, lambda m: m["robot"].update(sha256="0" * 64), "made for robot file"),
 }

@@ -17,7 +17,7 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.version import __version__
 
-from .options import EXIT_INPUT, Parser
+from .options import EXIT_FAILED, EXIT_INPUT, Parser
 
 #: The command modules, in the order of ``gaitopt --help``; each has a
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
@@ -44,16 +44,30 @@ def _one_line_warning(message: Warning | str, category: type[Warning], filename:
     print(text if text.startswith("gaitopt") else f"gaitopt: warning: {text}", file=sys.stderr)
 
 
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (whitespace runs become one space)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``gaitopt`` console script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``gaitopt`` console script; returns the exit status.
+
+    Bad input is one line on stderr and exit 2; Ctrl-C at any moment (the imports included)
+    exit 130 and one line; an output piped into a reader that quit early exit 141; an
+    operating-system error (a file that vanished, a device error) or running out of memory
+    one line and exit 1; anything else is a bug: one line naming it and exit 1 (set
+    ``GAITOPT_DEBUG=1`` for the traceback).
+    """
+    command = "gaitopt"
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"gaitopt {args.command}"
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
             return args.func(args)
     except InputError as exc:
-        print(f"gaitopt {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
@@ -62,6 +76,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush stays quiet
         return 141  # 128 + SIGPIPE, as a shell reports it
+    except OSError as exc:
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"{command}: error:{where} {exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    except MemoryError:
+        print(f"{command}: error: out of memory", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
+        if os.environ.get("GAITOPT_DEBUG"):
+            raise
+        print(f"{command}: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
+              "(please report it; GAITOPT_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

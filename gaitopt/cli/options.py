@@ -6,7 +6,9 @@ import argparse
 import math
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_output_path, fmt
 from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 
@@ -50,7 +52,7 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
         v = getattr(args, name)
         if v is not None:
             if not (math.isfinite(v) and v >= 0):
-                raise InputError(f"--{name} = {v} must be a finite number >= 0 ({unit})")
+                raise InputError(f"--{name} = {fmt(v)} must be a finite number >= 0 ({unit})")
             changes[name] = float(v)
     return robot.replace(**changes) if changes else robot
 
@@ -59,9 +61,10 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``export`` and ``optimize --export``."""
     g = p.add_argument_group("setpoint table")
     g.add_argument("--strides", type=int, default=4, metavar="K",
-                   help="gait periods after the ramp, >= 1 (default 4)")
+                   help=f"gait periods after the ramp, 1..{MAX_STRIDES} (default 4); the table "
+                   f"has at most {MAX_ROWS} rows ((ramp + strides x tp) x rate)")
     g.add_argument("--rate", type=float, metavar="HZ",
-                   help="controller rate, Hz (default: the robot file's, 1000 Hz)")
+                   help="controller rate, Hz, 10..100000 (default: the robot file's, 1000 Hz)")
     g.add_argument("--claw-overlap", type=float, metavar="S",
                    help="time both claws are closed at each switch, s (default: the robot "
                    "file's, 0.05 s)")
@@ -71,10 +74,17 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
 def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
     """Write the setpoint table of ``gait`` to ``path`` (+ .json); returns a summary line."""
     from gaitopt.robotio.export import setpoints, write_setpoints
-    from gaitopt.core.fileio import check_output_path
 
     check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
                       force=args.force)
+    if not 1 <= args.strides <= MAX_STRIDES:
+        raise InputError(f"--strides = {args.strides} must be an integer in 1..{MAX_STRIDES}")
+    if args.rate is not None and not (math.isfinite(args.rate) and 10 <= args.rate <= 1e5):
+        raise InputError(f"--rate = {fmt(args.rate)} Hz must be a number in [10, 100000] Hz")
+    if args.claw_overlap is not None and not (math.isfinite(args.claw_overlap)
+                                              and args.claw_overlap >= 0):
+        raise InputError(f"--claw-overlap = {fmt(args.claw_overlap)} s must be a finite "
+                         "number >= 0 s (and below tp/2)")
     table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
                       claw_overlap=args.claw_overlap)
     out = write_setpoints(table, path, force=args.force)

@@ -8,6 +8,8 @@ climbing model.
 """
 
 from .loop import MOTORS, PositionLoop
-from .table import REQUIRED, Table, load_table, table_sha256
+from .table import (FORMAT, MAX_ROWS, MAX_STRIDES, REQUIRED, Table, allowed_ranges,
+                    check_ranges, load_table, read_sidecar, table_sha256)
 
-__all__ = ["MOTORS", "REQUIRED", "PositionLoop", "Table", "load_table", "table_sha256"]
+__all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "MOTORS", "REQUIRED", "PositionLoop", "Table",
+           "allowed_ranges", "check_ranges", "load_table", "read_sidecar", "table_sha256"]

@@ -11,6 +11,7 @@ import csv
 import hashlib
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,17 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.robot import RobotParams
 
 REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
+#: The sidecar's ``format`` entry this reader understands.
+FORMAT = "gaitopt setpoint table 1"
+#: Most gait periods after the ramp in one table.
+MAX_STRIDES = 10_000
+#: Most rows (control ticks) in one table: 1000 s at 1 kHz, a CSV of about 200 MB.
+MAX_ROWS = 1_000_000
+#: Largest table file read (bytes): MAX_ROWS rows of 13 columns of at most ~40 characters.
+MAX_BYTES = MAX_ROWS * 512
+#: Tolerance of the angle range checks at the motor shaft, rad (1/3000 of a count at 512
+#: pulses per revolution): the table's angles are the exporter's own doubles.
+ANGLE_TOL = 1e-6
 
 
 @dataclass
@@ -56,31 +68,64 @@ class Table:
 def load_table(path: str | Path, robot: RobotParams) -> Table:
     """Read and validate a setpoint table and its sidecar ``path.json``.
 
+    The checks, in order: the sidecar is a gaitopt setpoint-table sidecar with fields of the
+    right types; the table has the sidecar's ``rows`` and its bytes hash to the sidecar's
+    ``csv_sha256`` (so a sidecar copied from another export, or a table cut short, is
+    refused); every cell is a finite number, time starts at 0 and steps at the sidecar's
+    rate; the sidecar was made for this robot file and its gait is inside the robot's
+    ``[limits]``; and every cell is physically possible (:func:`check_ranges`).
+
     Raises
     ------
     InputError
-        Missing file or column, a non-numeric or non-finite value (row named), time that is
-        not increasing at the sidecar's rate (row named), a sidecar for another robot file.
+        One line naming the file and the mismatch, or the row (as a line number of the
+        file, the header being row 1) and column of a bad cell.
     """
     p = Path(path)
     side = p.with_suffix(".json")
+    meta = read_sidecar(side, robot)
     try:
-        text = p.read_text(encoding="utf-8")
+        size = os.stat(p).st_size
     except OSError as exc:
         raise InputError(f"setpoint table {str(p)!r} cannot be read: {exc.strerror}") from None
+    if size > MAX_BYTES:
+        raise InputError(f"setpoint table {p}: {size} bytes, more than a table of "
+                         f"{MAX_ROWS} rows can have ({MAX_BYTES} bytes)")
     try:
-        meta = json.loads(side.read_text(encoding="utf-8"))
+        raw = p.read_bytes()
     except OSError as exc:
-        raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    rows = list(csv.reader(text.splitlines()))
+        raise InputError(f"setpoint table {str(p)!r} cannot be read: {exc.strerror}") from None
+    lines = raw.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()
+    if len(lines) - 1 != meta["rows"]:
+        raise InputError(f"setpoint table {p} has {max(len(lines) - 1, 0)} data rows, its "
+                         f"sidecar {side.name} says {meta['rows']}: the table is cut short or "
+                         "the sidecar belongs to another table")
+    digest = hashlib.sha256(raw).hexdigest()
+    if digest != meta["csv_sha256"]:
+        raise InputError(f"setpoint table {p} does not match its sidecar {side.name}: the "
+                         f"table's sha256 is {digest[:12]}..., the sidecar's csv_sha256 "
+                         f"{meta['csv_sha256'][:12]}... (a sidecar of another export, or an "
+                         "edited table)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise InputError(f"setpoint table {p}: row {line} is not UTF-8 text") from None
+    try:
+        rows = list(csv.reader(text.splitlines()))
+    except csv.Error as exc:
+        raise InputError(f"setpoint table {p}: not a CSV table ({exc})") from None
     if not rows:
         raise InputError(f"setpoint table {p}: empty file")
     header = [h.strip() for h in rows[0]]
     missing = [c for c in REQUIRED if c not in header]
     if missing:
         raise InputError(f"setpoint table {p}: missing column(s) {', '.join(missing)}")
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise InputError(f"setpoint table {p}: column(s) {', '.join(dup)} appear more than once")
     if len(rows) < 3:
         raise InputError(f"setpoint table {p}: needs at least 2 data rows")
     data = np.empty((len(rows) - 1, len(header)))
@@ -91,16 +136,18 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
         try:
             vals = [float(v) for v in row]
         except ValueError:
-            raise InputError(f"setpoint table {p}: row {i} has a non-numeric value") from None
+            j = next(j for j, v in enumerate(row) if not _is_float(v))
+            raise InputError(f"setpoint table {p}: row {i}, column {header[j]} = "
+                             f"{row[j][:20]!r} is not a number") from None
         bad = [header[j] for j, v in enumerate(vals) if not math.isfinite(v)]
         if bad:
             raise InputError(f"setpoint table {p}: row {i}, field {bad[0]} is not finite")
         data[i - 2] = vals
     cols = {h: data[:, j] for j, h in enumerate(header)}
-    rate = meta.get("rate_hz")
-    if not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
-        raise InputError(f"sidecar {side}: rate_hz must be a positive number, got {rate!r}")
+    rate = meta["rate_hz"]
     t = cols["t"]
+    if abs(t[0]) > 1e-9:
+        raise InputError(f"setpoint table {p}: row 2: time t = {t[0]:.6g} s must start at 0 s")
     dt = np.diff(t)
     if np.any(dt <= 0):
         raise InputError(f"setpoint table {p}: row {int(np.argmax(dt <= 0)) + 3}: time t is not "
@@ -110,19 +157,191 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
         k = int(np.argmax(off))
         raise InputError(f"setpoint table {p}: row {k + 3}: time step {dt[k]:.6g} s does not "
                          f"match the sidecar's rate_hz = {rate:g} (step {1 / rate:.6g} s)")
-    rob_meta = meta.get("robot", {})
-    if rob_meta.get("sha256") != robot.sha256:
-        raise InputError(f"sidecar {side}: made for robot file {rob_meta.get('file')!r} "
-                         f"(sha256 {str(rob_meta.get('sha256'))[:12]}...), not for "
-                         f"{robot.source} (sha256 {robot.sha256[:12]}...)")
     for c in ("claw_L", "claw_R"):
         if not np.isin(cols[c], (0.0, 1.0)).all():
             k = int(np.argmax(~np.isin(cols[c], (0.0, 1.0))))
             raise InputError(f"setpoint table {p}: row {k + 2}, field {c} must be 0 or 1")
+    check_ranges(cols, meta, robot, str(p))
     phi = np.vstack([cols["phi_L"], cols["phi_R"], cols["phi_S"]])
     enc = np.vstack([cols["enc_L"], cols["enc_R"], cols["enc_S"]]).astype(np.int64)
     claw = np.vstack([cols["claw_L"], cols["claw_R"]]).astype(np.int64)
     return Table(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta, columns=cols)
+
+
+def _is_float(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def _shown(v: object) -> str:
+    """A sidecar value for a message: numbers to 6 digits, anything else cut short."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    text = json.dumps(v) if isinstance(v, (dict, list, str, int, type(None))) else repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool = False,
+            unit: str = "") -> float:
+    v = d.get(key)
+    kind = "an integer" if integer else "a number"
+    ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+          and lo <= v <= hi and (not integer or float(v).is_integer()))
+    if not ok:
+        u = f" {unit}" if unit else ""
+        raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
+                         f"got {_shown(v)}")
+    return int(v) if integer else float(v)
+
+
+def read_sidecar(side: Path, robot: RobotParams) -> dict:
+    """Read and check the JSON sidecar of a table (types, ranges, robot, the gait's limits).
+
+    Returns the sidecar as a dict whose checked entries have the right types: ``rate_hz``,
+    ``gait_start_s``, ``claw_overlap_s`` (float), ``rows``, ``strides``, ``counts_per_rev``
+    (int), ``csv_sha256`` (str), ``robot`` and ``ramp`` (dict), ``gait`` (dict of Am, Om,
+    phim in deg and tp in s).
+
+    Raises
+    ------
+    InputError
+        One line naming the sidecar and the entry.
+    """
+    try:
+        raw = side.read_bytes()
+    except OSError as exc:
+        raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
+    try:
+        meta = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InputError(f"sidecar {side}: not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except RecursionError:
+        raise InputError(f"sidecar {side}: nested too deeply") from None
+    where = f"sidecar {side}"
+    if not isinstance(meta, dict):
+        raise InputError(f"{where}: must be a JSON object {{...}}, got {_shown(meta)}")
+    if meta.get("format") != FORMAT:
+        raise InputError(f"{where}: format must be {FORMAT!r}, got {_shown(meta.get('format'))}")
+    meta["rate_hz"] = _number(meta, "rate_hz", where, 10, 1e5, unit="Hz")
+    meta["rows"] = _number(meta, "rows", where, 2, MAX_ROWS, integer=True)
+    meta["strides"] = _number(meta, "strides", where, 1, MAX_STRIDES, integer=True)
+    meta["gait_start_s"] = _number(meta, "gait_start_s", where, 0, MAX_ROWS / 10, unit="s")
+    meta["claw_overlap_s"] = _number(meta, "claw_overlap_s", where, 0, 1e3, unit="s")
+    cpr = 4 * robot.encoder_ppr
+    meta["counts_per_rev"] = _number(meta, "counts_per_rev", where, cpr, cpr, integer=True)
+    sha = meta.get("csv_sha256")
+    if not (isinstance(sha, str) and len(sha) == 64
+            and all(c in "0123456789abcdef" for c in sha)):
+        raise InputError(f"{where}: csv_sha256 must be the table's SHA-256 (64 hex digits), "
+                         f"got {_shown(sha)}")
+    for key in ("robot", "ramp", "gait"):
+        if not isinstance(meta.get(key), dict):
+            raise InputError(f"{where}: {key} must be a JSON object {{...}}, "
+                             f"got {_shown(meta.get(key))}")
+    rob = meta["robot"]
+    if not isinstance(rob.get("sha256"), str) or rob.get("sha256") != robot.sha256:
+        raise InputError(f"{where}: made for robot file {_shown(rob.get('file'))} "
+                         f"(sha256 {str(rob.get('sha256'))[:12]}...), not for "
+                         f"{robot.source} (sha256 {robot.sha256[:12]}...)")
+    ramp = meta["ramp"]
+    ramp["spin_up_s"] = _number(ramp, "spin_up_s", f"{where}: ramp", 0, MAX_ROWS / 10, unit="s")
+    gait = meta["gait"]
+    gw = f"{where}: gait"
+    gait["Am"] = _number(gait, "Am", gw, 0, 90, unit="deg")
+    gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
+    gait["phim"] = _number(gait, "phim", gw, -1e6, 1e6, unit="deg")
+    gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
+    lo, hi = gait["Om"] - gait["Am"], gait["Om"] + gait["Am"]
+    smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
+    if lo < smin - 1e-6 or hi > smax + 1e-6:
+        raise InputError(f"{gw}: sprawl range Om-Am..Om+Am = {lo:.6g}..{hi:.6g} deg is outside "
+                         f"limits.sprawl_min_deg..sprawl_max_deg = {smin:.6g}..{smax:.6g} deg "
+                         f"of {robot.source}")
+    if not robot.tp_min - 1e-9 <= gait["tp"] <= robot.tp_max + 1e-9:
+        raise InputError(f"{gw}: tp = {gait['tp']:.6g} s is outside limits.tp_min..tp_max = "
+                         f"{robot.tp_min:.6g}..{robot.tp_max:.6g} s of {robot.source}")
+    return meta
+
+
+def allowed_ranges(meta: dict, robot: RobotParams) -> dict[str, tuple[float, float, str]]:
+    """What each motor-angle column may hold, from the sidecar's gait and ramp, rad.
+
+    The table starts at home (all motor angles 0) and moves rest-to-rest to the gait's pose,
+    then plays the gait (from gait time -spin_up/2 to the last row) in which
+
+    - the sprawl motor angle is phi_S = Ns (theta_m - home) with theta_m in Om - Am ..
+      Om + Am (eq. 13), so phi_S lies in Ns (min(Om - Am, home) - home) .. Ns (max(Om +
+      Am, home) - home);
+    - each arm motor turns at N omega: phi = N (omega s + Om - home) (eq. 15), so phi_L and
+      phi_R lie between 0, the ramp's start N (-omega spin_up / 2 + Om - home) and the
+      last row's N (omega s_end + Om - home).
+
+    Returns
+    -------
+    dict
+        Column -> (lowest, highest, what sets them).
+    """
+    g = meta["gait"]
+    am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
+    home = robot.home_sprawl
+    w = 2 * math.pi / tp
+    s_end = (meta["rows"] - 1) / meta["rate_hz"] - meta["gait_start_s"]
+    arm = [0.0, robot.N * (-w * meta["ramp"]["spin_up_s"] / 2 + om - home),
+           robot.N * (w * s_end + om - home)]
+    spr = (robot.Ns * (min(om - am, home) - home), robot.Ns * (max(om + am, home) - home))
+    arm_why = "home, the ramp and the strides of the sidecar's gait (N omega t, eq. 15)"
+    spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
+    return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
+            "phi_S": (*spr, spr_why)}
+
+
+def check_ranges(cols: dict[str, np.ndarray], meta: dict, robot: RobotParams, where: str) -> None:
+    """Every cell physically possible: angles in :func:`allowed_ranges`, counts matching them.
+
+    Encoder counts must be whole numbers within half a count (rounding) of the motor angle
+    times the counts per radian (4 x pulses/rev / 2 pi of the robot file); the model-side
+    columns, when present, must agree with the motor angles (theta_m = home + phi_S / Ns)
+    and lie in the crank-slider's stroke (u_L, u_R in ln + l2 - l1 .. ln + l2 + l1).
+
+    Raises
+    ------
+    InputError
+        ``"setpoint table <path>: row R, column C = v ...: outside ..."``.
+    """
+    def fail(col: str, k: int, what: str) -> None:
+        raise InputError(f"setpoint table {where}: row {k + 2}, column {col} = "
+                         f"{cols[col][k]:.6g} {what}")
+
+    for col, (lo, hi, why) in allowed_ranges(meta, robot).items():
+        tol = ANGLE_TOL + 1e-12 * max(abs(lo), abs(hi))
+        bad = (cols[col] < lo - tol) | (cols[col] > hi + tol)
+        if bad.any():
+            fail(col, int(np.argmax(bad)), f"rad is outside {lo:.6g}..{hi:.6g} rad ({why})")
+    cpr = 4 * robot.encoder_ppr / (2 * math.pi)
+    for m in "LRS":
+        enc, phi = cols[f"enc_{m}"], cols[f"phi_{m}"]
+        bad = (enc != np.round(enc)) | (np.abs(enc - phi * cpr) > 0.5 + 1e-6)
+        if bad.any():
+            k = int(np.argmax(bad))
+            fail(f"enc_{m}", k, f"counts does not match phi_{m} = {phi[k]:.6g} rad "
+                 f"({phi[k] * cpr:.6g} counts at {cpr:.6g} counts/rad)")
+    if "theta_m" in cols:
+        want = robot.home_sprawl + cols["phi_S"] / robot.Ns
+        bad = np.abs(cols["theta_m"] - want) > ANGLE_TOL
+        if bad.any():
+            fail("theta_m", int(np.argmax(bad)), "rad does not match home + phi_S / Ns")
+    lo, hi = robot.ln + robot.l2 - robot.l1, robot.ln + robot.l2 + robot.l1
+    for col in ("u_L", "u_R"):
+        if col in cols:
+            bad = (cols[col] < lo - 1e-9) | (cols[col] > hi + 1e-9)
+            if bad.any():
+                fail(col, int(np.argmax(bad)), f"m is outside the arm's stroke {lo:.6g}..{hi:.6g}"
+                     " m (ln + l2 -+ l1)")
 
 
 def table_sha256(path: str | Path) -> str:

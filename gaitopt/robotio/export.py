@@ -33,8 +33,9 @@ import numpy as np
 from gaitopt import model
 from gaitopt.core.version import __version__
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import atomic_path, check_output_path
+from gaitopt.core.fileio import atomic_path, check_output_path, fmt
 from gaitopt.core.gait import Gait
+from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 from gaitopt.model.params import param_vector
 from gaitopt.core.robot import RobotParams
 
@@ -110,7 +111,8 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     robot : RobotParams
         Robot description (drive ratios, encoder, home sprawl, limits).
     strides : int
-        Periods of the gait proper after the ramp (>= 1).
+        Periods of the gait proper after the ramp (1..:data:`MAX_STRIDES`); the table has at
+        most :data:`MAX_ROWS` rows ((ramp + strides tp) rate).
     rate : float, optional
         Controller rate, Hz (default: the robot file's ``controller.rate_hz``).
     claw_overlap : float, optional
@@ -120,19 +122,28 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     Raises
     ------
     InputError
-        Bad arguments, or a gait whose motor speeds exceed the robot's limits.
+        Bad arguments, a gait outside the robot's ``[limits]`` (sprawl range, tp, motor
+        speeds; :func:`check_limits`), or a table of more than :data:`MAX_ROWS` rows.
     """
+    rate_name = f"controller.rate_hz of {robot.source}" if rate is None else "rate"
+    overlap_name = (f"controller.claw_overlap_s of {robot.source}" if claw_overlap is None
+                    else "claw overlap")
     rate = robot.control_rate if rate is None else rate
     overlap = robot.claw_overlap if claw_overlap is None else claw_overlap
-    if isinstance(strides, bool) or not isinstance(strides, (int, np.integer)) or strides < 1:
-        raise InputError(f"strides must be an integer >= 1, got {strides!r}")
-    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and 10 <= rate <= 1e5):
-        raise InputError(f"rate = {rate!r} Hz must be a number in [10, 100000] Hz")
-    if not (math.isfinite(overlap) and 0 <= overlap < gait.tp / 2):
-        raise InputError(f"claw overlap = {overlap!r} s must be in [0, tp/2 = {gait.tp / 2:g}) s")
+    if (isinstance(strides, bool) or not isinstance(strides, (int, np.integer))
+            or not 1 <= strides <= MAX_STRIDES):
+        raise InputError(f"strides must be an integer in 1..{MAX_STRIDES}, got {strides!r}")
+    if not (isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate)
+            and 10 <= rate <= 1e5):
+        raise InputError(f"{rate_name} = {fmt(rate)} Hz must be a number in [10, 100000] Hz")
+    if not (isinstance(overlap, (int, float)) and math.isfinite(overlap)
+            and 0 <= overlap < gait.tp / 2):
+        raise InputError(f"{overlap_name} = {fmt(overlap)} s must be in [0, tp/2 = "
+                         f"{fmt(gait.tp / 2)}) s")
     gait.check_geometry(robot)
     peaks = peak_motor_speeds(gait, robot)
     _check_speeds(peaks, robot)
+    check_limits(gait, robot)
     dt = 1.0 / rate
     spin = math.ceil(gait.tp * rate) * dt  # spin-up: one period
     s0 = -spin / 2
@@ -142,6 +153,10 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     position = math.ceil(position * rate) * dt
     t0 = position + spin
     n = math.ceil((t0 + strides * gait.tp) * rate - 1e-6) + 1  # the last switch is in
+    if n > MAX_ROWS:  # checked before anything is allocated
+        raise InputError(f"the table would have {n} rows ({fmt(t0 + strides * gait.tp)} s at "
+                         f"{fmt(rate)} Hz: ramp + strides x tp); at most {MAX_ROWS}: fewer "
+                         "strides or a lower rate")
     t = np.arange(n) * dt
     phi = np.zeros((3, n))
     a = t < position
@@ -214,6 +229,35 @@ def peak_motor_speeds(gait: Gait, robot: RobotParams) -> dict[str, float]:
     return {"arm": robot.N * w, "sprawl": robot.Ns * gait.Am * w}
 
 
+def check_limits(gait: Gait, robot: RobotParams) -> None:
+    """Refuse a gait outside the robot file's ``[limits]``: sprawl range and period.
+
+    The sprawl sweeps Om - Am .. Om + Am (eq. 13), which must lie in [sprawl_min_deg,
+    sprawl_max_deg]; tp must lie in [tp_min, tp_max] (a tolerance of 1e-6 deg and 1e-9 s
+    lets an optimised gait that sits on a limit through).
+
+    Raises
+    ------
+    InputError
+        Naming the limit (``limits.sprawl_min_deg`` ...) and the robot file.
+    """
+    lo, hi = math.degrees(gait.Om - gait.Am), math.degrees(gait.Om + gait.Am)
+    lim = {k: math.degrees(getattr(robot, k)) for k in ("sprawl_min", "sprawl_max")}
+    src = robot.source
+    if lo < lim["sprawl_min"] - 1e-6:
+        raise InputError(f"the gait's sprawl reaches Om - Am = {fmt(lo)} deg, below "
+                         f"limits.sprawl_min_deg = {fmt(lim['sprawl_min'])} deg of {src}")
+    if hi > lim["sprawl_max"] + 1e-6:
+        raise InputError(f"the gait's sprawl reaches Om + Am = {fmt(hi)} deg, above "
+                         f"limits.sprawl_max_deg = {fmt(lim['sprawl_max'])} deg of {src}")
+    if gait.tp < robot.tp_min - 1e-9:
+        raise InputError(f"tp = {fmt(gait.tp)} s is below limits.tp_min = {fmt(robot.tp_min)} s "
+                         f"of {src}")
+    if gait.tp > robot.tp_max + 1e-9:
+        raise InputError(f"tp = {fmt(gait.tp)} s is above limits.tp_max = {fmt(robot.tp_max)} s "
+                         f"of {src}")
+
+
 def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:
     for name, key in (("arm", "arm_motor_speed_max"), ("sprawl", "sprawl_motor_speed_max")):
         lim = getattr(robot, key)
@@ -224,19 +268,27 @@ def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:
 
 
 def write_setpoints(table: SetpointTable, path: str | Path, force: bool = False) -> Path:
-    """Write the table to ``path`` (.csv) and its sidecar ``path.json``, both atomically.
+    """Write the table to ``path`` (.csv) and its sidecar ``path.json``, each atomically.
+
+    The table goes first, then the sidecar, which records the table's SHA-256 and row
+    count. A crash leaves the old pair, the new pair, or the new table beside the old
+    sidecar, which the controller rejects (its ``csv_sha256`` is the old table's):
+    never a sidecar that vouches for a table it was not written with.
 
     Raises
     ------
     InputError
         Bad file name, missing folder, or an existing file without ``force``.
+    OutputError
+        A file cannot be written (read-only folder, full disk); the old files are intact.
     """
     csv = check_output_path(path, "-o", (".csv",), force=force)
     side = check_output_path(csv.with_suffix(".json"), "sidecar", (".json",), force=force)
     text = table.csv_text()
-    meta = dict(table.meta, csv_sha256=hashlib.sha256(text.encode()).hexdigest(),
-                csv_file=csv.name)
-    with atomic_path(csv) as tmp_csv, atomic_path(side) as tmp_json:
-        tmp_csv.write_text(text, encoding="utf-8")
+    data = text.encode("utf-8")
+    meta = dict(table.meta, csv_sha256=hashlib.sha256(data).hexdigest(), csv_file=csv.name)
+    with atomic_path(csv) as tmp_csv:
+        tmp_csv.write_bytes(data)
+    with atomic_path(side) as tmp_json:
         tmp_json.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return csv
