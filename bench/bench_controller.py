@@ -157,7 +157,7 @@ def main() -> None:
         loop = PositionLoop(mi["table"], robot)
         pieces = {
             "p_ctick": step,
-            "p_step": lambda: loop.step(mi["k"], mi["counts"]),
+            "p_step": lambda: loop.tick(mi["k"], mi["counts"]),
         }
         for f in pieces.values():
             for _ in range(100):

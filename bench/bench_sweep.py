@@ -60,7 +60,7 @@ def main() -> None:
     sw.sweep(grid, robot, STEPS, threads=1)
     first = sw.sweep(grid, robot, STEPS)
     warm = clock() - t0
-    n_failed = int((~first.success).sum())
+    n_failed = int((~first.ok).sum())
 
     block = grid.block(0, args.singles)
     gaits = [g.Gait.from_degrees(*block[:4, i]) for i in range(args.singles)]

@@ -93,7 +93,7 @@ def test_load_matches_statics_of_a_hanging_body():
     """Hanging at rest straight below the hand, the wall carries the weight m g; the crank
     feels its component along the arm, the sprawl drive its moment about the shoulder."""
     from gaitopt import model
-    from gaitopt.robotio.closedloop import plant_load
+    from gaitopt.model import motor_load as plant_load
     from gaitopt.model.params import param_vector
 
     R = ROBOT

@@ -16,7 +16,6 @@ import pytest
 
 import gaitopt
 from gaitopt import sweep as sw
-from gaitopt.sweep import evaluate as sweep_eval
 from gaitopt.sweep import run as sweep_run
 from gaitopt.core.errors import InputError
 
@@ -114,7 +113,7 @@ def test_failed_points_are_rows_with_their_reason():
     assert len(rows) == 8
     n_failed = 0
     for (om, tp, c), row, ok, reason, v in zip(itertools.product(*grid.values()), rows,
-                                                res.success, res.reason, res.velocity):
+                                                res.ok, res.reason, res.velocity):
         gait = gaitopt.Gait.from_degrees(0, om, 180, tp)
         try:
             ref = gaitopt.simulate(gait, ROBOT.replace(C=c))
@@ -154,7 +153,7 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
     res = sw.sweep(grid)
     assert failed, "the batched call was not tried"
     np.testing.assert_array_equal(res.velocity, ref.velocity)
-    assert res.success.tolist() == ref.success.tolist()
+    assert res.ok.tolist() == ref.ok.tolist()
     assert [bool(r) for r in res.reason] == [bool(r) for r in ref.reason]
 
 
@@ -165,7 +164,7 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
 def test_points_outside_the_model_are_failed_rows(point, fragment):
     name, bad = next(iter(point.items()))
     res = sw.sweep({name: [bad, sw.DEFAULTS.get(name, getattr(ROBOT, name, 0.0))]})
-    assert res.success.tolist() == [False, True]
+    assert res.ok.tolist() == [False, True]
     assert fragment in res.reason[0] and "\n" not in res.reason[0]
     if name in ("Am", "tp"):  # the library's own message for a bad gait
         with pytest.raises(InputError) as info:
@@ -408,7 +407,7 @@ def by(res: sw.SweepResult, **fixed) -> np.ndarray:
     sel = np.ones(len(res), dtype=bool)
     for k, v in fixed.items():
         sel &= res.inputs[k] == v
-    assert res.success[sel].all()
+    assert res.ok[sel].all()
     return res.velocity[sel]
 
 
@@ -430,7 +429,7 @@ def test_finding_ii_larger_swing_more_lateral_motion():
     # Fig. 10: Om - Am = -5 deg, the robot's minimum sprawl
     for tp in (1, 1.5, 2):
         res = sw.sweep({"Am": [0, 10, 15, 20], "Om": [-5, 5, 10, 15], "tp": [tp]}, zip=True)
-        assert res.success.all()
+        assert res.ok.all()
         assert (np.diff(np.abs(res.velocity[:, 0])) > 0).all(), tp
         assert abs(res.velocity[0, 0]) < 1e-3 and abs(res.velocity[-1, 0]) > 0.09
 
@@ -439,7 +438,7 @@ def test_finding_i_larger_resistance_climbs_faster():
     scale = np.array([1.0, 2.0, 4.0])  # from the fitted values upward
     for tp in (1, 1.5, 2):
         res = sw.sweep({"F": ROBOT.F * scale, "C": ROBOT.C * scale, "tp": [tp]}, zip=True)
-        assert res.success.all()
+        assert res.ok.all()
         assert (np.diff(res.speed) > 0).all(), tp
         assert (np.abs(res.heading_deg - 90) < 1).all()
 

@@ -110,7 +110,7 @@ def cmd_sweep(args: Any) -> int:
             client.close()
     if plot is not None:
         write_atomic(plot, lambda tmp: plot_sweep(result).savefig(tmp, dpi=130, format="png"))
-    failed = int((~result.success).sum())
+    failed = int((~result.ok).sum())
     print(f"sweep: {len(result)} points over {', '.join(grid.swept) or 'no parameter'}"
           f"{' (zipped)' if grid.zip and len(grid.swept) > 1 else ''}, {steps} steps each; "
           f"{len(result) - failed} succeeded, {failed} failed"

@@ -48,7 +48,7 @@ class PositionLoop:
         self._prev = None
         self._integral = np.zeros(3)
 
-    def step(self, k: int, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def tick(self, k: int, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One tick: measured counts (3,) -> (PWM voltages (3,) V, claw commands (2,))."""
         pos = counts * self.rad_per_count
         err = self.ref[:, k] - pos

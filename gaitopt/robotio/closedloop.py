@@ -22,7 +22,7 @@ Per control tick (dt = 1 / rate):
 With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
 the loop reproduces the open-loop model.
 
-Steps 2-4 and 6 are one compiled CasADi Function (:func:`control_tick`), evaluated into fixed
+Parts 2-4 and 6 are one compiled CasADi Function (:func:`control_tick`), evaluated into fixed
 buffers (:class:`gaitopt.model.codegen.BufferedCaller`); Python runs the controller and the claws.
 """
 
@@ -44,6 +44,7 @@ from gaitopt import model
 from gaitopt.model import stance
 from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
 from gaitopt.core.errors import InputError
+from gaitopt.core.results import Result, Status
 from gaitopt.robotio.export import counts_per_rad
 from gaitopt.core.gait import Gait
 from gaitopt.model.params import param_vector
@@ -57,9 +58,10 @@ def _symbols() -> dict[str, ca.SX]:
     return {k: ca.SX.sym(k, n) for k, n in names.items()}
 
 
-def _attached(v: ca.SX, side: ca.SX) -> ca.SX:
-    left = (side + 1) / 2
-    return left * v[0] + (1 - left) * v[1]
+#: The entries of plant_tick's ``geo`` output, the arm geometry a hand switch needs.
+GEO = ("r_L", "r_R", "rd_L", "rd_R", "psi_L", "psi_R", "theta_m")
+#: The outputs of :func:`plant_tick`, in order.
+PLANT_OUT = ("x1", "c1", "com", "thb", "geo", "u")
 
 
 @lru_cache(maxsize=None)
@@ -77,67 +79,16 @@ def plant_tick() -> ca.Function:
     j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
                            N=s["N"])
     side = s["side"]
-    r, psi = _attached(j["r"], side), _attached(j["psi"], side)
-    c1 = ca.vertcat(r, _attached(j["rd"], side), _attached(j["drive"], side))
+    r, psi = model.attached(j["r"], side), model.attached(j["psi"], side)
+    c1 = ca.vertcat(r, model.attached(j["rd"], side), model.attached(j["drive"], side))
     c0 = s["c0"]
     x1 = stance.rk4_core(1, 1)(s["x"], ca.horzcat(c0, (c0 + c1) / 2, c1), s["p"], s["dt"])
     com = s["hand"] + r * ca.vertcat(ca.cos(x1[0]), ca.sin(x1[0]))
-    thb = x1[0] - side * (psi + s["q"][2]) + ca.pi / 2  # section 3
+    thb = model.body_angle(side, x1[0], psi, s["q"][2])  # section 3
     geo = ca.vertcat(j["r"], j["rd"], j["psi"], s["q"][2])
     ins = ["x", "side", "c0", "q", "qd", "qdd", "hand", "p", "home", "N", "dt"]
     return ca.Function("plant_tick", [s[k] for k in ins], [x1, c1, com, thb, geo, j["u"]],
-                       ins, ["x1", "c1", "com", "thb", "geo", "u"])
-
-
-@lru_cache(maxsize=None)
-def plant_load() -> ca.Function:
-    """Motor load torques from the wall's force on the attached hand, and their slope.
-
-    ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], dtau_dqdd[3x3])``:
-    torques at the three motor shafts (N m) for the body in stance state x with the arms
-    moving as (q, qd, qdd), and their derivative with respect to qdd (the body's inertia
-    reflected through the drives: the load is affine in qdd, and the motor update uses
-    this slope implicitly, which keeps the coupled loop stable).
-    """
-    s = _symbols()
-    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
-                           N=s["N"])
-    side, x, p = s["side"], s["x"], s["p"]
-    r, rd, rdd = (_attached(j[k], side) for k in ("r", "rd", "rdd"))
-    psi, u, du_dc = (_attached(j[k], side) for k in ("psi", "u", "du_dc"))
-    c = ca.vertcat(r, rd, _attached(j["drive"], side))
-    th, thd = x[0], x[1]
-    thdd = model.acceleration_from_coefficients(x, c, p)
-    pr = {name: p[i] for i, name in enumerate(model.PARAM_NAMES)}
-    e_r = ca.vertcat(ca.cos(th), ca.sin(th))
-    e_t = ca.vertcat(-ca.sin(th), ca.cos(th))
-    speed = ca.sqrt(rd**2 + r**2 * thd**2 + pr["eps"] ** 2)
-    f_res = -pr["F"] * r * thd / speed - pr["C"] * r * thd  # Q / r: force along e_theta, N
-    acc = (rdd - r * thd**2) * e_r + (r * thdd + 2 * rd * thd) * e_t
-    f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
-    thm = s["q"][2]
-    thb = th - side * (psi + thm) + ca.pi / 2
-    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
-    e_arm = rot @ ca.vertcat(-side * ca.sin(thm), ca.cos(thm))  # shoulder -> hand, world
-    tension = ca.dot(f_pin, e_arm)
-    moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder
-    tau_arm = -tension * du_dc / s["N"]  # crank power -T u_dot, the motor's share
-    tau_spr = (-side * moment + tension * du_dc) / s["Ns"]  # holds the arm and turns the rail
-    left = (side + 1) / 2
-    tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
-    ins = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
-    return ca.Function("plant_load", [s[k] for k in ins], [tau, ca.jacobian(tau, s["qdd"])],
-                       ins, ["tau", "dtau_dqdd"])
-
-
-@lru_cache(maxsize=None)
-def _switch() -> ca.Function:
-    side, x, hand = ca.SX.sym("side"), ca.SX.sym("x", 2), ca.SX.sym("hand", 2)
-    r_old, rd_old, r_new = ca.SX.sym("r_old"), ca.SX.sym("rd_old"), ca.SX.sym("r_new")
-    psi_sum, thm = ca.SX.sym("psi_sum"), ca.SX.sym("thm")
-    x_new, hand_new = model.switch_state(side, x, hand, r_old, rd_old, r_new, psi_sum, thm)
-    return ca.Function("switch", [side, x, hand, r_old, rd_old, r_new, psi_sum, thm],
-                       [x_new, hand_new])
+                       ins, list(PLANT_OUT))
 
 
 @lru_cache(maxsize=None)
@@ -155,7 +106,8 @@ def control_tick() -> ca.Function:
     ke V s/rad, R ohm, b N m s/rad, backlash half-width rad).
 
     The motor update is implicit Euler in the speeds with the load's reflected inertia (the
-    load is affine in the acceleration: tau = tau0 + S a, from :func:`plant_load` at the
+    load is affine in the acceleration: tau = tau0 + S a, from
+    :func:`gaitopt.model.drive.motor_load` at the
     tick-start state with zero acceleration), J a = kt (V - ke w) / R - b w - tau; the angle
     is advanced with the trapezoidal rule. Inside the backlash gap the sprawl drive carries
     no load and the sprawl output holds still; at the gap's edges it is dragged along.
@@ -169,7 +121,7 @@ def control_tick() -> ca.Function:
     to_q = ca.vertcat(1, 1, 1 / s["Ns"])  # motor shaft -> (phi_L, phi_R, theta_m)
     mask0 = ca.diag(ca.vertcat(1, 1, v["engaged"]))  # no sprawl load inside the gap
     q0, qd0 = ca.vertcat(phi[0], phi[1], y), mask0 @ (w * to_q)
-    tau0, slope = plant_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
+    tau0, slope = model.motor_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
                                s["N"], s["Ns"])
     tau0, slope = mask0 @ tau0, mask0 @ slope @ ca.diag(to_q) @ mask0
     eye = ca.DM.eye(3)
@@ -212,7 +164,7 @@ def _callers() -> tuple[NumpyCaller, BufferedCaller]:
 
 
 @dataclass
-class ClosedLoopResult:
+class ClosedLoopResult(Result):
     """Outcome of :func:`run_closed_loop` (SI units unless a name says otherwise).
 
     The arrays are sampled at the table's instants ``t`` (the last axis): the achieved
@@ -223,7 +175,7 @@ class ClosedLoopResult:
     moves no arm.
     """
 
-    status: str
+    status: Status
     message: str
     gait: Gait
     t: np.ndarray
@@ -244,11 +196,6 @@ class ClosedLoopResult:
     wall_time_s: float = 0.0
     settings: dict[str, Any] = field(default_factory=dict)
 
-    @property
-    def success(self) -> bool:
-        """True when the run completed with the robot holding on."""
-        return self.status == "success"
-
     def tracking(self) -> dict[str, dict[str, float]]:
         """RMS and peak tracking errors per motor (motor rad) and at the arm (mm, deg)."""
         out: dict[str, dict[str, float]] = {}
@@ -268,7 +215,7 @@ class ClosedLoopResult:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the CLI's ``--json`` object)."""
         va, vi = self.velocity_achieved, self.velocity_ideal
-        return {"status": self.status, "message": self.message, "gait": self.gait.degrees(),
+        return {**super().to_dict(), "gait": self.gait.degrees(),
                 "velocity_ideal": vi.tolist(), "velocity_achieved": va.tolist(),
                 "speed_ideal": float(np.hypot(*vi)), "speed_achieved": float(np.hypot(*va)),
                 "velocity_ratio": float(np.dot(va, vi) / max(np.dot(vi, vi), 1e-300)),
@@ -321,9 +268,11 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     p = np.array(param_vector(gait, robot))
     n, dt = len(table.t), 1.0 / table.rate
     loop = PositionLoop(table, robot)
-    tick, step = _callers()  # tick: the EOM coefficients at the start and after a switch;
-    switch = _switch()  # step: everything else, one compiled call per tick
-    arg, res = step.arg, step.res
+    # plant: the attached arm's EOM coefficients at the start and after a switch;
+    # control: everything else of a control tick, one compiled call per tick
+    plant, control = _callers()
+    switch = model.switch_geometry()
+    arg, res = control.arg, control.res
     cpr = counts_per_rad(robot)  # the quadrature encoders
     delay = int(round(claw_delay_s * table.rate))
     phi_tab = table.phi
@@ -340,57 +289,60 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
     consts = (p, robot.home_sprawl, robot.N, dt)
     q = np.array([phi[0], phi[1], y])
-    geo0 = tick(np.zeros(2), side, np.zeros(3), q, np.zeros(3), np.zeros(3), hand, *consts)
-    x = np.array([geo0[4][4, 0] + y - math.pi / 2, 0.0])  # upright: theta_b = 0 (section 7)
-    arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0[1].ravel(), side, hand
+    geo0 = dict(zip(PLANT_OUT, plant(np.zeros(2), side, np.zeros(3), q, np.zeros(3),
+                                     np.zeros(3), hand, *consts)))
+    psi_left = geo0["geo"][GEO.index("psi_L"), 0]
+    x = np.array([model.stance_angle(model.LEFT, 0.0, psi_left, y), 0.0])  # upright (section 7)
+    arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0["c1"].ravel(), side, hand
     arg["phi"][:], arg["w"][:], arg["y"][:], arg["engaged"][:] = phi, 0.0, y, 1.0
     # Records at the table's instants t[j]: the state there; voltage: over the tick ending there.
     rec_phi, rec_v, rec_i = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     rec_u, rec_thm, rec_com = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2))
-    r0 = geo0[1][0, 0]  # attached hand to COM distance
-    rec_phi[0], rec_u[0], rec_thm[0] = phi, geo0[5].ravel(), y
+    r0 = geo0["c1"][0, 0]  # attached hand to COM distance
+    rec_phi[0], rec_u[0], rec_thm[0] = phi, geo0["u"].ravel(), y
     rec_com[0] = hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
     footholds, switch_times = [hand.copy()], []
     claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
     prev_claw = claws[0]
     new = 1  # index of the swinging hand (right while the left one holds)
-    status, message = "success", f"ran {n - 1} ticks at {table.rate:g} Hz"
+    status, message = Status.SUCCESS, f"ran {n - 1} ticks at {table.rate:g} Hz"
     j = 0
     for k in range(n - 1):  # the tick from t[k] to t[k + 1]
         j = k + 1
         if ideal:
             arg["ref"][:] = ref_tab[j]  # the motors are where the table says at the tick end
         else:  # the controller reads the encoders at t[k] and holds its PWM over the tick
-            arg["volts"][:] = rec_v[j] = loop.step(k, np.floor(arg["phi"] * cpr))[0]
-        step()
+            arg["volts"][:] = rec_v[j] = loop.tick(k, np.floor(arg["phi"] * cpr))[0]
+        control()
         x1 = res["x1"]
         rec_phi[j], rec_i[j], rec_thm[j] = res["phi1"], res["current"], res["y1"][0]
         rec_u[j], rec_com[j] = res["u"], res["com"]
         if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
-            status, message = "failed", f"the body motion diverged at t = {table.t[j]:.3f} s"
+            status, message = Status.FAILED, f"the body motion diverged at t = {table.t[j]:.3f} s"
             break
         arg["x"][:], arg["c0"][:], arg["phi"][:] = x1, res["c1"], res["phi1"]
         arg["w"][:], arg["y"][:], arg["engaged"][:] = res["w1"], res["y1"], res["engaged1"]
         claw = claws[max(j - delay, 0)]  # the servos act after their delay
         if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
-            g = res["geo"]
-            i_old, i_new = 1 - new, new
-            xn, hn = switch(side, x1, hand, g[i_old], g[2 + i_old], g[i_new], g[4] + g[5], g[6])
+            g = dict(zip(GEO, res["geo"]))
+            old, grab = ("L", "R") if side == model.LEFT else ("R", "L")
+            xn, hn = switch(side, x1, hand, g["r_" + old], g["rd_" + old], g["r_" + grab],
+                            g["psi_L"] + g["psi_R"], g["theta_m"])
             x, hand = np.array(xn).ravel(), np.array(hn).ravel()
             side, new = -side, 1 - new
             footholds.append(hand.copy())
             switch_times.append(table.t[j])
-            c0 = tick(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
-                      *consts)[1].ravel()  # coefficients of the new stance
+            c0 = plant(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
+                       *consts)[PLANT_OUT.index("c1")].ravel()  # coefficients of the new stance
             arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, side, hand
         elif claw[0] == 0 and claw[1] == 0:
-            status, message = "failed", f"both hands open at t = {table.t[j]:.3f} s"
+            status, message = Status.FAILED, f"both hands open at t = {table.t[j]:.3f} s"
             break
         prev_claw = claw
     m = j + 1
     fh = np.array(footholds)
     steps = len(fh) - 1
-    va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == "success"
+    va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == Status.SUCCESS
           else np.full(2, np.nan))
     ideal_run = simulate(gait, robot, steps=max(steps, 1))
     vi = ideal_run.velocity if ideal_run.success else np.full(2, np.nan)

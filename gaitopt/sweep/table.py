@@ -19,6 +19,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import write_text_atomic
+from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.sweep.grid import PARAMS, Grid
 
@@ -55,7 +56,7 @@ def format_rows(block: np.ndarray, velocity: np.ndarray, reasons: Sequence[str])
 
 
 @dataclass
-class SweepResult:
+class SweepResult(Result):
     """Outcome of a sweep: one entry per grid point, in grid order.
 
     Attributes
@@ -88,9 +89,25 @@ class SweepResult:
         return {n: block[i] for i, n in enumerate(PARAMS)}
 
     @property
-    def success(self) -> np.ndarray:
-        """True where the point was simulated to the end."""
+    def ok(self) -> np.ndarray:
+        """Per point: True where it was simulated to the end."""
         return np.array([not r for r in self.reason], dtype=bool)
+
+    @property
+    def status(self) -> Status:  # type: ignore[override]
+        """``success``: the sweep ran to the end (a point that failed is a row with a reason)."""
+        return Status.SUCCESS
+
+    @property
+    def message(self) -> str:  # type: ignore[override]
+        """How many points were simulated and how many failed."""
+        failed = int((~self.ok).sum())
+        return f"{len(self)} points, {self.steps} steps each: {len(self) - failed} simulated, {failed} failed"
+
+    def to_dict(self) -> dict:
+        """Plain dict: status, message and the counts (the rows are in :meth:`to_csv`)."""
+        return {**super().to_dict(), "points": len(self), "failed": int((~self.ok).sum()),
+                "steps": self.steps, "swept": list(self.grid.swept)}
 
     @property
     def speed(self) -> np.ndarray:

@@ -29,7 +29,6 @@ from gaitopt.views.plotting import LEFT_COLOR, RIGHT_COLOR
 from gaitopt.views.report import signed_pair
 from gaitopt.simulation import arm_state
 from gaitopt.core.progress import Progress
-from gaitopt.core.robot import RobotParams
 from gaitopt.simulation import SimResult
 
 SUFFIXES = (".gif", ".mp4")
@@ -86,29 +85,6 @@ def frame_times(result: SimResult, fps: float) -> np.ndarray:
     return np.arange(n) / fps
 
 
-def body_pose(robot: RobotParams, com: np.ndarray, theta_b: float, u_left: float,
-              u_right: float, theta_m: float) -> dict[str, np.ndarray]:
-    """World-frame geometry of the body at one instant (section 3 of the spec), m.
-
-    Returns
-    -------
-    dict
-        ``corners`` (4, 2) of the body rectangle; ``shoulders`` and ``hands`` (2, 2), rows
-        left then right.
-    """
-    rot = np.array([[math.cos(theta_b), -math.sin(theta_b)],
-                    [math.sin(theta_b), math.cos(theta_b)]])
-    w, h = robot.width / 2, robot.length / 2
-    corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
-    shoulders, hands = [], []
-    for side, u in ((model.LEFT, u_left), (model.RIGHT, u_right)):
-        s = np.array([-side * robot.a * math.cos(robot.alpha), robot.a * math.sin(robot.alpha)])
-        shoulders.append(s)
-        hands.append(s + u * np.array([-side * math.sin(theta_m), math.cos(theta_m)]))
-    return {"corners": corners @ rot.T + com, "shoulders": np.array(shoulders) @ rot.T + com,
-            "hands": np.array(hands) @ rot.T + com}
-
-
 def frame_states(result: SimResult, times: np.ndarray) -> dict[str, np.ndarray]:
     """COM, body orientation, attached hand and arm state at the frame times.
 
@@ -159,7 +135,7 @@ class ClimbAnimation:
         self.times = frame_times(result, fps)
         self.states = frame_states(result, self.times)
         rob = result.robot
-        self.poses = [body_pose(rob, self.states["com"][i], self.states["theta_b"][i],
+        self.poses = [model.body_pose(rob, self.states["com"][i], self.states["theta_b"][i],
                                 self.states["uL"][i], self.states["uR"][i],
                                 self.states["thm"][i]) for i in range(len(self.times))]
         pts = np.vstack([np.vstack([p["corners"], p["hands"]]) for p in self.poses]

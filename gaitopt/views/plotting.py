@@ -17,17 +17,16 @@ RIGHT_COLOR = "tab:red"
 
 def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right: float,
               theta_m: float, result: SimResult, attached: int, alpha: float = 1.0) -> None:
-    """Draw the body rectangle and both arms at one instant (world frame, m)."""
-    rob = result.robot
-    rot = np.array([[np.cos(theta_b), -np.sin(theta_b)], [np.sin(theta_b), np.cos(theta_b)]])
-    w, h = rob.width / 2, rob.length / 2
-    corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) @ rot.T + com
-    ax.add_patch(Polygon(corners, closed=True, facecolor="0.85", edgecolor="0.3",
+    """Draw the body rectangle and both arms at one instant (world frame, m).
+
+    The geometry is :func:`gaitopt.model.kinematics.body_pose` (section 3); the attached arm
+    is drawn solid, the swinging one dashed.
+    """
+    pose = model.body_pose(result.robot, com, theta_b, u_left, u_right, theta_m)
+    ax.add_patch(Polygon(pose["corners"], closed=True, facecolor="0.85", edgecolor="0.3",
                          alpha=alpha, zorder=2))
-    for side, u, color in ((model.LEFT, u_left, LEFT_COLOR), (model.RIGHT, u_right, RIGHT_COLOR)):
-        shoulder = np.array([-side * rob.a * np.cos(rob.alpha), rob.a * np.sin(rob.alpha)])
-        hand = shoulder + u * np.array([-side * np.sin(theta_m), np.cos(theta_m)])  # section 3
-        pts = np.array([shoulder, hand]) @ rot.T + com
+    for j, (side, color) in enumerate(((model.LEFT, LEFT_COLOR), (model.RIGHT, RIGHT_COLOR))):
+        pts = np.array([pose["shoulders"][j], pose["hands"][j]])
         ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.5 if side == attached else 1.2,
                 ls="-" if side == attached else "--", alpha=alpha, zorder=3)
 

@@ -30,7 +30,7 @@ def plot_sweep(result: SweepResult, max_lines: int = 6):
 
     g = result.grid
     ins = result.inputs
-    speed, heading, ok = result.speed, result.heading_deg, result.success
+    speed, heading, ok = result.speed, result.heading_deg, result.ok
     swept = g.swept or ("Am",)
     x_name = swept[0]
     fixed = ", ".join(f"{n} {g.values[n][0]:g} {unit_of(n)}" for n in PARAMS if n not in swept)
