@@ -10,7 +10,7 @@ positioning ramp + one-period spin-up + the 4 strides), written once to a tempor
 1. In one process, after a warm-up, interleaved round by round (``--repeats`` rounds):
    ``run_closed_loop(table.csv, robot)`` with the default DC motors (what
    ``gaitopt controller table.csv`` runs), with ``ideal=True`` and with
-   ``backlash_deg=5``; its parts: ``robot.controller.load_table`` (CSV parse + validation),
+   ``backlash_deg=5``; its parts: ``gaitopt.controller.load_table`` (CSV parse + validation),
    the ``PositionLoop`` set-up, ``ClosedLoopResult.to_dict()`` (the CLI's summary), and the
    tick loop by difference (the run's own ``wall_time_s``, which starts after the table
    load, minus the set-up and minus the 8-step reference ``simulate`` the run does at its
@@ -283,7 +283,7 @@ def main() -> None:
     cli_rc = sorted({c[1] for c in cli})
     print("\n| one-time cost (fresh process) | time (s) |")
     print("|---|---:|")
-    print(f"| `import gaitopt` + `gaitopt.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
+    print(f"| `import gaitopt` + `gaitopt.robotio.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
     print(f"| first run, empty cache (graphs + C codegen + compile + load + run) "
           f"| {cold['first']:.2f} |")
     print(f"| second run in that process | {cold['second']:.2f} |")

@@ -40,7 +40,7 @@ import scipy_model as sm  # noqa: E402
 
 import gaitopt as g  # noqa: E402
 from gaitopt.model.params import param_vector  # noqa: E402
-from gaitopt.simulation import simulator  # noqa: E402
+from gaitopt.simulation import runner  # noqa: E402
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STEPS = 8
@@ -118,8 +118,12 @@ def main() -> None:
         print(f"  {meth:7s} chosen rtol {c['rtol']:g}: error {c['err']:.2e} m, nfev {c['nfev']}")
 
     # --- timing (interleaved) ------------------------------------------------------
-    raw = simulator(STEPS)
-    p = param_vector(gait, robot)
+    unit = runner(20, 2, "rk4", True, 1, 1)  # the compiled start + stride, bound to buffers
+    p = param_vector(gait, robot)[:, None]
+    thb0 = np.zeros(1)
+
+    def raw(p, _thb0):
+        unit.run(p, thb0, STEPS, True)
     per_round = max(1, args.reps_gaitopt // args.reps_scipy)
     times: dict[str, list[float]] = {"gaitopt": [], "raw": []} | {m: [] for m in chosen}
 
@@ -168,7 +172,7 @@ def main() -> None:
     base = med["gaitopt"]
     print(f"| gaitopt `g.simulate(gait, robot)` (compiled C, RK4 40 steps/phase) | {base * 1e3:.3f} "
           f"| {q['gaitopt'][0] * 1e3:.3f}-{q['gaitopt'][1] * 1e3:.3f} | {e_rk4:.1e} | {n_rk4} | 1 |")
-    print(f"| gaitopt compiled Function call only (no Python wrapper) | {med['raw'] * 1e3:.3f} "
+    print(f"| gaitopt compiled unit only (start + stride loop, no checks or result assembly) | {med['raw'] * 1e3:.3f} "
           f"| {q['raw'][0] * 1e3:.3f}-{q['raw'][1] * 1e3:.3f} | {e_rk4:.1e} | {n_rk4} "
           f"| {med['raw'] / base:.2f} |")
     for meth, c in chosen.items():

@@ -1,6 +1,6 @@
 """Benchmark: a parameter sweep of 10,000 gaits x 8 steps against single simulations.
 
-Run:  /tmp/venv/bin/python bench/bench_sweep.py [--repeats 5] [--singles 1000] [--no-dask]
+Run:  python3 bench/bench_sweep.py [--repeats 5] [--singles 1000] [--no-dask]
 
 What it measures, in one process, after a warm-up (graph, compile or load from the disk
 cache, the mapped Functions):
@@ -11,9 +11,9 @@ cache, the mapped Functions):
 2. ``gaitopt.sweep.sweep_to_csv``: the same into a CSV in a temporary folder (row formatting,
    one write + fsync per chunk).
 3. The single-simulation costs on the grid's first ``--singles`` points: ``gaitopt.simulate``
-   in a loop (the user-facing call), the compiled Function through the buffer interface
-   (``NumpyCaller``, what the sweep uses per column), and the compiled Function called with
-   DM conversions (``simulator(8)(p, thb0)``, bench_simulate's "bare compiled call").
+   in a loop (the user-facing call), the compiled unit alone (``StrideRunner.run``: the start
+   and the stride loop on fixed buffers, footholds only) and ``simulate_batch`` of one gait
+   (the batch core the sweep calls, with its checks and velocity).
 4. Optionally a dask LocalCluster of 2 single-threaded worker processes (cluster start-up
    excluded; on a 2-core machine this shows the overhead, not a speed-up).
 
@@ -34,9 +34,8 @@ import numpy as np
 
 import gaitopt as g
 from gaitopt import sweep as sw
-from gaitopt.model.codegen import NumpyCaller
 from gaitopt.model.params import param_vector
-from gaitopt.simulation import simulator
+from gaitopt.simulation import runner
 
 GRID = {"Am": np.linspace(0, 15, 10), "Om": np.linspace(-5, 20, 10),
         "phim": np.arange(10) * 36.0, "tp": np.linspace(0.5, 2.3, 10)}
@@ -65,8 +64,16 @@ def main() -> None:
     block = grid.block(0, args.singles)
     gaits = [g.Gait.from_degrees(*block[:4, i]) for i in range(args.singles)]
     ps = [param_vector(gt, robot) for gt in gaits]
-    fun = simulator(STEPS)
-    buf = NumpyCaller(fun)
+    unit = runner(20, 2, "rk4", True, 1, 1)  # the compiled start + stride of one gait
+    thb0 = np.zeros(1)
+    ps = [p[:, None] for p in ps]
+
+    def buf(p, _thb0):
+        unit.run(p, thb0, STEPS, False)
+
+    def fun(p, _thb0):
+        g.simulation.simulate_batch(p, 0.0, steps=STEPS, robot=robot)
+
     for gt, p in zip(gaits[:20], ps[:20]):
         g.simulate(gt, robot, steps=STEPS), buf(p, 0.0), fun(p, 0.0)
 
@@ -128,9 +135,9 @@ def main() -> None:
         rows.append(("`sweep(grid, dask_client=...)`, LocalCluster 2 worker processes x 1 thread",
                      dask_row, dask_row / n))
     rows += [("`gaitopt.simulate` in a loop", base * n, base),
-             ("compiled Function via the buffer interface (`NumpyCaller`), loop", med["buffer"] * n,
+             ("compiled unit alone (`StrideRunner.run`, footholds only), loop", med["buffer"] * n,
               med["buffer"]),
-             ("compiled Function with DM conversion (`simulator(8)(p, 0)`), loop", med["dm"] * n,
+             ("`simulate_batch` of one gait (checks + footholds + velocity), loop", med["dm"] * n,
               med["dm"])]
     for name, total, pg in rows:
         print(f"| {name} | {total:.3f} | {pg * 1e3:.4f} | {pg / base:.3f} |")

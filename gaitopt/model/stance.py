@@ -1,6 +1,6 @@
 """Stance-phase integrators and the compiled unit of a simulation (one stride).
 
-Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.stance_ode`):
+Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.dynamics.stance_ode`):
 
 * ``"rk4"`` (default): classical 4th-order Runge-Kutta with fixed steps, written as a CasADi
   graph (``mapaccum`` of one step). Unlike ``integrator('rk')`` it can be C-code generated and

@@ -1,6 +1,6 @@
 """Gait optimisation: a periodic, checked gait for a desired heading and speed.
 
-:class:`GaitOptimizer` builds the multiple-shooting NLP (:mod:`gaitopt.shooting`) once per
+:class:`GaitOptimizer` builds the multiple-shooting NLP (:mod:`gaitopt.optim.shooting`) once per
 robot and node count and solves it with IPOPT for any :class:`gaitopt.core.problem.Problem`:
 
 * heading, fastest: maximise v . d subject to v . n = 0 (d the heading's unit vector, n its

@@ -2,7 +2,7 @@
 
 Per control tick (dt = 1 / rate):
 
-1. the controller (:mod:`robot.controller`, which sees only the table, the robot file and
+1. the controller (:mod:`gaitopt.controller`, which sees only the table, the robot file and
    the encoder counts) returns three saturated PWM voltages and the claw commands;
 2. each DC motor (armature resistance R, torque and back-EMF constants kt, ke, rotor inertia
    J, viscous friction b; inductance neglected) is advanced exactly over the tick with the
@@ -235,7 +235,7 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     Parameters
     ----------
     table_path : str or Path
-        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.export`.
+        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.robotio.export`.
     robot : RobotParams
         Robot description; must be the one the table was made for.
     ideal : bool
