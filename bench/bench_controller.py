@@ -21,7 +21,7 @@ positioning ramp + one-period spin-up + the 4 strides), written once to a tempor
    compiled ``control_tick`` (motor update with the body's load, backlash, body; one C call
    into preset buffers) and the controller's ``PositionLoop.step``.
 3. One-time costs, each in a fresh subprocess (``python -c``): import, the first and the
-   second closed-loop run, then ``import gaitopt.plotting``; with an empty compiled-code
+   second closed-loop run, then ``import gaitopt.views.plotting``; with an empty compiled-code
    cache (GAITOPT_CACHE_DIR = a new temporary folder: CasADi graphs, C generation,
    compilation, loading) and then with that cache warm; and the whole
    ``python -m gaitopt.cli controller table.csv`` command with the warm cache. The user's
@@ -265,7 +265,7 @@ def main() -> None:
     print("|---|---:|---:|---:|")
     plabels = [("p_ctick", "compiled `control_tick` (motors, load, backlash, body; one "
                 "`BufferedCaller` evaluation, 17 inputs, 13 outputs)", 1),
-               ("p_step", "`PositionLoop.step` (PID + feed-forward, numpy)", 1)]
+               ("p_step", "`PositionLoop.tick` (PID + feed-forward, numpy)", 1)]
     for k, lab, calls in plabels:
         print(f"| {lab} | {calls} | {ms(k, 1e6, '.1f')} |")
     listed = med["p_ctick"] + med["p_step"]
@@ -290,7 +290,7 @@ def main() -> None:
     print(f"| first run, warm cache (graphs + codegen for the key + load + run), median of "
           f"{len(warm_p)} | {warm_first:.2f} |")
     print(f"| second run in a warm-cache process, median of {len(warm_p)} | {warm_second:.2f} |")
-    print(f"| `import gaitopt.plotting` (matplotlib), which `gaitopt controller` needs only "
+    print(f"| `import gaitopt.views.plotting` (matplotlib), which `gaitopt controller` needs only "
           f"for --plot (median of {1 + len(warm_p)}) | {plot_imp:.3f} |")
     print(f"| whole `python -m gaitopt.cli controller table.csv`, warm cache, median of "
           f"{len(cli)} (exit status {', '.join(map(str, cli_rc))}) | {cli_t:.2f} |")
