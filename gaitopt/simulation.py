@@ -20,7 +20,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.errors import InputError
-from gaitopt.core.gait import Gait
+from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.model import stance
@@ -313,8 +313,8 @@ def column_problems(P: np.ndarray, theta_b0: np.ndarray, robot: RobotParams) -> 
     q = model.unpack(P)
     lo, hi = robot.sprawl_geometry_limits
     with np.errstate(invalid="ignore"):
-        good = (np.isfinite(P).all(axis=0) & (q["Am"] >= 0) & (q["tp"] > 0) & (q["F"] >= 0)
-                & (q["C"] >= 0) & (np.abs(theta_b0) < math.pi / 2)
+        good = (np.isfinite(P).all(axis=0) & (q["Am"] >= 0) & (q["tp"] >= TP_MIN)
+                & (q["tp"] <= TP_MAX) & (q["F"] >= 0) & (q["C"] >= 0) & (np.abs(theta_b0) < math.pi / 2)
                 & (lo < q["Om"] - q["Am"]) & (q["Om"] + q["Am"] < hi))
     reasons = [""] * P.shape[1]
     for i in np.flatnonzero(~good):

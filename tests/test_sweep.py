@@ -202,6 +202,14 @@ def test_resume_after_an_interruption_gives_the_same_bytes(tmp_path):
     assert res.to_csv().encode() == full_bytes  # kept rows are read back into the result
 
 
+def _with_record(p, grid=GRID, robot=ROBOT, steps=8):
+    """Write the settings record that sweep_to_csv would have written beside ``p``."""
+    from gaitopt.sweep import record
+
+    record.write_record(p, record.fingerprint(sw.make_grid(grid, robot), robot, steps))
+    return p
+
+
 def test_resume_from_a_prefix_cut_inside_a_row(tmp_path):
     full = sw.sweep(GRID).to_csv().encode()
     lines = full.splitlines(keepends=True)
@@ -210,6 +218,7 @@ def test_resume_from_a_prefix_cut_inside_a_row(tmp_path):
                 len(full)):  # complete: nothing to do
         p = tmp_path / f"cut{cut}.csv"
         p.write_bytes(full[:cut])
+        _with_record(p)
         sw.sweep_to_csv(p, GRID, resume=True)
         assert p.read_bytes() == full, cut
     fresh = tmp_path / "missing.csv"  # --resume without a file starts afresh
@@ -220,12 +229,13 @@ def test_resume_from_a_prefix_cut_inside_a_row(tmp_path):
 def test_resume_refuses_another_sweeps_file(tmp_path):
     p = tmp_path / "a.csv"
     p.write_bytes(sw.sweep(GRID).to_csv().encode()[:900])
+    _with_record(p)
     before = p.read_bytes()
     with pytest.raises(InputError, match="different sweep"):
         sw.sweep_to_csv(p, dict(GRID, C=[17.5, 999]), resume=True)
-    with pytest.raises(InputError, match="another robot or --steps"):
+    with pytest.raises(InputError, match="other settings: --steps: 8 in the file, 10 now"):
         sw.sweep_to_csv(p, GRID, steps=10, resume=True)
-    with pytest.raises(InputError, match="another robot"):
+    with pytest.raises(InputError, match="other settings: the robot's parameters"):
         sw.sweep_to_csv(p, GRID, robot=ROBOT.replace(m=5.5), resume=True)
     other = tmp_path / "other.csv"
     other.write_text("x,y\n1,2\n")

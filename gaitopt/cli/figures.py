@@ -8,13 +8,19 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path
+from gaitopt.core.fileio import check_output_path, fmt
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
 
 from gaitopt.views.figures_data import NAMES, QUICK_ENV
 
 from .options import EXIT_FAILED, EXIT_OK, add_gait_options
+
+#: Most stance phases per simulation of ``gaitopt figure`` (a figure runs up to a few hundred
+#: simulations).
+MAX_FIGURE_STEPS = 200
+#: Most frames of ``gaitopt animate`` (ten minutes at 20 frames/s).
+MAX_FRAMES = 12_000
 
 
 def register(subparsers: Any) -> None:
@@ -34,8 +40,9 @@ def _register_figure(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="PNG to write")
     p.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the "
                    "paper's robot)")
-    p.add_argument("--steps", type=int, default=8, help="stance phases per simulation "
-                   "(default 8; >= 6 for fig4, >= 4 otherwise)")
+    p.add_argument("--steps", type=int, default=8, help="stance phases per simulation, at "
+                   f"most {MAX_FIGURE_STEPS} (default 8; >= 6 for fig4, >= 4 otherwise)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--quick", action="store_true", default=None,
                    help=f"coarse grids (also set by {QUICK_ENV}=1)")
     p.add_argument("--dpi", type=int, default=120, help="resolution, 50..600 (default 120)")
@@ -45,11 +52,12 @@ def _register_figure(subparsers: Any) -> None:
 def _cmd_figure(args: argparse.Namespace) -> int:
     if not 50 <= args.dpi <= 600:
         raise InputError(f"--dpi = {args.dpi} must be in 50..600")
-    out = check_output_path(args.output, "-o", (".png",))
+    out = check_output_path(args.output, "-o", (".png",), force=args.force)
     robot = load_robot(args.robot)
     minimum = 6 if args.name == "fig4" else 4
-    if args.steps < minimum:
-        raise InputError(f"--steps = {args.steps} must be an integer >= {minimum} for {args.name}")
+    if not minimum <= args.steps <= MAX_FIGURE_STEPS:
+        raise InputError(f"--steps = {args.steps} must be an integer in {minimum}.."
+                         f"{MAX_FIGURE_STEPS} for {args.name}")
     from gaitopt.views.figures import write_figure
 
     write_figure(args.name, out, robot, args.steps, args.quick, args.dpi)
@@ -70,7 +78,9 @@ def _register_animate(subparsers: Any) -> None:
     p.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the "
                    "paper's robot)")
     p.add_argument("-o", "--output", required=True, metavar="FILE.gif",
-                   help="animation to write: .gif, or .mp4 (needs ffmpeg on PATH)")
+                   help="animation to write: .gif, or .mp4 (needs ffmpeg on PATH); at most "
+                   f"{MAX_FRAMES} frames (steps x tp / 2 x fps)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.set_defaults(func=_cmd_animate)
 
 
@@ -78,12 +88,18 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from gaitopt.simulation import simulate
     from gaitopt.views.animate import SUFFIXES, frame_times, require_ffmpeg, write_animation
 
-    out = check_output_path(args.output, "-o", SUFFIXES)
+    out = check_output_path(args.output, "-o", SUFFIXES, force=args.force)
     require_ffmpeg(out, "-o")
     if not 1 <= args.steps <= 200:
         raise InputError(f"--steps = {args.steps} must be an integer in 1..200")
     if not (math.isfinite(args.fps) and 1 <= args.fps <= 60):
-        raise InputError(f"--fps = {args.fps} must be a number in 1..60 frames/s")
+        raise InputError(f"--fps = {fmt(args.fps)} must be a number in 1..60 frames/s")
+    if math.isfinite(args.tp) and args.tp > 0:
+        frames = args.steps * args.tp / 2 * args.fps
+        if frames > MAX_FRAMES:
+            raise InputError(f"the animation would have {fmt(frames)} frames (--steps "
+                             f"{args.steps} x --tp {fmt(args.tp)} s / 2 x --fps {fmt(args.fps)});"
+                             f" at most {MAX_FRAMES}")
     robot = load_robot(args.robot)
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     result = simulate(gait, robot, steps=args.steps)

@@ -8,7 +8,8 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.fileio import check_output_path, fmt, write_atomic
+from gaitopt.core.problem import MAX_STARTS
 
 from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_export_options,
                       add_robot_options, export_table, robot_from_args)
@@ -25,7 +26,8 @@ def register(sub: Any) -> None:
                     help="climbing direction, deg: 90 = straight up, 0 = right, 180 = left "
                     "(default 90, or the problem file's)")
     tg.add_argument("--speed", type=float, metavar="M_S",
-                    help="desired speed along the heading, m/s, > 0 (default: the fastest)")
+                    help="desired speed along the heading, m/s, > 0 and below the robot's "
+                    "reach (a hand's reach per step over tp_min / 2; default: the fastest)")
     tg.add_argument("--velocity", type=float, nargs=2, metavar=("VX", "VY"),
                     help="desired velocity vector, m/s (instead of --heading/--speed)")
     tg.add_argument("--problem", metavar="FILE.toml", help="problem file (target, bounds, "
@@ -37,7 +39,7 @@ def register(sub: Any) -> None:
     og.add_argument("--motor-weight", type=float, metavar="W",
                     help="weight on the squared peak motor speeds over their limits, >= 0")
     og.add_argument("--starts", type=int, metavar="N", help="IPOPT starts seeded from a coarse "
-                    "sweep, >= 1 (default 6)")
+                    f"sweep, 1..{MAX_STARTS} (default 6)")
     add_robot_options(opt)
     oo = opt.add_argument_group("output")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -52,6 +54,7 @@ def register(sub: Any) -> None:
 def _problem_from_args(args: argparse.Namespace):
     from gaitopt.core.problem import Problem, load_problem, problem_from_target
 
+    check_flags(args)
     over: dict = {}
     for flag, key in (("swing_weight", "swing_weight"), ("motor_weight", "motor_speed_weight"),
                       ("starts", "starts")):
@@ -89,11 +92,13 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from gaitopt.views.report import dumps, opt_summary
     from gaitopt.simulation import simulate
 
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
+            if args.plot else None)
     if args.export:
         check_output_path(args.export, "--export", (".csv",), force=args.force)
     robot = robot_from_args(args)
     problem = _problem_from_args(args)
+    check_reachable(problem, robot, args)
     sol = optimize(problem, robot, progress=terminal_progress)
     if sol.gait is not None and plot is not None and sol.status != FAILED:
         res = simulate(sol.gait, robot, steps=8)
@@ -125,3 +130,56 @@ def _gait_line(sol) -> str:
     gd = sol.gait.degrees()
     return (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
             f"orbit v = {signed_pair(sol.velocity)} m/s")
+
+
+def check_flags(args: argparse.Namespace) -> None:
+    """The target and solver flags, checked under the names the user typed.
+
+    Raises
+    ------
+    InputError
+        ``--velocity``, ``--heading``, ``--speed``, ``--starts``, ``--swing-weight`` or
+        ``--motor-weight`` out of range.
+    """
+    if args.velocity is not None and not all(math.isfinite(v) for v in args.velocity):
+        raise InputError("--velocity VX VY must be two finite numbers (m/s), got "
+                         + " ".join(fmt(v) for v in args.velocity))
+    if args.velocity is not None and math.hypot(*args.velocity) == 0:
+        raise InputError("--velocity must not be zero (m/s)")
+    if args.starts is not None and not 1 <= args.starts <= MAX_STARTS:
+        raise InputError(f"--starts = {args.starts} must be an integer in 1..{MAX_STARTS}")
+    for flag in ("swing_weight", "motor_weight"):
+        v = getattr(args, flag)
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            raise InputError(f"--{flag.replace('_', '-')} = {fmt(v)} must be a finite number "
+                             ">= 0")
+
+
+def speed_bound(robot: Any) -> float:
+    """An upper bound on any climbing speed of the robot, m/s.
+
+    Each step moves the foothold from one hand to the other, at most the shoulder distance
+    2 a cos(alpha) plus two fully extended arms 2 (ln + l1 + l2) (eqs. 1 and 14), in half a
+    period, which is at least limits.tp_min / 2.
+    """
+    reach = 2 * robot.a * math.cos(robot.alpha) + 2 * (robot.ln + robot.l1 + robot.l2)
+    return reach / (robot.tp_min / 2)
+
+
+def check_reachable(problem: Any, robot: Any, args: argparse.Namespace) -> None:
+    """Refuse a target speed no gait of the robot can reach, before any solver is built.
+
+    Raises
+    ------
+    InputError
+        Naming ``--velocity``, ``--speed`` or the problem file's ``target.speed``.
+    """
+    if problem.speed is None:
+        return
+    bound = speed_bound(robot)
+    if problem.speed > bound:
+        name = ("--velocity" if args.velocity is not None else "--speed"
+                if args.speed is not None else f"problem file {args.problem}: target speed")
+        raise InputError(f"{name}: {fmt(problem.speed)} m/s is outside any physical speed of "
+                         f"the robot (at most {fmt(bound)} m/s: a hand's reach per step over "
+                         f"limits.tp_min / 2 = {fmt(robot.tp_min / 2)} s of {robot.source})")

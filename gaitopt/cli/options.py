@@ -41,7 +41,8 @@ def add_gait_options(p: argparse.ArgumentParser) -> None:
     gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
                     help="phase between sprawl and arm length, deg (default 180)")
     gg.add_argument("--tp", type=float, default=2.0, metavar="S",
-                    help="actuation period (one stride), s, > 0 (default 2)")
+                    help="actuation period (one stride), s, in the model's range 0.1..20 "
+                    "(default 2)")
 
 
 def robot_from_args(args: argparse.Namespace) -> RobotParams:
@@ -68,7 +69,8 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--claw-overlap", type=float, metavar="S",
                    help="time both claws are closed at each switch, s (default: the robot "
                    "file's, 0.05 s)")
-    g.add_argument("--force", action="store_true", help="overwrite existing files")
+    g.add_argument("--force", action="store_true", help="overwrite existing files (the table, "
+                   "its sidecar and, for optimize, --plot)")
 
 
 def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:

@@ -25,7 +25,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
     from gaitopt.core.fileio import check_output_path, write_atomic
     from gaitopt.views.report import dumps
 
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
+            if args.plot else None)
     robot = robot_from_args(args)
     res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
                           claw_delay_s=args.claw_delay)
@@ -92,4 +93,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
                     "ideal vs achieved COM trajectory, as a PNG")
+    co.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
     co.set_defaults(func=cmd_controller)

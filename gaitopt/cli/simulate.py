@@ -8,10 +8,14 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_atomic, write_text_atomic
+from gaitopt.core.fileio import check_output_path, fmt, write_atomic, write_text_atomic
 from gaitopt.core.gait import Gait
 
 from .options import EXIT_FAILED, EXIT_OK, add_gait_options, add_robot_options, robot_from_args
+
+#: Most stance phases one ``gaitopt simulate`` runs (about a second of work; the library
+#: allows gaitopt.simulation.MAX_STEPS).
+MAX_STEPS = 10_000
 
 
 def register(sub: Any) -> None:
@@ -20,8 +24,9 @@ def register(sub: Any) -> None:
                          description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
                          "left hand attached at the origin and print its climbing velocity.")
     add_gait_options(sim)
-    sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
-                     "(default 8; the steady velocity leaves the first stride out)")
+    sim.add_argument("--steps", type=int, default=8, help=f"stance phases to simulate, "
+                     f"1..{MAX_STEPS} (default 8; the steady velocity leaves the first stride "
+                     "out)")
     sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
                      help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
     sim.add_argument("--method", choices=("rk4", "cvodes"), default="rk4",
@@ -32,6 +37,7 @@ def register(sub: Any) -> None:
     out.add_argument("--plot", metavar="FILE.png", help="write the COM trajectory, footholds "
                      "and body poses as a PNG")
     out.add_argument("--csv", metavar="FILE.csv", help="write the sampled trajectory as CSV")
+    out.add_argument("--force", action="store_true", help="overwrite existing --plot/--csv files")
     sim.set_defaults(func=cmd_simulate)
 
 
@@ -42,16 +48,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from gaitopt.views.report import dumps, sim_csv, sim_dict, sim_summary
     from gaitopt.simulation import simulate
 
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
-    csv = check_output_path(args.csv, "--csv", (".csv",)) if args.csv else None
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
+            if args.plot else None)
+    csv = check_output_path(args.csv, "--csv", (".csv",), force=args.force) if args.csv else None
     if not math.isfinite(args.theta_b0):
-        raise InputError(f"--theta-b0 = {args.theta_b0} must be a finite angle in (-90, 90) deg")
-    if args.steps < 1:
-        raise InputError(f"--steps = {args.steps} must be an integer >= 1")
+        raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} must be a finite angle in (-90, 90) "
+                         "deg")
+    if not 1 <= args.steps <= MAX_STEPS:
+        raise InputError(f"--steps = {args.steps} must be an integer in 1..{MAX_STEPS}")
     robot = robot_from_args(args)
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     if not -90 < args.theta_b0 < 90:
-        raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")
+        raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} deg must be in (-90, 90) deg")
     result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
                       method=args.method)
     if result.success:

@@ -8,9 +8,11 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
 from gaitopt.core.robot import load_robot
+from gaitopt.sweep.record import record_path
 from gaitopt.sweep.run import NO_DASK, check_settings, sweep_to_csv
 from gaitopt.sweep.evaluate import default_threads
-from gaitopt.sweep.grid import MAX_STEPS, PARAMS, load_grid_file, make_grid, parse_values
+from gaitopt.sweep.grid import (MAX_POINTS, MAX_STEPS, PARAMS, load_grid_file, make_grid,
+                                parse_values)
 from gaitopt.views.sweep_plot import plot_sweep
 from gaitopt.sweep.table import CHUNK_SIZE
 
@@ -36,7 +38,8 @@ def register(subparsers: Any) -> None:
         "resistance (F, C) and the initial orientation (theta_b0), and write one CSV row per "
         "point: the inputs, the steady velocity (m/s), speed (m/s), heading (deg) and whether "
         "it succeeded (with the reason when not). Values: a list 'v1,v2,...' or a range "
-        "'start:stop:step' (stop included). Parameters not given take their defaults.")
+        "'start:stop:step' (stop included). Parameters not given take their defaults. "
+        f"At most {MAX_POINTS} points.")
     sp._negative_number_matcher = _NEG_NUMBER  # let "--Om -5:15:5" pass as a value
     gg = sp.add_argument_group("grid (a list 'v1,v2,...' or a range 'start:stop:step')")
     for flag, dest, metavar, what in _FLAGS:
@@ -53,12 +56,15 @@ def register(subparsers: Any) -> None:
                     "paper's robot, robot/ko2016.toml)")
     og = sp.add_argument_group("output and execution")
     og.add_argument("-o", "--output", metavar="FILE.csv", required=True,
-                    help="output CSV, one row per point (required)")
+                    help="output CSV, one row per point (required); its settings record "
+                    "FILE.json beside it lets --resume refuse other settings")
     og.add_argument("--plot", metavar="FILE.png", help="also write a figure: speed (m/s) and "
                     "heading (deg) against the first swept parameter")
     og.add_argument("--resume", action="store_true", help="continue an interrupted sweep from "
-                    "the rows already in the output CSV")
-    og.add_argument("--force", action="store_true", help="overwrite an existing output CSV")
+                    "the rows already in the output CSV (refused when they were made with "
+                    "other settings: robot file, steps, F/C defaults, grid)")
+    og.add_argument("--force", action="store_true", help="overwrite an existing output CSV "
+                    "(and its settings record and --plot)")
     og.add_argument("--dask", metavar="ADDRESS", help="run the chunks on the dask.distributed "
                     "scheduler at ADDRESS (e.g. tcp://host:8786; needs gaitopt[dask])")
     og.add_argument("--chunk-size", type=int, default=CHUNK_SIZE, metavar="N",
@@ -88,7 +94,10 @@ def cmd_sweep(args: Any) -> int:
     if args.resume and args.force:
         raise InputError("--resume and --force cannot be combined")
     out = check_output_path(args.output, "-o", (".csv",), force=args.force or args.resume)
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    check_output_path(record_path(out), "settings record", (".json",),
+                      force=args.force or args.resume)
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force or args.resume)
+            if args.plot else None)
     client = None
     if args.dask is not None:
         try:

@@ -10,6 +10,18 @@ from gaitopt.core.robot import RobotParams
 
 _DEG = math.pi / 180
 
+#: The model's range of the actuation period, s. Below TP_MIN a step (tp / 2) is shorter
+#: than 50 ms, the time a claw takes to engage (the robot file's claw_overlap_s is 0.05 s):
+#: the model's instantaneous hand switch (the reset map, eqs. 9-12) no longer describes it,
+#: and the prescribed arm motion would need the crank at 600 rpm (32400 rpm at a motor
+#: through N = 54), beyond any motor of this size; the velocity it predicts grows like 1/tp
+#: without physical bound (tp = 1e-9 s gave 2.3e8 m/s). Above TP_MAX the fixed-step RK4
+#: (40 steps per stance phase, h = tp / 80) departs from CVODES by more than a few per
+#: cent, and it diverges beyond about 60 s. The robot file's limits.tp_min and tp_max
+#: (0.5 and 4 s for ko2016) are narrower still and apply to what goes to the robot.
+TP_MIN = 0.1
+TP_MAX = 20.0
+
 
 @dataclass(frozen=True)
 class Gait:
@@ -24,7 +36,8 @@ class Gait:
     phim : float
         Phase between the sprawl swing and the arm length, rad (nominal pi).
     tp : float
-        Actuation period, one stride, s (> 0).
+        Actuation period, one stride, s, in the model's range [:data:`TP_MIN`,
+        :data:`TP_MAX`] = [0.1, 20] s.
     """
 
     Am: float
@@ -42,9 +55,13 @@ class Gait:
             if not math.isfinite(getattr(self, name)):
                 raise InputError(f"{name} must be a finite number ({unit})")
         if self.Am < 0:
-            raise InputError(f"Am = {math.degrees(self.Am):g} deg must be >= 0 deg")
+            raise InputError(f"Am = {math.degrees(self.Am):.6g} deg must be >= 0 deg")
         if self.tp <= 0:
             raise InputError(f"tp = {self.tp:g} s must be > 0 s")
+        if not TP_MIN <= self.tp <= TP_MAX:
+            raise InputError(f"tp = {self.tp:g} s is outside the model's range "
+                             f"[{TP_MIN:g}, {TP_MAX:g}] s (shorter steps than a claw engages, "
+                             "or longer than the fixed-step integrator resolves)")
 
     @classmethod
     def from_degrees(cls, Am: float, Om: float, phim: float, tp: float) -> "Gait":

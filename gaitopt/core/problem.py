@@ -35,6 +35,10 @@ from gaitopt.core.fileio import check_keys, read_toml
 
 STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
 
+#: Bounds on the work one problem asks for: IPOPT starts, verification steps.
+MAX_STARTS = 100
+MAX_VERIFY_STEPS = 1000
+
 _SECTIONS = {
     "target": {"heading_deg", "speed", "velocity"},
     "weights": {"swing", "motor_speed"},
@@ -62,9 +66,11 @@ class Problem:
     nodes_per_phase : int
         Multiple-shooting nodes per stance phase (a divisor of 40).
     starts : int
-        Number of IPOPT starts, seeded from the best points of a coarse sweep.
+        Number of IPOPT starts, seeded from the best points of a coarse sweep
+        (1..:data:`MAX_STARTS`).
     verify_steps : int
-        Steps of the verifying forward simulation from the upright start (>= 8).
+        Steps of the verifying forward simulation from the upright start
+        (8..:data:`MAX_VERIFY_STEPS`).
     name, description : str
         Labels.
     """
@@ -102,10 +108,12 @@ class Problem:
             raise InputError(f"bounds.Am_deg lower bound {self.Am_deg[0]:g} must be >= 0 deg")
         if self.tp_s[0] <= 0:
             raise InputError(f"bounds.tp_s lower bound {self.tp_s[0]:g} must be > 0 s")
-        for name, lo in (("nodes_per_phase", 1), ("starts", 1), ("verify_steps", 8)):
+        for name, lo, hi in (("nodes_per_phase", 1, 40), ("starts", 1, MAX_STARTS),
+                             ("verify_steps", 8, MAX_VERIFY_STEPS)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise InputError(f"solver.{name} = {v!r} must be an integer >= {lo}")
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                shown = f"{v:.6g}" if isinstance(v, float) else repr(v)[:40]
+                raise InputError(f"solver.{name} = {shown} must be an integer in {lo}..{hi}")
         if STEPS_PER_PHASE % self.nodes_per_phase:
             raise InputError(f"solver.nodes_per_phase = {self.nodes_per_phase} must divide "
                              f"{STEPS_PER_PHASE} (the RK4 steps per phase)")
@@ -119,15 +127,17 @@ class Problem:
 
 def _check_finite(name: str, v: Any, unit: str) -> None:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        shown = f"{v:.6g}" if isinstance(v, float) else repr(v)[:40]
         raise InputError(f"{name} must be a finite number{' (' + unit + ')' if unit else ''}, "
-                         f"got {v!r}")
+                         f"got {shown}")
 
 
-def _pair(name: str, v: Any) -> tuple[float, float]:
+def _pair(name: str, v: Any, section: str = "bounds") -> tuple[float, float]:
     if not (isinstance(v, (tuple, list)) and len(v) == 2):
-        raise InputError(f"bounds.{name} must be a pair [lower, upper], got {v!r}")
+        what = "[vx, vy] (m/s)" if section == "target" else "[lower, upper]"
+        raise InputError(f"{section}.{name} must be a pair {what}, got {repr(v)[:40]}")
     for x in v:
-        _check_finite(f"bounds.{name}", x, "")
+        _check_finite(f"{section}.{name}", x, "")
     return float(v[0]), float(v[1])
 
 
@@ -138,7 +148,7 @@ def problem_from_target(heading_deg: float | None = None, speed: float | None = 
     if velocity is not None:
         if heading_deg is not None or speed is not None:
             raise InputError("give either velocity, or heading_deg with an optional speed")
-        vx, vy = _pair("velocity", velocity)
+        vx, vy = _pair("velocity", velocity, "target")
         if math.hypot(vx, vy) == 0:
             raise InputError("velocity must not be zero (m/s)")
         heading_deg, speed = math.degrees(math.atan2(vy, vx)), math.hypot(vx, vy)
@@ -156,6 +166,17 @@ def load_problem(path: str | Path, **overrides: Any) -> Problem:
     """
     p = Path(path)
     data = read_toml(p, "problem file")
+    try:
+        return _from_table(data, p, overrides)
+    except InputError as exc:
+        text = str(exc)
+        raise InputError(text if text.startswith("problem file") else
+                         f"problem file {p}: {text}") from None
+    except TypeError as exc:
+        raise InputError(f"problem file {p}: {exc}") from None
+
+
+def _from_table(data: dict[str, Any], p: Path, overrides: dict[str, Any]) -> Problem:
     kw: dict[str, Any] = {"name": data.pop("name", p.stem),
                           "description": data.pop("description", "")}
     check_keys(data, ["name", "description", *_SECTIONS], f"problem file {p}")
@@ -177,14 +198,8 @@ def load_problem(path: str | Path, **overrides: Any) -> Problem:
         kw[key] = tuple(_pair(key, v))
     kw.update(data.get("solver", {}))
     kw.update(overrides)
-    try:
-        if "velocity" in target:
-            if "heading_deg" in target or "speed" in target:
-                raise InputError("give target.velocity or target.heading_deg/speed, not both")
-            return problem_from_target(velocity=target["velocity"], **kw)
-        return problem_from_target(heading_deg=target.get("heading_deg", 90.0), speed=speed,
-                                   **kw)
-    except InputError as exc:
-        raise InputError(f"problem file {p}: {exc}") from None
-    except TypeError as exc:
-        raise InputError(f"problem file {p}: {exc}") from None
+    if "velocity" in target:
+        if "heading_deg" in target or "speed" in target:
+            raise InputError("give target.velocity or target.heading_deg/speed, not both")
+        return problem_from_target(velocity=target["velocity"], **kw)
+    return problem_from_target(heading_deg=target.get("heading_deg", 90.0), speed=speed, **kw)

@@ -76,30 +76,38 @@ def parse_values(text: str, name: str) -> np.ndarray:
     """
     if not isinstance(text, str):
         raise InputError(f"{name} must be given as text 'v1,v2,...' or 'start:stop:step', "
-                         f"got {text!r}")
+                         f"got {_short(text)}")
     unit = unit_of(name)
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise InputError(f"{name} = {text!r} must be a range 'start:stop:step' ({unit})")
+            raise InputError(f"{name} = {_short(text)} must be a range 'start:stop:step' ({unit})")
         start, stop, step = (_finite(s, name) for s in parts)
         if step == 0:
-            raise InputError(f"{name} = {text!r}: the step must be non-zero ({unit})")
+            raise InputError(f"{name} = {_short(text)}: the step must be non-zero ({unit})")
         span = (stop - start) / step
         if span < Decimal("-1e-9"):
-            raise InputError(f"{name} = {text!r}: the step's sign must point from start to stop "
+            raise InputError(f"{name} = {_short(text)}: the step's sign must point from start to stop "
                              f"({unit})")
         count = int((span + Decimal("1e-9")).to_integral_value(rounding="ROUND_FLOOR")) + 1
         if count > MAX_POINTS:
-            raise InputError(f"{name} = {text!r} gives {count} values; at most {MAX_POINTS}")
+            raise InputError(f"{name} = {_short(text)} gives {count} values; at most {MAX_POINTS}")
         vals = [start + i * step for i in range(count)]
         if abs(vals[-1] - stop) <= abs(step) * Decimal("1e-9"):
             vals[-1] = stop
         return np.array([float(v) for v in vals])
     items = text.split(",")
     if any(not s.strip() for s in items):
-        raise InputError(f"{name} = {text!r}: empty value in the list 'v1,v2,...' ({unit})")
+        raise InputError(f"{name} = {_short(text)}: empty value in the list 'v1,v2,...' ({unit})")
     return np.array([float(_finite(s, name)) for s in items])
+
+
+def _short(v: object) -> str:
+    """A value for a message: numbers to 6 digits, anything else cut to 40 characters."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _values_from(obj: object, name: str) -> np.ndarray:
@@ -110,14 +118,26 @@ def _values_from(obj: object, name: str) -> np.ndarray:
         raise InputError(f"{name} must be numbers ({unit_of(name)}), got {obj!r}")
     if isinstance(obj, (int, float, np.integer, np.floating)):
         obj = [obj]
-    try:
-        items = list(np.asarray(obj, dtype=object).ravel())
-    except TypeError:
-        raise InputError(f"{name} must be numbers ({unit_of(name)}), got {obj!r}") from None
+    if isinstance(obj, np.ndarray):
+        if obj.ndim != 1:
+            raise InputError(f"{name} must be a flat list of numbers ({unit_of(name)}), got "
+                             f"an array of shape {obj.shape}")
+        items = list(obj)
+    else:
+        try:
+            items = list(obj)  # type: ignore[call-overload]
+        except TypeError:
+            raise InputError(f"{name} must be numbers ({unit_of(name)}), got "
+                             f"{_short(obj)}") from None
+    if len(items) > MAX_POINTS:
+        raise InputError(f"{name}: {len(items)} values; at most {MAX_POINTS}")
     for v in items:
+        if isinstance(v, (list, tuple, dict, np.ndarray)):
+            raise InputError(f"{name} must be a flat list of numbers ({unit_of(name)}), got "
+                             f"a nested list {_short(obj)}")
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer,
                                                                 np.floating)):
-            raise InputError(f"{name} must be numbers ({unit_of(name)}), got {v!r}")
+            raise InputError(f"{name} must be numbers ({unit_of(name)}), got {_short(v)}")
     arr = np.array(items, dtype=float)
     if arr.size == 0:
         raise InputError(f"{name}: no values given ({unit_of(name)})")

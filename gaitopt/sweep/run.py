@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_text_atomic
+from gaitopt.core.errors import InputError, OutputError
+from gaitopt.core.fileio import check_output_path, output_error, write_text_atomic
 from gaitopt.core.robot import RobotParams, load_robot
 from .evaluate import default_threads, evaluate_block
 from .grid import MAX_STEPS, Grid, make_grid
+from .record import check_resume, fingerprint, record_path, write_record
 from .table import CHUNK_SIZE, HEADER, SweepResult, append_rows, format_rows, read_prefix
 
 
@@ -134,12 +135,14 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
                  on_chunk: Callable[[int, int], None] | None = None) -> tuple[SweepResult, int]:
     """Run a sweep into a CSV file, chunk by chunk, resumable.
 
-    The header is written atomically, then each chunk's rows are appended with one write and
-    fsync'd, so an interruption leaves the header and whole rows (at worst a partial last
-    line, which ``resume`` drops). With ``resume`` the rows present are checked against the
-    grid (the inputs of every row, and the last row recomputed, which catches a different
-    robot or step count) and kept; the rest are computed and appended. The final file is
-    byte-identical to an uninterrupted run's (:meth:`SweepResult.to_csv`).
+    The header is written atomically, then the settings record beside it (``FILE.json``,
+    :mod:`gaitopt.sweep.record`: robot file hash, steps, default F and C, integrator, grid),
+    then each chunk's rows are appended with one write and fsync'd, so an interruption
+    leaves the header and whole rows (at worst a partial last line, which ``resume`` drops).
+    With ``resume`` the rows present are checked (each must be its grid point's, as gaitopt
+    writes it), the settings record must match the current settings, and the last row is
+    recomputed; then the rows are kept and the rest computed and appended. The final file
+    is byte-identical to an uninterrupted run's (:meth:`SweepResult.to_csv`).
 
     Parameters
     ----------
@@ -162,8 +165,11 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     Raises
     ------
     InputError
-        Bad grid or setting, bad path, an existing file without ``force`` or ``resume``, or
-        a file to resume that another sweep made.
+        Bad grid or setting, bad path, an existing file (or settings record) without
+        ``force`` or ``resume``, a file to resume that another sweep or other settings made,
+        or a damaged row in it (named); the file is then untouched.
+    OutputError
+        A file cannot be written (full disk...); the rows written so far are kept.
     """
     from gaitopt.core.progress import Progress
 
@@ -174,11 +180,14 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     threads = default_threads() if threads is None else threads
     check_settings(steps, chunk_size, threads)
     p = check_output_path(path, "-o", (".csv",), force=force or resume)
+    check_output_path(record_path(p), "settings record", (".json",), force=force or resume)
+    current = fingerprint(g, robot, steps)
     velocity = np.full((len(g), 2), np.nan)
     reasons = [""] * len(g)
     kept, nbytes = 0, 0
     if resume and p.exists():
         kept, nbytes, v, r = read_prefix(p, g)
+        check_resume(p, current, kept)
         velocity[:kept], reasons[:kept] = v, r
         if kept:
             last = evaluate_block(g.block(kept - 1, kept), robot, steps, 1)
@@ -187,17 +196,30 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
             if mine != theirs:
                 raise InputError(f"--resume: row {kept} of {str(p)!r} differs from its "
                                  "recomputation: it was made with another robot or --steps")
-        with open(p, "r+b") as fh:  # drop a partial last line
-            fh.truncate(nbytes)
+        else:
+            write_record(p, current)  # a header-only file: its record may be another run's
+        try:
+            with open(p, "r+b") as fh:  # drop a partial last line
+                fh.truncate(nbytes)
+        except OSError as exc:
+            raise output_error(p, exc) from None
     else:
-        write_text_atomic(p, HEADER)
-    fd = os.open(p, os.O_WRONLY | os.O_APPEND)
+        write_text_atomic(p, HEADER)  # the header first, then the record: see sweep.record
+        write_record(p, current)
+    try:
+        fd = os.open(p, os.O_WRONLY | os.O_APPEND)
+    except OSError as exc:
+        raise output_error(p, exc) from None
     try:
         with Progress(len(g), "sweep", enabled=progress) as bar:
             bar.update(kept)
             for i0, i1, block, v, r in _chunks(g, robot, steps, kept, chunk_size, threads,
                                                dask_client):
-                append_rows(fd, format_rows(block, v, r))
+                try:
+                    append_rows(fd, format_rows(block, v, r))
+                except OSError as exc:
+                    raise OutputError(f"cannot write {str(p)!r}: {exc.strerror}; the {i0} rows "
+                                      "before are kept: rerun with --resume") from None
                 velocity[i0:i1], reasons[i0:i1] = v, r
                 bar.update(i1 - i0)
                 if on_chunk is not None:

@@ -133,32 +133,74 @@ class SweepResult(Result):
 
 
 def read_prefix(path: Path, grid: Grid) -> tuple[int, int, np.ndarray, list[str]]:
-    """Rows already in an output CSV: (their count, byte length, velocity, reasons)."""
-    data = path.read_bytes()
+    """Rows already in an output CSV: (their count, byte length, velocity, reasons).
+
+    Every kept row must be point k of ``grid`` (its inputs as gaitopt writes them) and be
+    exactly the row gaitopt writes for its own vx, vy or failure reason (so speed and
+    heading agree with vx, vy and nothing was edited or garbled); a partial last line, what
+    an interrupted append leaves, is dropped.
+
+    Raises
+    ------
+    InputError
+        ``"--resume: row k (line k+1) of <path> ..."`` naming what is wrong with the row.
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"--resume: {str(path)!r} cannot be read: {exc.strerror}") from None
     if not data.startswith(HEADER.encode()):
         raise InputError(f"--resume: {str(path)!r} is not a gaitopt sweep CSV (its header differs)")
     end = data.rfind(b"\n") + 1  # a partial last line (an interrupted write) is dropped
-    lines = data[len(HEADER):end].decode("utf-8").splitlines(keepends=True)
-    if len(lines) > len(grid):
-        raise InputError(f"--resume: {str(path)!r} has {len(lines)} rows, more than this "
+    raw_lines = [ln + b"\n" for ln in data[len(HEADER):end].split(b"\n")[:-1]]
+    if len(raw_lines) > len(grid):
+        raise InputError(f"--resume: {str(path)!r} has {len(raw_lines)} rows, more than this "
                          f"sweep's {len(grid)} points: it was made by a different sweep")
-    velocity = np.full((len(lines), 2), np.nan)
+    velocity = np.full((len(raw_lines), 2), np.nan)
     reasons: list[str] = []
-    for i0 in range(0, len(lines), CHUNK_SIZE):
-        chunk = lines[i0:i0 + CHUNK_SIZE]
+    n_in = len(INPUT_COLUMNS)
+    for i0 in range(0, len(raw_lines), CHUNK_SIZE):
+        chunk = raw_lines[i0:i0 + CHUNK_SIZE]
         block = grid.block(i0, i0 + len(chunk))
-        for j, row in enumerate(csv.reader(chunk)):
+        for j, raw in enumerate(chunk):
+            k = i0 + j + 1
+            where = f"--resume: row {k} (line {k + 1}) of {str(path)!r}"
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise InputError(f"{where} is not UTF-8 text: the file is damaged") from None
+            try:
+                row = next(csv.reader([line]))
+            except (csv.Error, StopIteration):
+                raise InputError(f"{where} is not a CSV row: the file is damaged") from None
             want = [_num(v) for v in block[:, j]]
-            if len(row) != len(COLUMNS) or row[:len(INPUT_COLUMNS)] != want:
-                raise InputError(f"--resume: row {i0 + j + 1} of {str(path)!r} is not point "
-                                 f"{i0 + j + 1} of this sweep: it was made by a different sweep")
-            n_in = len(INPUT_COLUMNS)
-            ok = row[n_in + 4] == "true"
-            if ok:
-                velocity[i0 + j] = float(row[n_in]), float(row[n_in + 1])
-            reasons.append("" if ok else row[-1])
-    nbytes = len(HEADER.encode()) + sum(len(ln.encode()) for ln in lines)
-    return len(lines), nbytes, velocity, reasons
+            if len(row) != len(COLUMNS) or row[:n_in] != want:
+                raise InputError(f"{where} is not point {k} of this sweep: it was made by a "
+                                 "different sweep")
+            flag = row[n_in + 4]
+            if flag not in ("true", "false"):
+                raise InputError(f"{where}: success = {flag[:20]!r} must be true or false: "
+                                 "the file is damaged")
+            v = np.full((1, 2), np.nan)
+            reason = row[-1]
+            if flag == "true":
+                for c in (0, 1):
+                    try:
+                        v[0, c] = float(row[n_in + c])
+                    except ValueError:
+                        raise InputError(f"{where}: {OUTPUT_COLUMNS[c]} = "
+                                         f"{row[n_in + c][:20]!r} is not a number: the file "
+                                         "is damaged") from None
+                reason = ""
+            elif not reason:
+                raise InputError(f"{where}: a failed row without its reason: the file is damaged")
+            if format_rows(block[:, j:j + 1], v, [reason]) != line:
+                raise InputError(f"{where} is not as gaitopt writes it (speed and heading must "
+                                 "follow from vx, vy; numbers in full): the file is damaged")
+            velocity[k - 1] = v[0]
+            reasons.append(reason)
+    nbytes = len(HEADER.encode()) + sum(len(ln) for ln in raw_lines)
+    return len(raw_lines), nbytes, velocity, reasons
 
 
 def append_rows(fd: int, text: str) -> None:
