@@ -296,6 +296,7 @@ def point_problem(Am: float, Om: float, phim: float, tp: float, F: float, C: flo
     """
     try:
         gait = Gait(Am, Om, phim, tp)
+        gait.check_model_range()
         for name, v, unit in (("F", F, "N"), ("C", C, "N s/m")):
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} = {v:g} {unit} must be a finite number >= 0 {unit}")

@@ -177,8 +177,12 @@ def test_cli_json_contract(capsys, tmp_path):
 
 
 def test_cli_unreachable_exits_3(capsys):
-    code, out, err = run(capsys, "optimize", "--speed", "5", "--json", "--starts", "2")
+    # 2 m/s: below the robot's geometric bound (2.78 m/s, which is exit 2 before any
+    # solver), far above what any gait reaches: the optimiser reports it infeasible
+    code, out, err = run(capsys, "optimize", "--speed", "2", "--json", "--starts", "2")
     assert code == 3 and json.loads(out)["status"] == "infeasible"
+    code, out, err = run(capsys, "optimize", "--speed", "5", "--json", "--starts", "2")
+    assert code == 2 and out == "" and "outside any physical speed" in err
 
 
 def _problem(tmp_path, text):

@@ -36,8 +36,8 @@ class Gait:
     phim : float
         Phase between the sprawl swing and the arm length, rad (nominal pi).
     tp : float
-        Actuation period, one stride, s, in the model's range [:data:`TP_MIN`,
-        :data:`TP_MAX`] = [0.1, 20] s.
+        Actuation period, one stride, s (> 0); a simulation needs it in the model's range
+        [:data:`TP_MIN`, :data:`TP_MAX`] = [0.1, 20] s (:meth:`check_model_range`).
     """
 
     Am: float
@@ -58,10 +58,7 @@ class Gait:
             raise InputError(f"Am = {math.degrees(self.Am):.6g} deg must be >= 0 deg")
         if self.tp <= 0:
             raise InputError(f"tp = {self.tp:g} s must be > 0 s")
-        if not TP_MIN <= self.tp <= TP_MAX:
-            raise InputError(f"tp = {self.tp:g} s is outside the model's range "
-                             f"[{TP_MIN:g}, {TP_MAX:g}] s (shorter steps than a claw engages, "
-                             "or longer than the fixed-step integrator resolves)")
+
 
     @classmethod
     def from_degrees(cls, Am: float, Om: float, phim: float, tp: float) -> "Gait":
@@ -76,6 +73,16 @@ class Gait:
         """The gait as a dict with Am, Om, phim in deg and tp in s."""
         return {"Am": math.degrees(self.Am), "Om": math.degrees(self.Om),
                 "phim": math.degrees(self.phim), "tp": self.tp}
+
+    def check_model_range(self) -> None:
+        """Raise InputError when tp is outside the model's range [TP_MIN, TP_MAX] s.
+
+        See :data:`TP_MIN` for why the model has a floor and a ceiling on the period.
+        """
+        if not TP_MIN <= self.tp <= TP_MAX:
+            raise InputError(f"tp = {self.tp:.6g} s is outside the model's range "
+                             f"[{TP_MIN:g}, {TP_MAX:g}] s (a step shorter than a claw takes to "
+                             "engage, or longer than the fixed-step integrator resolves)")
 
     def check_geometry(self, robot: RobotParams) -> None:
         """Raise InputError when the sprawl swing makes the arm geometry degenerate.
