@@ -51,12 +51,12 @@ def _register_figure(subparsers: Any) -> None:
 
 def _cmd_figure(args: argparse.Namespace) -> int:
     if not 50 <= args.dpi <= 600:
-        raise InputError(f"--dpi = {args.dpi} must be in 50..600")
+        raise InputError(f"--dpi = {fmt(args.dpi)} must be in 50..600")
     out = check_output_path(args.output, "-o", (".png",), force=args.force)
     robot = load_robot(args.robot)
     minimum = 6 if args.name == "fig4" else 4
     if not minimum <= args.steps <= MAX_FIGURE_STEPS:
-        raise InputError(f"--steps = {args.steps} must be an integer in {minimum}.."
+        raise InputError(f"--steps = {fmt(args.steps)} must be an integer in {minimum}.."
                          f"{MAX_FIGURE_STEPS} for {args.name}")
     from gaitopt.views.figures import write_figure
 
@@ -91,7 +91,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     out = check_output_path(args.output, "-o", SUFFIXES, force=args.force)
     require_ffmpeg(out, "-o")
     if not 1 <= args.steps <= 200:
-        raise InputError(f"--steps = {args.steps} must be an integer in 1..200")
+        raise InputError(f"--steps = {fmt(args.steps)} must be an integer in 1..200")
     if not (math.isfinite(args.fps) and 1 <= args.fps <= 60):
         raise InputError(f"--fps = {fmt(args.fps)} must be a number in 1..60 frames/s")
     if math.isfinite(args.tp) and args.tp > 0:

@@ -147,7 +147,7 @@ def check_flags(args: argparse.Namespace) -> None:
     if args.velocity is not None and math.hypot(*args.velocity) == 0:
         raise InputError("--velocity must not be zero (m/s)")
     if args.starts is not None and not 1 <= args.starts <= MAX_STARTS:
-        raise InputError(f"--starts = {args.starts} must be an integer in 1..{MAX_STARTS}")
+        raise InputError(f"--starts = {fmt(args.starts)} must be an integer in 1..{MAX_STARTS}")
     for flag in ("swing_weight", "motor_weight"):
         v = getattr(args, flag)
         if v is not None and not (math.isfinite(v) and v >= 0):

@@ -80,7 +80,7 @@ def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
     check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
                       force=args.force)
     if not 1 <= args.strides <= MAX_STRIDES:
-        raise InputError(f"--strides = {args.strides} must be an integer in 1..{MAX_STRIDES}")
+        raise InputError(f"--strides = {fmt(args.strides)} must be an integer in 1..{MAX_STRIDES}")
     if args.rate is not None and not (math.isfinite(args.rate) and 10 <= args.rate <= 1e5):
         raise InputError(f"--rate = {fmt(args.rate)} Hz must be a number in [10, 100000] Hz")
     if args.claw_overlap is not None and not (math.isfinite(args.claw_overlap)

@@ -55,7 +55,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} must be a finite angle in (-90, 90) "
                          "deg")
     if not 1 <= args.steps <= MAX_STEPS:
-        raise InputError(f"--steps = {args.steps} must be an integer in 1..{MAX_STEPS}")
+        raise InputError(f"--steps = {fmt(args.steps)} must be an integer in 1..{MAX_STEPS}")
     robot = robot_from_args(args)
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     if not -90 < args.theta_b0 < 90:

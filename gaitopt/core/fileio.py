@@ -55,10 +55,17 @@ def check_keys(table: Mapping[str, Any], allowed: Sequence[str], where: str,
 
 
 def fmt(v: object) -> str:
-    """A number for a message: at most 6 significant digits (``1e+300``, not 300 digits)."""
+    """A value for a message: numbers with at most 6 significant digits (``1e+300``, not
+    300 digits; an integer of up to 6 digits as it is), anything else cut to 40 characters."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        return repr(v)
-    return f"{v:.6g}"
+        text = repr(v)
+        return text if len(text) <= 40 else text[:37] + "..."
+    if isinstance(v, int) and abs(v) < 10**6:
+        return str(v)
+    try:
+        return f"{float(v):.6g}"
+    except OverflowError:
+        return f"a {len(str(abs(v)))}-digit integer"
 
 
 def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],

@@ -138,9 +138,12 @@ def _validate(rp: RobotParams, where: str) -> None:
             shown = v / factor
             if not (isinstance(v, (int, float)) and math.isfinite(v) and check(shown)):
                 u = f" {unit}" if unit else ""
-                raise InputError(f"{where}: {section}.{key} = {shown!r} must be {allowed}{u}")
+                raise InputError(f"{where}: {section}.{key} = {shown:.6g} must be {allowed}{u}")
+    if not float(rp.encoder_ppr).is_integer():
+        raise InputError(f"{where}: drive.encoder_ppr = {rp.encoder_ppr:.6g} must be a whole "
+                         "number of pulses/rev (a positive integer)")
     if rp.l2 <= rp.l1:
-        raise InputError(f"{where}: arm.l2 = {rp.l2} m must be > arm.l1 = {rp.l1} m "
+        raise InputError(f"{where}: arm.l2 = {rp.l2:.6g} m must be > arm.l1 = {rp.l1:.6g} m "
                          "(otherwise the crank-slider cannot close)")
     if rp.sprawl_min >= rp.sprawl_max:
         raise InputError(f"{where}: limits.sprawl_min_deg must be < limits.sprawl_max_deg")
@@ -220,7 +223,8 @@ def _parse(p: Path) -> RobotParams:
                 raise InputError(f"robot file {p}: missing key {section}.{key} ({unit or 'number'})")
             v = sec[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"robot file {p}: {section}.{key} must be a number, got {v!r}")
+                raise InputError(f"robot file {p}: {section}.{key} must be a number, got "
+                                 f"{repr(v)[:40]}")
             values[attr] = float(v) * factor
     return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
                        **values)  # type: ignore[arg-type]

@@ -120,7 +120,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     overlap = robot.claw_overlap if claw_overlap is None else claw_overlap
     if (isinstance(strides, bool) or not isinstance(strides, (int, np.integer))
             or not 1 <= strides <= MAX_STRIDES):
-        raise InputError(f"strides must be an integer in 1..{MAX_STRIDES}, got {strides!r}")
+        raise InputError(f"strides must be an integer in 1..{MAX_STRIDES}, got {fmt(strides)}")
     if not (isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate)
             and 10 <= rate <= 1e5):
         raise InputError(f"{rate_name} = {fmt(rate)} Hz must be a number in [10, 100000] Hz")

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from gaitopt.core.errors import InputError, OutputError
-from gaitopt.core.fileio import check_output_path, output_error, write_text_atomic
+from gaitopt.core.fileio import check_output_path, fmt, output_error, write_text_atomic
 from gaitopt.core.robot import RobotParams, load_robot
 from .evaluate import default_threads, evaluate_block
 from .grid import MAX_STEPS, Grid, make_grid
@@ -27,7 +27,7 @@ def check_settings(steps: int, chunk_size: int, threads: int, cli: bool = False)
                             ("threads", threads, 1, 256)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
             shown = "--" + name.replace("_", "-") if cli else name
-            raise InputError(f"{shown} must be an integer in {lo}..{hi}, got {v!r}")
+            raise InputError(f"{shown} must be an integer in {lo}..{hi}, got {fmt(v)}")
 
 
 def _chunks(grid: Grid, robot: RobotParams, steps: int, start: int, chunk_size: int,
