@@ -17,12 +17,11 @@ the model); sweeps are the subpackage :mod:`gaitopt.sweep` (``gaitopt.sweep.swee
 
 from __future__ import annotations
 
+# Only what the interpreter has loaded already, or nearly (importlib.abc alone costs 18 ms):
+# the shorter this module's import, the smaller the window in which a Ctrl-C is Python's.
 import importlib
-import importlib.abc
-import importlib.util
+import importlib.machinery
 import sys
-import warnings
-from typing import Any
 
 #: Public names, imported on first use: name -> module.
 _LAZY = {
@@ -54,20 +53,26 @@ MOVED = {
 }
 
 
-class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Resolve an old module name of :data:`MOVED` to the module at its new place."""
+class _MovedModules:
+    """Resolve an old module name of :data:`MOVED` to the module at its new place.
 
-    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:  # noqa: D102
+    A meta path finder and loader (the protocols of importlib.abc.MetaPathFinder and
+    Loader, without importing importlib.abc).
+    """
+
+    def find_spec(self, fullname: str, path: object, target: object = None) -> object:  # noqa: D102
         if fullname in MOVED:
-            return importlib.util.spec_from_loader(fullname, self)
+            return importlib.machinery.ModuleSpec(fullname, self)
         return None
 
-    def create_module(self, spec: Any) -> Any:  # noqa: D102
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> object:  # noqa: D102
+        import warnings
+
         warnings.warn(f"{spec.name} moved to {MOVED[spec.name]}; import it from there",
                       DeprecationWarning, stacklevel=2)
         return importlib.import_module(MOVED[spec.name])
 
-    def exec_module(self, module: Any) -> None:  # noqa: D102
+    def exec_module(self, module: object) -> None:  # noqa: D102
         pass  # the module at the new place is already executed
 
 
@@ -75,13 +80,17 @@ if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
     sys.meta_path.append(_MovedModules())
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
-    if not name.startswith("_") and importlib.util.find_spec(f"gaitopt.{name}") is not None:
-        return importlib.import_module(f"gaitopt.{name}")  # gaitopt.model, gaitopt.sweep...
+    if not name.startswith("_"):
+        try:  # a subpackage or module: gaitopt.model, gaitopt.sweep, gaitopt.simulation...
+            return importlib.import_module(f"gaitopt.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"gaitopt.{name}":
+                raise
     raise AttributeError(f"module 'gaitopt' has no attribute {name!r}")
 
 

@@ -9,14 +9,12 @@ Ctrl-C during those imports is exit 130 with one line, like a Ctrl-C during the 
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
-from typing import Any
 
 #: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: "Sequence[str] | None" = None) -> int:  # noqa: F821 - a string: no import
     """Entry point of the ``gaitopt`` console script; returns the exit status."""
     try:
         from .app import main as app_main
@@ -26,7 +24,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return app_main(argv)
 
 
-def build_parser() -> Any:
+def build_parser() -> "argparse.ArgumentParser":  # noqa: F821
     """The argument parser of the ``gaitopt`` command (:func:`gaitopt.cli.app.build_parser`)."""
     from .app import build_parser as app_build_parser
 
