@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, read_toml
+from gaitopt.core.fileio import check_keys, fmt, read_toml
 
 STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
 
@@ -112,8 +112,7 @@ class Problem:
                              ("verify_steps", 8, MAX_VERIFY_STEPS)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                shown = f"{v:.6g}" if isinstance(v, float) else repr(v)[:40]
-                raise InputError(f"solver.{name} = {shown} must be an integer in {lo}..{hi}")
+                raise InputError(f"solver.{name} = {fmt(v)} must be an integer in {lo}..{hi}")
         if STEPS_PER_PHASE % self.nodes_per_phase:
             raise InputError(f"solver.nodes_per_phase = {self.nodes_per_phase} must divide "
                              f"{STEPS_PER_PHASE} (the RK4 steps per phase)")
@@ -127,7 +126,7 @@ class Problem:
 
 def _check_finite(name: str, v: Any, unit: str) -> None:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        shown = f"{v:.6g}" if isinstance(v, float) else repr(v)[:40]
+        shown = fmt(v)
         raise InputError(f"{name} must be a finite number{' (' + unit + ')' if unit else ''}, "
                          f"got {shown}")
 
@@ -135,7 +134,7 @@ def _check_finite(name: str, v: Any, unit: str) -> None:
 def _pair(name: str, v: Any, section: str = "bounds") -> tuple[float, float]:
     if not (isinstance(v, (tuple, list)) and len(v) == 2):
         what = "[vx, vy] (m/s)" if section == "target" else "[lower, upper]"
-        raise InputError(f"{section}.{name} must be a pair {what}, got {repr(v)[:40]}")
+        raise InputError(f"{section}.{name} must be a pair {what}, got {fmt(v)}")
     for x in v:
         _check_finite(f"{section}.{name}", x, "")
     return float(v[0]), float(v[1])
