@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, read_toml
+from gaitopt.core.fileio import check_keys, fmt, read_toml
 from gaitopt.core.robot import RobotParams, load_robot
 
 #: Sweepable parameters, in grid order (the first varies slowest).
@@ -91,7 +91,7 @@ def parse_values(text: str, name: str) -> np.ndarray:
                              f"({unit})")
         count = int((span + Decimal("1e-9")).to_integral_value(rounding="ROUND_FLOOR")) + 1
         if count > MAX_POINTS:
-            raise InputError(f"{name} = {_short(text)} gives {count} values; at most {MAX_POINTS}")
+            raise InputError(f"{name} = {_short(text)} gives {fmt(count)} values; at most {MAX_POINTS}")
         vals = [start + i * step for i in range(count)]
         if abs(vals[-1] - stop) <= abs(step) * Decimal("1e-9"):
             vals[-1] = stop
@@ -226,7 +226,7 @@ def make_grid(grid: Mapping[str, object], robot: RobotParams | None = None,
                              + ", ".join(f"{n}: {k}" for n, k in lengths.items()))
     n = math.prod(g.shape) if not g.zip else len(g)
     if n > MAX_POINTS:
-        raise InputError(f"the sweep has {n} points; at most {MAX_POINTS}")
+        raise InputError(f"the sweep has {fmt(n)} points; at most {MAX_POINTS}")
     return g
 
 
