@@ -324,6 +324,8 @@ def test_fuzz_table_and_sidecar(exported, data):
             meta[key] = value
     lines = table.split(b"\n")
     for _ in range(data.draw(st.integers(0, 2))):  # the table
+        if len(lines) < 4:
+            break
         kind = data.draw(st.sampled_from(["cell", "drop", "garble", "truncate"]))
         i = data.draw(st.integers(1, len(lines) - 2))
         if kind == "cell":

@@ -274,8 +274,14 @@ def test_rows_without_a_record_are_not_resumed(tmp_path):
 
 
 def _damage(p, row, column, edit):
-    """Apply ``edit`` (bytes -> bytes) to one field of data row ``row`` (1-based)."""
+    """Apply ``edit`` (bytes -> bytes) to one field of data row ``row`` (1-based); the
+    reason (quoted, with commas) is edited within the line."""
     lines = p.read_bytes().splitlines(keepends=True)
+    if column == "reason":
+        assert b"degenerate" in lines[row]
+        lines[row] = lines[row].replace(b"degenerate", b"degenerated")
+        p.write_bytes(b"".join(lines))
+        return
     fields = lines[row].rstrip(b"\n").split(b",")
     k = sw.COLUMNS.index(column)
     fields[k] = edit(fields[k])
@@ -289,15 +295,17 @@ def _damage(p, row, column, edit):
     ("vx_m_s", lambda b: b"x" + b, "vx_m_s = 'x"),
     ("vx_m_s", lambda b: b + b"1", "not as gaitopt writes it"),
     ("speed_m_s", lambda b: b"0.5", "not as gaitopt writes it"),
+    ("reason", lambda b: b"x" + b, "failure reason is not this sweep's"),
 ])
 def test_resume_from_a_damaged_row_names_it(tmp_path, capsys, column, edit, needle):
     p = _partial(tmp_path, 6)
-    _damage(p, 5, column, edit)
+    _damage(p, 3 if column == "reason" else 5, column, edit)  # row 3: Om = 80, failed
     before = p.read_bytes()
     code, _, err = run(capsys, "sweep", "--Om", "-5,80,0,5", "--tp", "1,2", "-o", str(p),
                        "--resume")
     one_line(code, err)
-    assert "row 5 (line 6)" in err and needle in err and p.read_bytes() == before
+    row = 3 if column == "reason" else 5
+    assert f"row {row} (line {row + 1})" in err and needle in err and p.read_bytes() == before
 
 
 def test_a_sweep_csv_reads_with_the_csv_module(tmp_path):

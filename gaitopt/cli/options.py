@@ -11,6 +11,9 @@ from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+#: Upper bounds of --F (N) and --C (N s/m): 200 times the paper robot's weight, and a damping
+#: time m / C of 5 ns; beyond them even the CVODES reference integrator fails.
+MAX_F, MAX_C = 1e4, 1e9
 
 
 class Parser(argparse.ArgumentParser):
@@ -25,10 +28,10 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("robot")
     g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
                    "robot, robot/ko2016.toml)")
-    g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N "
-                   "(default: the robot file's, 2.5 N)")
+    g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N, "
+                   "0..1e4 (default: the robot file's, 2.5 N)")
     g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
-                   "N s/m (default: the robot file's, 17.5 N s/m)")
+                   "N s/m, 0..1e9 (default: the robot file's, 17.5 N s/m)")
 
 
 def add_gait_options(p: argparse.ArgumentParser) -> None:
@@ -49,11 +52,11 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
     """The robot of ``--robot`` with the ``--F`` and ``--C`` overrides (InputError if bad)."""
     robot = load_robot(args.robot)
     changes = {}
-    for name, unit in (("F", "N"), ("C", "N s/m")):
+    for name, unit, hi in (("F", "N", MAX_F), ("C", "N s/m", MAX_C)):
         v = getattr(args, name)
         if v is not None:
-            if not (math.isfinite(v) and v >= 0):
-                raise InputError(f"--{name} = {fmt(v)} must be a finite number >= 0 ({unit})")
+            if not (math.isfinite(v) and 0 <= v <= hi):
+                raise InputError(f"--{name} = {fmt(v)} must be a number in 0..{hi:g} {unit}")
             changes[name] = float(v)
     return robot.replace(**changes) if changes else robot
 

@@ -91,7 +91,8 @@ def parse_values(text: str, name: str) -> np.ndarray:
                              f"({unit})")
         count = int((span + Decimal("1e-9")).to_integral_value(rounding="ROUND_FLOOR")) + 1
         if count > MAX_POINTS:
-            raise InputError(f"{name} = {_short(text)} gives {fmt(count)} values; at most {MAX_POINTS}")
+            raise InputError(f"{name} = {_short(text)} gives {fmt(count)} values; at most "
+                             f"{MAX_POINTS}")
         vals = [start + i * step for i in range(count)]
         if abs(vals[-1] - stop) <= abs(step) * Decimal("1e-9"):
             vals[-1] = stop

@@ -127,6 +127,25 @@ def sweep(grid: Mapping[str, object] | Grid, robot: RobotParams | None = None, s
     return SweepResult(g, velocity, reasons, steps, robot)
 
 
+def _check_failed_rows(path: Path, grid: Grid, robot: RobotParams, steps: int,
+                       reasons: list[str]) -> None:
+    """Recompute the kept failed rows: their reasons (free text) must be this sweep's.
+
+    A failed row's reason cannot be checked by its form alone; most failures are invalid
+    inputs found without simulating, so this costs little.
+    """
+    failed = [i for i, r in enumerate(reasons) if r]
+    for i0 in range(0, len(failed), CHUNK_SIZE):
+        idx = failed[i0:i0 + CHUNK_SIZE]
+        block = np.hstack([grid.block(i, i + 1) for i in idx])
+        _, mine = evaluate_block(block, robot, steps, 1)
+        for i, want in zip(idx, mine):
+            if want != reasons[i]:
+                raise InputError(f"--resume: row {i + 1} (line {i + 2}) of {str(path)!r}: its "
+                                 "failure reason is not this sweep's: the file is damaged or "
+                                 "was made with other settings")
+
+
 def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
                  robot: RobotParams | None = None, steps: int = 8, *, zip: bool = False,
                  resume: bool = False, force: bool = False, chunk_size: int = CHUNK_SIZE,
@@ -188,6 +207,7 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     if resume and p.exists():
         kept, nbytes, v, r = read_prefix(p, g)
         check_resume(p, current, kept)
+        _check_failed_rows(p, g, robot, steps, r)
         velocity[:kept], reasons[:kept] = v, r
         if kept:
             last = evaluate_block(g.block(kept - 1, kept), robot, steps, 1)
