@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from gaitopt.core.errors import InputError
 from gaitopt.core.version import __version__
 
-from .options import EXIT_INPUT, Parser
+from .options import EXIT_CODES, EXIT_INPUT, Parser
 
 #: The command modules, in the order of ``gaitopt --help``; each has a
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
@@ -27,7 +27,9 @@ COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "ga
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitopt`` command."""
     parser = Parser(prog="gaitopt", description="Gait design for the two-arm dynamic climbing "
-                    "robot of Ko et al. (2016).")
+                    "robot of Ko et al. (2016).",
+                    epilog="exit status: " + "; ".join(f"{code} {meaning}"
+                                                       for code, meaning in EXIT_CODES.items()))
     parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for modname in COMMANDS:

@@ -10,6 +10,20 @@ from gaitopt.core.robot import RobotParams, load_robot
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 
+#: What each exit status of the ``gaitopt`` command means (``gaitopt --help`` and the
+#: documentation's CLI reference are generated from this).
+EXIT_CODES: dict[int, str] = {
+    EXIT_OK: "success",
+    EXIT_FAILED: "the simulation, solver or controller run failed (the message says where and "
+                 "why)",
+    EXIT_INPUT: "bad input: one line on stderr naming the parameter and what is allowed; "
+                "nothing is written",
+    EXIT_INFEASIBLE: "optimize only: the target cannot be reached within the bounds (the "
+                     "output gives the closest achievable gait)",
+    130: "interrupted (Ctrl-C)",
+    141: "the output was piped into a reader that quit early (128 + SIGPIPE)",
+}
+
 
 class Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line and exit status 2."""
