@@ -9,6 +9,8 @@ import time
 class Progress:
     """Progress bar on stderr, shown only when stderr is a terminal.
 
+    Use as ``with Progress(n, "sweep") as bar: ... bar.update(k)``.
+
     Parameters
     ----------
     total : int
@@ -17,8 +19,6 @@ class Progress:
         Text shown beside the bar.
     enabled : bool, optional
         Force the bar on or off; default: on when stderr is a TTY.
-
-    Use as ``with Progress(n, "sweep") as bar: ... bar.update(k)``.
     """
 
     def __init__(self, total: int, label: str = "", enabled: bool | None = None) -> None:

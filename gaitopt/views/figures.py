@@ -223,5 +223,6 @@ def write_figure(name: str, path: str | Path, robot: RobotParams | None = None,
         raise InputError(f"figure name must be one of {', '.join(NAMES)}, got {name!r}")
     out = check_output_path(path, "output", (".png",))
     fig = make_figure(name, robot, steps, quick)
-    write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    # bbox "tight": a panel title wider than its equal-aspect axes (fig9 at tp = 1 s) stays whole
+    write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png", bbox_inches="tight"))
     return out
