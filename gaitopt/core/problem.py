@@ -18,7 +18,7 @@ A problem is plain data, validated once, before any solver is built, and readabl
     phim_deg = [0, 360]
     tp_s = [0.5, 4.0]
     [solver]
-    nodes_per_phase = 4     # shooting nodes per stance phase (a divisor of 40)
+    nodes_per_phase = 4     # shooting nodes per stance phase (a divisor of the 40 RK4 steps)
     starts = 6              # IPOPT starts seeded from a coarse sweep
     verify_steps = 20       # steps of the independent verification simulation
 """
@@ -32,8 +32,6 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, read_toml
-
-STEPS_PER_PHASE = 40  # RK4 steps per stance phase, as in the default simulation
 
 _SECTIONS = {
     "target": {"heading_deg", "speed", "velocity"},
@@ -60,7 +58,8 @@ class Problem:
     Am_deg, Om_deg, phim_deg, tp_s : tuple of float
         (lower, upper) bounds; the robot file's limits apply as well.
     nodes_per_phase : int
-        Multiple-shooting nodes per stance phase (a divisor of 40).
+        Multiple-shooting nodes per stance phase; the optimiser checks that it divides the
+        stance integrator's RK4 steps per phase (40).
     starts : int
         Number of IPOPT starts, seeded from the best points of a coarse sweep.
     verify_steps : int
@@ -106,9 +105,6 @@ class Problem:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise InputError(f"solver.{name} = {v!r} must be an integer >= {lo}")
-        if STEPS_PER_PHASE % self.nodes_per_phase:
-            raise InputError(f"solver.nodes_per_phase = {self.nodes_per_phase} must divide "
-                             f"{STEPS_PER_PHASE} (the RK4 steps per phase)")
 
     @property
     def target_text(self) -> str:

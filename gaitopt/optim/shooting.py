@@ -5,8 +5,8 @@ M shooting nodes of each stance phase, XL (left, t = j tp/(2M)) and XR (right, t
 j tp/(2M)), j = 0..M-1. Constraints: continuity inside each phase (the same RK4 as the
 simulation), the reset map between the phases (eqs. 9-12) and periodicity across the stride
 (the state after the right-to-left switch at t = tp equals XL[0], in the left hand's frame).
-Each node interval uses ``STEPS_PER_PHASE / M`` RK4 steps, so the periodic orbit found here is
-a periodic orbit of the default simulation.
+Each node interval uses :func:`steps_per_phase` / M RK4 steps, the stance integrator's own
+setting, so the periodic orbit found here is a periodic orbit of the default simulation.
 """
 
 from __future__ import annotations
@@ -15,11 +15,15 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
 from gaitopt import model
-
 from gaitopt.model import stance
-from gaitopt.core.problem import STEPS_PER_PHASE
+
+
+def steps_per_phase() -> int:
+    """RK4 steps per stance phase of the default simulation (:mod:`gaitopt.model.stance`)."""
+    return stance.DEFAULT_SAMPLES * stance.DEFAULT_SUBSTEPS
 
 
 @dataclass(frozen=True)
@@ -29,34 +33,66 @@ class Stride:
     Attributes
     ----------
     z : MX
-        All decision variables: vertcat(w, vec(XL), vec(XR)).
+        All decision variables: vertcat(w, vec(XL), vec(XR)); the gait w comes first, in the
+        order of :data:`gaitopt.model.GAIT_NAMES`.
     w, XL, XR : MX
         Gait (4), left nodes (2 x M), right nodes (2 x M).
+    gait : dict of MX
+        The gait entries by name (Am, Om, phim rad; tp s).
     defects : MX
         Continuity, reset and periodicity defects (4M), all zero on a periodic orbit.
     velocity : MX
         Stride velocity (m/s): foothold displacement over the stride divided by tp.
     phys : MX
         Physical parameters (symbolic, :data:`gaitopt.model.PHYS_NAMES`).
+    nodes : int
+        Shooting nodes per stance phase, M.
     """
 
     z: ca.MX
     w: ca.MX
     XL: ca.MX
     XR: ca.MX
+    gait: dict[str, ca.MX]
     defects: ca.MX
     velocity: ca.MX
     phys: ca.MX
+    nodes: int
+
+    @property
+    def n_z(self) -> int:
+        """Number of decision variables."""
+        return self.z.numel()
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A numeric decision vector as (gait (4,), XL (2, M), XR (2, M))."""
+        m, ng = self.nodes, model.N_GAIT
+        z = np.asarray(z, dtype=float).ravel()
+        return (z[:ng], z[ng:ng + 2 * m].reshape(2, m, order="F"),
+                z[ng + 2 * m:].reshape(2, m, order="F"))
+
+    def join(self, gait: np.ndarray, XL: np.ndarray, XR: np.ndarray) -> np.ndarray:
+        """The decision vector of a gait (4,) and node states (2, M) each: inverse of split."""
+        return np.concatenate([np.asarray(gait, float).ravel(), np.ravel(XL, order="F"),
+                               np.ravel(XR, order="F")])
+
+
+def _substeps(nodes: int) -> int:
+    steps = steps_per_phase()
+    if steps % nodes:
+        raise ValueError(f"nodes = {nodes} must divide the {steps} RK4 steps per phase")
+    return steps // nodes
 
 
 def stride(nodes: int) -> Stride:
     """Build the multiple-shooting transcription of one stride with ``nodes`` per phase."""
-    substeps = STEPS_PER_PHASE // nodes
-    w = ca.MX.sym("w", 4)
+    substeps = _substeps(nodes)
+    w = ca.MX.sym("w", model.N_GAIT)
     phys = ca.MX.sym("phys", len(model.PHYS_NAMES))
     XL, XR = ca.MX.sym("XL", 2, nodes), ca.MX.sym("XR", 2, nodes)
     p = ca.vertcat(w, phys)
-    tp = w[3]
+    gait = {name: v for name, v in model.unpack(p).items() if name in model.GAIT_NAMES}
+    tp = gait["tp"]
     h = tp / (2 * nodes)
     core = stance.rk4_core(1, substeps)
     defects, feet = [], []
@@ -74,8 +110,8 @@ def stride(nodes: int) -> Stride:
                 feet.append(foot)
     velocity = (feet[0] + feet[1]) / tp  # two foothold displacements per stride
     z = ca.vertcat(w, ca.vec(XL), ca.vec(XR))
-    return Stride(z=z, w=w, XL=XL, XR=XR, defects=ca.vertcat(*defects), velocity=velocity,
-                  phys=phys)
+    return Stride(z=z, w=w, XL=XL, XR=XR, gait=gait, defects=ca.vertcat(*defects),
+                  velocity=velocity, phys=phys, nodes=nodes)
 
 
 @lru_cache(maxsize=None)
@@ -89,17 +125,18 @@ def stride_map(nodes: int) -> ca.Function:
         after x0 (same RK4 discretisation as :func:`stride`), d x1 / d x0 by AD, and the
         stride velocity (m/s).
     """
-    substeps = STEPS_PER_PHASE // nodes
+    substeps = _substeps(nodes)
     x0 = ca.MX.sym("x0", 2)
-    w = ca.MX.sym("w", 4)
+    w = ca.MX.sym("w", model.N_GAIT)
     phys = ca.MX.sym("phys", len(model.PHYS_NAMES))
     p = ca.vertcat(w, phys)
-    tp = w[3]
+    half = model.unpack(p)["tp"] / 2
     x, feet = x0, []
-    for side, t0 in ((model.LEFT, 0), (model.RIGHT, tp / 2)):
-        coefs, _ = stance.phase_tables(side, nodes, substeps)(p, t0, tp / 2)
-        x = stance.rk4_core(nodes, substeps)(x, coefs, p, tp / 2)[:, -1]
-        x, foot = model.reset_map(side)(t0 + tp / 2, x, ca.DM.zeros(2), p)
+    for side, t0 in ((model.LEFT, 0), (model.RIGHT, half)):
+        coefs, _ = stance.phase_tables(side, nodes, substeps)(p, t0, half)
+        x = stance.rk4_core(nodes, substeps)(x, coefs, p, half)[:, -1]
+        x, foot = model.reset_map(side)(t0 + half, x, ca.DM.zeros(2), p)
         feet.append(foot)
-    return ca.Function("stride_map", [x0, w, phys], [x, ca.jacobian(x, x0), (feet[0] + feet[1]) / tp],
+    return ca.Function("stride_map", [x0, w, phys],
+                       [x, ca.jacobian(x, x0), (feet[0] + feet[1]) / (2 * half)],
                        ["x0", "w", "phys"], ["x1", "J", "v"])

@@ -82,18 +82,6 @@ def counts_per_rad(robot: RobotParams) -> float:
     return 4 * robot.encoder_ppr / (2 * math.pi)
 
 
-def gait_motor_angles(gait: Gait, robot: RobotParams, s: np.ndarray) -> np.ndarray:
-    """Motor-shaft angles (phi_L, phi_R, phi_S) in rad at gait times s (s), shape (3, n).
-
-    phi_L = phi_R = N (omega s + Om - theta_m_home) (eq. 15 with the home constant; the right
-    crank's home is half a turn from the left's), phi_S = Ns (theta_m(s) - theta_m_home).
-    """
-    w = 2 * math.pi / gait.tp
-    thm = gait.Am * np.cos(w * s + gait.phim) + gait.Om  # (13)
-    arm = robot.N * (w * s + gait.Om - robot.home_sprawl)
-    return np.vstack([arm, arm, robot.Ns * (thm - robot.home_sprawl)])
-
-
 def _quintic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rest-to-rest blend 10x^3 - 15x^4 + 6x^5 on [0, 1] and its derivative."""
     return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
@@ -136,7 +124,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     dt = 1.0 / rate
     spin = math.ceil(gait.tp * rate) * dt  # spin-up: one period
     s0 = -spin / 2
-    target = gait_motor_angles(gait, robot, np.array([s0]))[:, 0]
+    target = model.gait_motor_angles(gait, robot, np.array([s0]))[:, 0]
     limit = np.array([robot.arm_motor_speed_max] * 2 + [robot.sprawl_motor_speed_max])
     position = max(0.5, float(np.max(1.875 * np.abs(target) / (0.5 * limit))))
     position = math.ceil(position * rate) * dt
@@ -152,7 +140,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     s = np.where(t >= t0, t - t0, 0.0)
     s[b] = s0 + spin * (x**3 - x**4 / 2)  # s' = 3x^2 - 2x^3: from rest to full speed at s = 0
     s[a] = s0
-    phi[:, ~a] = gait_motor_angles(gait, robot, s[~a])
+    phi[:, ~a] = model.gait_motor_angles(gait, robot, s[~a])
     phi += 0.0  # no -0 in the table (the home pose times a negative target)
     claws = _claws(t, t0, gait.tp, strides, overlap)
     q = np.vstack([phi[0], phi[1], robot.home_sprawl + phi[2] / robot.Ns])
@@ -209,9 +197,9 @@ def _claws(t: np.ndarray, t0: float, tp: float, strides: int, overlap: float) ->
 
 
 def peak_motor_speeds(gait: Gait, robot: RobotParams) -> dict[str, float]:
-    """Peak motor-shaft speeds of the gait, rad/s: arm N omega (eq. 15), sprawl Ns Am omega."""
-    w = 2 * math.pi / gait.tp
-    return {"arm": robot.N * w, "sprawl": robot.Ns * gait.Am * w}
+    """Peak motor-shaft speeds of the gait, rad/s (:func:`gaitopt.model.peak_motor_speeds`)."""
+    return {k: float(v) for k, v in
+            model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns).items()}
 
 
 def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:

@@ -1,0 +1,121 @@
+"""The bounds of one solve: the problem's bounds intersected with the robot's limits.
+
+Each bound remembers which limit set it (``Limits.by``), so that an active bound at the
+optimum can be reported by name ("tp_min", "arm motor speed", ...). The node count of the
+transcription is checked here too, against the stance integrator's RK4 steps per phase,
+before any NLP is built.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from gaitopt import model
+from gaitopt.core.errors import InputError
+from gaitopt.core.problem import Problem
+from gaitopt.core.robot import RobotParams
+from gaitopt.optim.shooting import steps_per_phase
+
+DEG = math.pi / 180
+RPM = 60 / (2 * math.pi)  # rpm per rad/s
+
+
+def check_nodes(nodes: int) -> None:
+    """Raise InputError unless ``nodes`` (per phase) divides the RK4 steps per phase."""
+    steps = steps_per_phase()
+    if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 1 or steps % nodes:
+        divisors = [d for d in range(1, steps + 1) if steps % d == 0]
+        raise InputError(f"solver.nodes_per_phase = {nodes!r} must divide {steps} (the RK4 "
+                         f"steps per stance phase of the simulation): one of "
+                         f"{', '.join(map(str, divisors))}")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds of one solve, SI units (rad, s, rad/s), from the robot file and the problem.
+
+    Attributes
+    ----------
+    Am, Om, phim, tp : tuple of float
+        (lower, upper) bounds of the gait parameters.
+    sprawl : tuple of float
+        Range of the sprawl angle theta_m = Om -+ Am, rad.
+    arm_speed_max, sprawl_speed_max : float
+        Motor-shaft speed limits, rad/s.
+    by : dict of str
+        Which limit sets each gait bound: keys ``"<name>_lo"``/``"<name>_hi"`` (e.g.
+        ``"tp_lo"``), values the limit's name (e.g. ``"arm motor speed"``, ``"tp_min"``,
+        ``"problem bounds"``).
+    """
+
+    Am: tuple[float, float]
+    Om: tuple[float, float]
+    phim: tuple[float, float]
+    tp: tuple[float, float]
+    sprawl: tuple[float, float]
+    arm_speed_max: float
+    sprawl_speed_max: float
+    by: dict[str, str] = field(default_factory=dict, compare=False)
+
+    def gait_bounds(self, name: str) -> tuple[float, float]:
+        """(lower, upper) bound of the gait parameter ``name`` (model.GAIT_NAMES)."""
+        return getattr(self, name)
+
+    @property
+    def phim_free(self) -> bool:
+        """phim spans a whole turn: it is periodic, so it gets no bound at all."""
+        return self.phim[1] - self.phim[0] >= 2 * math.pi
+
+
+def _tightest(candidates: dict[str, float], lower: bool) -> tuple[float, str]:
+    """The tightest of several named bounds: the largest lower or the smallest upper one
+    (the first named on a tie)."""
+    pick = max if lower else min
+    name = pick(candidates, key=lambda k: candidates[k])
+    return candidates[name], name
+
+
+def limits(problem: Problem, robot: RobotParams) -> Limits:
+    """Intersect the problem's bounds with the robot's limits (the problem can only tighten).
+
+    Raises
+    ------
+    InputError
+        When a range is empty after the robot's limits are applied.
+    """
+    geo_lo, geo_hi = robot.sprawl_geometry_limits
+    spr_lo, spr_lo_by = _tightest({"sprawl_min": robot.sprawl_min,
+                                   "sprawl geometry": geo_lo + DEG}, lower=True)
+    spr_hi, spr_hi_by = _tightest({"sprawl_max": robot.sprawl_max,
+                                   "sprawl geometry": geo_hi - DEG}, lower=False)
+    # the arm motors turn at N omega (eq. 15): the speed limit is a shortest period, the
+    # period at which the peak arm speed equals the limit (the speed scales as 1 / tp)
+    arm_at_1s = model.peak_motor_speeds(0.0, 1.0, robot.N, robot.Ns)["arm"]
+    # the robot's limits first: on a tie (a problem bound equal to the robot's) they name it
+    tp_lo, tp_lo_by = _tightest({"tp_min": robot.tp_min,
+                                 "arm motor speed": arm_at_1s / robot.arm_motor_speed_max,
+                                 "problem bounds": problem.tp_s[0]}, lower=True)
+    tp_hi, tp_hi_by = _tightest({"tp_max": robot.tp_max, "problem bounds": problem.tp_s[1]},
+                                lower=False)
+    Am_hi, Am_hi_by = _tightest({"sprawl range": (spr_hi - spr_lo) / 2,
+                                 "problem bounds": problem.Am_deg[1] * DEG}, lower=False)
+    Om_lo, Om_lo_by = _tightest({spr_lo_by: spr_lo, "problem bounds": problem.Om_deg[0] * DEG},
+                                lower=True)
+    Om_hi, Om_hi_by = _tightest({spr_hi_by: spr_hi, "problem bounds": problem.Om_deg[1] * DEG},
+                                lower=False)
+    bounds = {"tp": (tp_lo, tp_hi), "Am": (problem.Am_deg[0] * DEG, Am_hi), "Om": (Om_lo, Om_hi)}
+    for name, unit, k in (("tp", "s", 1), ("Am", "deg", 1 / DEG), ("Om", "deg", 1 / DEG)):
+        lo, hi = bounds[name]
+        if lo > hi:
+            key = f"{name}_{unit}"
+            raise InputError(f"bounds.{key}: empty range [{lo * k:.4g}, {hi * k:.4g}] {unit} "
+                             "after applying the robot's limits")
+    by = {"tp_lo": tp_lo_by, "tp_hi": tp_hi_by, "Am_lo": "problem bounds", "Am_hi": Am_hi_by,
+          "Om_lo": Om_lo_by, "Om_hi": Om_hi_by, "phim_lo": "problem bounds",
+          "phim_hi": "problem bounds", "sprawl_lo": spr_lo_by, "sprawl_hi": spr_hi_by}
+    return Limits(Am=bounds["Am"], Om=bounds["Om"],
+                  phim=(problem.phim_deg[0] * DEG, problem.phim_deg[1] * DEG),
+                  tp=bounds["tp"], sprawl=(spr_lo, spr_hi),
+                  arm_speed_max=robot.arm_motor_speed_max,
+                  sprawl_speed_max=robot.sprawl_motor_speed_max, by=by)

@@ -1,0 +1,136 @@
+"""Starts of the optimiser: a coarse sweep of forward simulations, the best distinct points.
+
+The gait landscape is multi-modal (phim is periodic, left and right are mirror images, tp
+resonates), so IPOPT is started from several seeds: the best-scoring points of a coarse grid
+of gaits within the limits, each turned into a full decision vector (gait and node states)
+by a forward simulation on the transcription's own grid. :class:`Start` is one IPOPT start
+and its outcome.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from gaitopt import model
+from gaitopt.core.gait import Gait
+from gaitopt.core.robot import RobotParams
+from gaitopt.optim.limits import DEG, Limits
+from gaitopt.optim.shooting import Stride, steps_per_phase
+from gaitopt.simulation import simulate
+
+#: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.
+SEED_SCALE = {"Am": 10 * DEG, "Om": 10 * DEG, "phim": 60 * DEG, "tp": 0.3}
+SEED_STEPS = 8  # steps of each seeding simulation
+
+
+@dataclass
+class Start:
+    """One IPOPT start and its outcome.
+
+    Attributes
+    ----------
+    seed : ndarray, shape (4,)
+        The seed gait (Am, Om, phim rad; tp s).
+    converged : bool
+        IPOPT reported success (or an acceptable level).
+    status : str
+        IPOPT's return status, or why no solve was made.
+    iterations : int
+        IPOPT iterations.
+    objective : float
+        Objective value at the end.
+    z : ndarray or None
+        Decision vector at the end.
+    par : ndarray or None
+        NLP parameter vector of the solve.
+    lam_g, lam_x : ndarray or None
+        IPOPT's multipliers of the constraints and of the variable bounds.
+    """
+
+    seed: np.ndarray
+    converged: bool = False
+    status: str = ""
+    iterations: int = 0
+    objective: float = math.inf
+    z: np.ndarray | None = None
+    par: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+
+def seed_grid(lim: Limits, robot: RobotParams) -> np.ndarray:
+    """A coarse grid of gaits (rows Am, Om, phim, tp) within the limits, shape (n, 4)."""
+    Ams = np.linspace(lim.Am[0], lim.Am[1], 5)
+    Oms = np.linspace(lim.Om[0], lim.Om[1], 7)
+    span = min(lim.phim[1] - lim.phim[0], 2 * math.pi)
+    phims = lim.phim[0] + span * np.arange(8) / (8 if span >= 2 * math.pi else 7)
+    tps = np.geomspace(lim.tp[0], lim.tp[1], 5)
+    grid = np.array(np.meshgrid(Ams, Oms, phims, tps, indexing="ij")).reshape(4, -1).T
+    g = dict(zip(model.GAIT_NAMES, grid.T))
+    sprawl_speed = model.peak_motor_speeds(g["Am"], g["tp"], robot.N, robot.Ns)["sprawl"]
+    ok = ((g["Om"] - g["Am"] >= lim.sprawl[0] - 1e-12)
+          & (g["Om"] + g["Am"] <= lim.sprawl[1] + 1e-12)
+          & (sprawl_speed <= lim.sprawl_speed_max))
+    return grid[ok]
+
+
+def simulate_on_grid(gait: np.ndarray, robot: RobotParams, nodes: int,
+                     steps: int = SEED_STEPS):
+    """Forward simulation sampled at the transcription's node times (SimResult)."""
+    return simulate(Gait(*gait), robot, steps=steps, samples=nodes,
+                    substeps=steps_per_phase() // nodes)
+
+
+def sweep_velocities(grid: np.ndarray, robot: RobotParams, nodes: int,
+                     progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
+    """Steady velocity (m/s) of each grid gait, NaN where the simulation failed; (n, 2)."""
+    vel = np.full((len(grid), 2), np.nan)
+    for i, w in enumerate(grid):
+        res = simulate_on_grid(w, robot, nodes)
+        if res.success:
+            vel[i] = res.velocity
+        if progress and i % 32 == 0:
+            progress(i, len(grid), "seeding sweep")
+    return vel
+
+
+def pick(grid: np.ndarray, score: np.ndarray, k: int) -> list[np.ndarray]:
+    """The k best-scoring grid points, skipping near-duplicates (:data:`SEED_SCALE`)."""
+    scale = np.array([SEED_SCALE[n] for n in model.GAIT_NAMES])
+    i_phim = model.GAIT_NAMES.index("phim")
+    chosen: list[np.ndarray] = []
+
+    def distance(a: np.ndarray, b: np.ndarray) -> float:
+        diff = np.abs(a - b)
+        diff[i_phim] = abs((a[i_phim] - b[i_phim] + math.pi) % (2 * math.pi) - math.pi)
+        return float(np.max(diff / scale))
+
+    for i in np.argsort(-score):
+        if not np.isfinite(score[i]):
+            break
+        if all(distance(grid[i], c) > 1 for c in chosen):
+            chosen.append(grid[i])
+        if len(chosen) == k:
+            break
+    return chosen
+
+
+def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Stride) -> np.ndarray | None:
+    """Decision vector from a forward simulation: the node states of its last stride.
+
+    Returns None when the simulation fails.
+    """
+    m = tr.nodes
+    res = simulate_on_grid(gait, robot, m)
+    if not res.success:
+        return None
+    X = np.vstack([res.theta, res.theta_dot])
+    per = m + 1  # each step's samples, its start included
+    last = SEED_STEPS - 2  # the last stride: steps 7 (left) and 8 (right)
+    left, right = X[:, last * per:last * per + m], X[:, (last + 1) * per:(last + 1) * per + m]
+    return tr.join(gait, left, right)
