@@ -20,9 +20,10 @@ MAX_F, MAX_C = 1e4, 1e9
 EXIT_CODES: dict[int, str] = {
     EXIT_OK: "success",
     EXIT_FAILED: "the simulation, solver or controller run failed (the message says where and "
-                 "why)",
+                 "why), or an operating-system error",
     EXIT_INPUT: "bad input: one line on stderr naming the parameter and what is allowed; "
-                "nothing is written",
+                "nothing is written; also an output that cannot be written (read-only folder, "
+                "full disk: the path and the reason), the old file intact",
     EXIT_INFEASIBLE: "optimize only: the target cannot be reached within the bounds (the "
                      "output gives the closest achievable gait)",
     130: "interrupted (Ctrl-C)",
