@@ -37,6 +37,8 @@ settings.register_profile("thorough", max_examples=500, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow,
                                                  HealthCheck.data_too_large])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+#: The per-test example counts below are scaled by this (ten times for "thorough").
+SCALE = 10 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 1
 
 
 class ReachedSolver(BaseException):
@@ -152,7 +154,7 @@ def test_fuzz_simulate(opts, csv, force):
 @given(opts=options({**GAIT, **ROBOT, "--strides": st.one_of(st.just("1"), small_ints),
                      "--rate": st.sampled_from(["1000", "100", "9", "1e5", "nan", "x", "200"]),
                      "--claw-overlap": near(0, 0.3), "--force": st.none()}))
-@settings(max_examples=80)
+@settings(max_examples=80 * SCALE)
 def test_fuzz_export(opts):
     with folder_with({"t.csv": b"old table", "t.json": b"old sidecar"}) as d:
         code, _, _ = cli(["export", *opts, "-o", str(d / "t.csv")], d)
@@ -181,7 +183,7 @@ def test_fuzz_sweep(opts):
                          numbers, numbers).map(" ".join), "--starts": small_ints,
                      "--swing-weight": numbers, "--motor-weight": numbers, **ROBOT,
                      "--strides": small_ints, "--json": st.none()}))
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_optimize(opts):
     argv = []
     for a in opts:  # "--velocity" takes two values
@@ -194,7 +196,7 @@ def test_fuzz_optimize(opts):
        steps=st.sampled_from(["4", "6", "3", "201", "x", "-1"]),
        dpi=st.sampled_from(["50", "49", "601", "x", "60"]), suffix=st.sampled_from(
            [".png", ".png", ".jpg", ""]))
-@settings(max_examples=20)
+@settings(max_examples=20 * SCALE)
 def test_fuzz_figure(name, steps, dpi, suffix):
     with folder_with({"f.png": b"old"}) as d:
         cli(["figure", name, "-o", str(d / f"new{suffix}"), "--steps", steps, "--dpi", dpi,
@@ -205,7 +207,7 @@ def test_fuzz_figure(name, steps, dpi, suffix):
        tp=st.sampled_from(["0.5", "1", "-1", "nan", "1e300", "0.01", "20"]),
        fps=st.sampled_from(["1", "2", "0", "61", "nan", "x", "4"]),
        suffix=st.sampled_from([".gif", ".gif", ".png", ".mp4"]))
-@settings(max_examples=20)
+@settings(max_examples=20 * SCALE)
 def test_fuzz_animate(steps, tp, fps, suffix):
     with folder_with({"a.gif": b"old"}) as d:
         cli(["animate", "--steps", steps, "--tp", tp, "--fps", fps, "-o",
@@ -245,7 +247,7 @@ ROBOT_TEXT = default_robot_path().read_text()
 
 
 @given(data=mutated_text(ROBOT_TEXT), cmd=st.sampled_from(["simulate", "export"]))
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_robot_file(data, cmd):
     with folder_with({"r.toml": data}) as d:
         argv = ([cmd, "--robot", str(d / "r.toml")]
@@ -274,7 +276,7 @@ verify_steps = 20
 
 
 @given(data=mutated_text(PROBLEM_TEXT))
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_problem_file(data):
     with folder_with({"p.toml": data}) as d:
         cli(["optimize", "--problem", str(d / "p.toml")], d)
@@ -290,7 +292,7 @@ C = "17.5"
 
 
 @given(data=mutated_text(GRID_TEXT))
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_grid_file(data):
     with folder_with({"g.toml": data}) as d:
         cli(["sweep", "--grid", str(d / "g.toml"), "-o", str(d / "s.csv")], d)
@@ -308,7 +310,7 @@ JSON_VALUES = [None, [], {}, "x", -1, 1e300, True, [1, [2]], {"a": None}, 0, 2.5
 
 
 @given(data=st.data())
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_table_and_sidecar(exported, data):
     import hashlib
 
@@ -359,7 +361,7 @@ def sweep_files(tmp_path_factory):
 
 
 @given(data=st.data())
-@settings(max_examples=60)
+@settings(max_examples=60 * SCALE)
 def test_fuzz_sweep_resume(sweep_files, data):
     full, record = sweep_files
     lines = full.split(b"\n")
