@@ -89,7 +89,7 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     except OSError as exc:
         raise InputError(f"setpoint table {str(p)!r} cannot be read: {exc.strerror}") from None
     if size > MAX_BYTES:
-        raise InputError(f"setpoint table {p}: {size} bytes, more than a table of "
+        raise InputError(f"setpoint table {p}: {size:.6g} bytes, more than a table of "
                          f"{MAX_ROWS} rows can have ({MAX_BYTES} bytes)")
     try:
         raw = p.read_bytes()

@@ -142,7 +142,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     t0 = position + spin
     n = math.ceil((t0 + strides * gait.tp) * rate - 1e-6) + 1  # the last switch is in
     if n > MAX_ROWS:  # checked before anything is allocated
-        raise InputError(f"the table would have {n} rows ({fmt(t0 + strides * gait.tp)} s at "
+        raise InputError(f"the table would have {fmt(n)} rows ({fmt(t0 + strides * gait.tp)} s at "
                          f"{fmt(rate)} Hz: ramp + strides x tp); at most {MAX_ROWS}: fewer "
                          "strides or a lower rate")
     t = np.arange(n) * dt

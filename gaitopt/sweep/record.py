@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import write_text_atomic
+from gaitopt.core.fileio import fmt, write_text_atomic
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.version import __version__
 from gaitopt.model import stance
@@ -152,8 +152,8 @@ def check_resume(csv_path: Path, current: dict[str, Any], kept: int) -> None:
     rec = record_path(csv_path)
     stored = read_record(rec)
     if stored is None:
-        raise InputError(f"--resume: {str(csv_path)!r} has {kept} rows but no settings record "
-                         f"{rec.name} beside it, so what made them is unknown: rerun with "
+        raise InputError(f"--resume: {str(csv_path)!r} has {fmt(kept)} rows but no settings "
+                         f"record {rec.name} beside it, so what made them is unknown: rerun with "
                          "--force")
     diff = differences(stored, current)
     if diff:

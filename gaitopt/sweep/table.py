@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import write_text_atomic
+from gaitopt.core.fileio import fmt, write_text_atomic
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.sweep.grid import PARAMS, Grid
@@ -154,8 +154,9 @@ def read_prefix(path: Path, grid: Grid) -> tuple[int, int, np.ndarray, list[str]
     end = data.rfind(b"\n") + 1  # a partial last line (an interrupted write) is dropped
     raw_lines = [ln + b"\n" for ln in data[len(HEADER):end].split(b"\n")[:-1]]
     if len(raw_lines) > len(grid):
-        raise InputError(f"--resume: {str(path)!r} has {len(raw_lines)} rows, more than this "
-                         f"sweep's {len(grid)} points: it was made by a different sweep")
+        raise InputError(f"--resume: {str(path)!r} has {fmt(len(raw_lines))} rows, more than "
+                         f"this sweep's {fmt(len(grid))} points: it was made by a different "
+                         "sweep")
     velocity = np.full((len(raw_lines), 2), np.nan)
     reasons: list[str] = []
     n_in = len(INPUT_COLUMNS)
