@@ -315,7 +315,8 @@ def column_problems(P: np.ndarray, theta_b0: np.ndarray, robot: RobotParams) -> 
     lo, hi = robot.sprawl_geometry_limits
     with np.errstate(invalid="ignore"):
         good = (np.isfinite(P).all(axis=0) & (q["Am"] >= 0) & (q["tp"] >= TP_MIN)
-                & (q["tp"] <= TP_MAX) & (q["F"] >= 0) & (q["C"] >= 0) & (np.abs(theta_b0) < math.pi / 2)
+                & (q["tp"] <= TP_MAX) & (q["F"] >= 0) & (q["C"] >= 0)
+                & (np.abs(theta_b0) < math.pi / 2)
                 & (lo < q["Om"] - q["Am"]) & (q["Om"] + q["Am"] < hi))
     reasons = [""] * P.shape[1]
     for i in np.flatnonzero(~good):

@@ -145,7 +145,8 @@ def test_bad_sidecars_are_one_line_errors(tmp_path, capsys, edit):
 
 
 @pytest.mark.parametrize("content", [b"\x00\x01\xff\n" * 300, b"t,phi_L\n\xff\xfe,1\n0,1\n",
-                                     b"\x00\n" * 50, b""], ids=["junk", "bad utf-8", "NUL", "empty"])
+                                     b"\x00\n" * 50, b""],
+                         ids=["junk", "bad utf-8", "NUL", "empty"])
 @pytest.mark.parametrize("rebind", [False, True], ids=["as-is", "rebound"])
 def test_binary_or_non_utf8_tables_are_one_line_errors(tmp_path, capsys, content, rebind):
     a = _export(tmp_path / "a.csv")

@@ -87,8 +87,8 @@ def parse_values(text: str, name: str) -> np.ndarray:
             raise InputError(f"{name} = {_short(text)}: the step must be non-zero ({unit})")
         span = (stop - start) / step
         if span < Decimal("-1e-9"):
-            raise InputError(f"{name} = {_short(text)}: the step's sign must point from start to stop "
-                             f"({unit})")
+            raise InputError(f"{name} = {_short(text)}: the step's sign must point from start to "
+                             f"stop ({unit})")
         count = int((span + Decimal("1e-9")).to_integral_value(rounding="ROUND_FLOOR")) + 1
         if count > MAX_POINTS:
             raise InputError(f"{name} = {_short(text)} gives {fmt(count)} values; at most "
