@@ -276,3 +276,41 @@ def footholds(Am: float, Om: float, phim: float, tp: float, phys, **kw) -> np.nd
 def count_rhs_evaluations(Am: float, Om: float, phim: float, tp: float, phys, **kw) -> int:
     """Number of right-hand-side evaluations of one simulation (arguments as :func:`simulate`)."""
     return simulate(Am, Om, phim, tp, phys, **kw).nfev
+
+
+def com_at(Am: float, Om: float, phim: float, tp: float, phys, times, theta_b0: float = 0.0,
+           rtol: float = 1e-10, atol: float = 1e-12, method: str = "DOP853") -> np.ndarray:
+    """COM position (m), shape (n, 2), at gait times ``times`` (s, any order).
+
+    Before t = 0 the robot hangs at rest in the initial pose (section 7: left hand at the
+    origin, body orientation theta_b0), so the COM there is the initial one. From t = 0 the
+    hybrid model is integrated phase by phase (as :func:`simulate`) and each phase's COM,
+    hand + r(t) (cos theta, sin theta) (section 3), is evaluated at the requested times
+    inside it (``solve_ivp``'s ``t_eval``).
+    """
+    md = Model.make(Am, Om, phim, tp, phys)
+    times = np.asarray(times, dtype=float)
+    out = np.empty((len(times), 2))
+    half = md.tp / 2
+    k0 = hand_kinematics(md, LEFT, 0.0, _SCALAR)
+    x = np.array([theta_b0 + k0["psi"] + k0["thm"] - math.pi / 2, 0.0])
+    rest = times < 0
+    out[rest] = k0["r"] * np.array([math.cos(x[0]), math.sin(x[0])])
+    hand = np.zeros(2)
+    side = LEFT
+    steps = int(math.ceil(times.max() / half)) if times.max() > 0 else 0
+    for k in range(steps):
+        ta, tb = k * half, (k + 1) * half
+        inside = (times >= ta) & (times < tb) if k < steps - 1 else (times >= ta)
+        t_eval = np.unique(np.r_[times[inside], tb])
+        sol = solve_ivp(lambda t, y, s=side: stance_rhs(md, s, t, y), (ta, tb), x,
+                        method=method, rtol=rtol, atol=atol, t_eval=t_eval)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed in step {k + 1}: {sol.message}")
+        th = sol.y[0]
+        r = hand_kinematics(md, side, sol.t, _ARRAY)["r"]
+        com = hand + np.column_stack([r * np.cos(th), r * np.sin(th)])
+        out[inside] = com[np.searchsorted(sol.t, times[inside])]
+        x, hand = reset(md, side, tb, sol.y[:, -1], hand)
+        side = -side
+    return out

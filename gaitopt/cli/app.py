@@ -21,7 +21,7 @@ from .options import EXIT_INPUT, Parser
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
 #: (args -> exit status) and raises InputError for bad input.
 COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.robot",
-                             "gaitopt.cli.sweep", "gaitopt.cli.figures")
+                             "gaitopt.cli.sweep", "gaitopt.cli.figures", "gaitopt.cli.fit")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,347 @@
+"""The model's COM as a smooth, differentiable function of time, for fitting recordings.
+
+A recording samples the COM at instants that fall anywhere in the steps, and the time at
+which the gait starts (the run's time offset) is itself an unknown. So the prediction is
+the COM as a continuous function of gait time tau:
+
+* one CasADi graph (built once per step count and node count, compiled to C) runs the
+  hybrid model from rest (section 7 of ``shared/spec/model.md``): each step is the stance
+  RK4 of :func:`gaitopt.model.stance.rk4_core` over ``nodes`` equal steps (so a node every
+  tp / (2 nodes)), chained by the reset map (eqs. 9-12). At every node it gives the COM
+  (m, COM = hand + r (cos theta, sin theta)) and the COM velocity (m/s, r_dot e_r +
+  r theta_dot e_theta, with r_dot from CasADi's AD of eq. 1), and their exact sensitivities
+  to the fitted parameters (forward-mode AD through the whole chain);
+* between nodes the COM is the cubic Hermite interpolant of those positions and velocities
+  (error O(h^4): about 1e-6 m at the paper's gaits), which is C1 within a step, so the
+  derivative of a predicted sample with respect to the time offset, -d(COM)/d(tau), is
+  exact for the interpolant and continuous; at a hand switch the COM is continuous (eq. 9)
+  and its velocity jumps (eq. 11), and each step keeps its own velocities;
+* before tau = 0 the robot hangs at rest at the initial pose (left hand at the first
+  foothold, the model's origin; body orientation theta_b0): the COM of node 0.
+
+The interpolation and the chain rule through it are numpy (:class:`Trajectory`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from gaitopt import model
+from gaitopt.model import stance
+from gaitopt.model.codegen import NumpyCaller, compiled
+
+#: RK4 steps (interpolation nodes) per step in the fit's prediction (as the simulation's
+#: default 20 x 2).
+DEFAULT_NODES = 40
+
+
+def _selection(names: tuple[str, ...]) -> ca.DM:
+    """(N_PARAM x k) matrix that puts a direction of the named parameters into p."""
+    sel = np.zeros((model.N_PARAM, len(names)))
+    for j, name in enumerate(names):
+        sel[model.INDEX[name], j] = 1.0
+    return ca.DM(sel)
+
+
+@lru_cache(maxsize=None)
+def _coefficients(side: int, names: tuple[str, ...]) -> ca.Function:
+    """``c(t, p) -> (coef[3], dcoef[3k])``: the EOM's time-only coefficients (r, r_dot,
+    drive; :func:`gaitopt.model.stance_coefficients`) and their sensitivities (vec of 3 x k)."""
+    k = len(names)
+    t, p, v = ca.SX.sym("t"), ca.SX.sym("p", model.N_PARAM), ca.SX.sym("v", k)
+    c = model.stance_coefficients(side, t, p + ca.mtimes(_selection(names), v))
+    dc = ca.substitute(ca.jacobian(c, v), v, ca.DM.zeros(k))
+    c = ca.substitute(c, v, ca.DM.zeros(k))
+    return ca.Function("coef_sens", [t, p], [ca.cse(c), ca.cse(ca.vec(dc))])
+
+
+@lru_cache(maxsize=None)
+def _rk4_sens_step(names: tuple[str, ...]) -> ca.Function:
+    """One RK4 step of the stance ODE with its forward sensitivities (k directions).
+
+    ``step(xs[2 + 2k], c0, cm, c1 [3 each], d0, dm, d1 [3k each], p, dt) -> xs_next``:
+    xs = (theta, theta_dot, vec(S)) with S = d(theta, theta_dot) / d(named), 2 x k; c the
+    coefficients at the step's start, midpoint and end, d their sensitivities.
+    """
+    k = len(names)
+    xs, p, dt, v = ca.SX.sym("xs", 2 + 2 * k), ca.SX.sym("p", model.N_PARAM), ca.SX.sym("dt"), \
+        ca.SX.sym("v", k)
+    cs = [ca.SX.sym(f"c{i}", 3) for i in range(3)]
+    ds = [ca.SX.sym(f"d{i}", 3 * k) for i in range(3)]
+    pe = p + ca.mtimes(_selection(names), v)
+    x = xs[:2] + ca.mtimes(ca.reshape(xs[2:], 2, k), v)
+    ce = [c + ca.mtimes(ca.reshape(d, 3, k), v) for c, d in zip(cs, ds)]
+
+    def f(xx: ca.SX, c: ca.SX) -> ca.SX:
+        return ca.vertcat(xx[1], model.acceleration_from_coefficients(xx, c, pe))  # (5)/(6)
+
+    k1 = f(x, ce[0])
+    k2 = f(x + dt / 2 * k1, ce[1])
+    k3 = f(x + dt / 2 * k2, ce[1])
+    k4 = f(x + dt * k3, ce[2])
+    xn = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    zero = ca.DM.zeros(k)
+    out = ca.vertcat(ca.substitute(xn, v, zero), ca.vec(ca.substitute(ca.jacobian(xn, v), v, zero)))
+    return ca.Function("rk4_sens", [xs, *cs, *ds, p, dt], [ca.cse(out)])
+
+
+@lru_cache(maxsize=None)
+def _node_outputs(k: int) -> ca.Function:
+    """COM and COM velocity at one node, with sensitivities.
+
+    ``node(xs[2 + 2k], r, rd, dr[k], drd[k], hand[2], Sh[2k]) -> (y[4], dy[4k])``:
+    COM = hand + r e_r, velocity = r_dot e_r + r theta_dot e_theta, e_r = (cos theta,
+    sin theta), e_theta = (-sin theta, cos theta); dy is vec of the 4 x k sensitivities.
+    """
+    xs, r, rd = ca.SX.sym("xs", 2 + 2 * k), ca.SX.sym("r"), ca.SX.sym("rd")
+    dr, drd, hand, Sh = ca.SX.sym("dr", k), ca.SX.sym("drd", k), ca.SX.sym("hand", 2), \
+        ca.SX.sym("Sh", 2 * k)
+    v = ca.SX.sym("v", k)
+    S = ca.reshape(xs[2:], 2, k)
+    th, thd = xs[0] + ca.dot(S[0, :].T, v), xs[1] + ca.dot(S[1, :].T, v)
+    re, rde = r + ca.dot(dr, v), rd + ca.dot(drd, v)
+    er, et = ca.vertcat(ca.cos(th), ca.sin(th)), ca.vertcat(-ca.sin(th), ca.cos(th))
+    y = ca.vertcat(hand + ca.mtimes(ca.reshape(Sh, 2, k), v) + re * er,
+                   rde * er + re * thd * et)
+    zero = ca.DM.zeros(k)
+    dy = ca.substitute(ca.jacobian(y, v), v, zero)
+    return ca.Function("node_out", [xs, r, rd, dr, drd, hand, Sh],
+                       [ca.cse(ca.substitute(y, v, zero)), ca.cse(ca.vec(dy))])
+
+
+@lru_cache(maxsize=None)
+def _reset_sens(side: int, names: tuple[str, ...]) -> ca.Function:
+    """The hand switch (eqs. 9-12) with sensitivities.
+
+    ``reset(ts, xs[2 + 2k], hand[2], Sh[2k], p) -> (xs_next, hand_next, Sh_next)``.
+    """
+    k = len(names)
+    ts, xs, hand, Sh = ca.SX.sym("ts"), ca.SX.sym("xs", 2 + 2 * k), ca.SX.sym("hand", 2), \
+        ca.SX.sym("Sh", 2 * k)
+    p, v = ca.SX.sym("p", model.N_PARAM), ca.SX.sym("v", k)
+    x = xs[:2] + ca.mtimes(ca.reshape(xs[2:], 2, k), v)
+    h = hand + ca.mtimes(ca.reshape(Sh, 2, k), v)
+    xn, hn = model.reset_map(side)(ts, x, h, p + ca.mtimes(_selection(names), v))  # (9)-(12)
+    zero = ca.DM.zeros(k)
+
+    def at0(e: ca.SX) -> ca.SX:
+        return ca.substitute(e, v, zero)
+
+    return ca.Function("reset_sens", [ts, xs, hand, Sh, p],
+                       [ca.cse(ca.vertcat(at0(xn), ca.vec(at0(ca.jacobian(xn, v))))),
+                        ca.cse(at0(hn)), ca.cse(ca.vec(at0(ca.jacobian(hn, v))))])
+
+
+@lru_cache(maxsize=None)
+def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
+    """CasADi Function of one step: its COM and COM velocity at the RK4 nodes, and the reset.
+
+    Parameters
+    ----------
+    side : int
+        The attached hand, :data:`gaitopt.model.LEFT` (+1, the steps starting at tau = 0,
+        tp, 2 tp, ...) or :data:`gaitopt.model.RIGHT` (-1, starting at tp/2, 3 tp/2, ...).
+        The prescribed motion has period tp, so one Function serves every step of a side.
+    nodes : int
+        RK4 steps in the stance phase; nodes at (start + j / nodes) tp / 2, j = 0..nodes.
+    names : tuple of str
+        Entries of the parameter vector (:data:`gaitopt.model.PARAM_NAMES`) whose
+        sensitivities are propagated, in this order (k = len(names)).
+
+    Returns
+    -------
+    casadi.Function
+        ``f(xs, hand, Sh, p) -> (Y, dY, xs_next, hand_next, Sh_next)``: xs = (theta rad,
+        theta_dot rad/s, vec S) at the step's start with S (2 x k) their sensitivities to the
+        named parameters, hand the foothold (m) and Sh (vec of 2 x k) its sensitivities;
+        Y (4 x nodes+1) holds COM x, y (m) and COM velocity x, y (m/s) at the nodes, dY
+        (4k x nodes+1) the vec of their 4 x k sensitivities at each node; xs_next, hand_next
+        and Sh_next are the state and foothold after the hand switch at the step's end
+        (eqs. 9-12). The sensitivities are forward-mode AD, propagated through every RK4 step
+        (the variational equations of the discrete scheme: exact for the computed values).
+    """
+    k, n = len(names), nodes
+    xs0, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
+    p = ca.MX.sym("p", model.N_PARAM)
+    half = p[model.INDEX["tp"]] / 2
+    ta = 0 if side == model.LEFT else half
+    C, dC = _coefficients(side, names).map(2 * n + 1)(
+        ta + half * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T, p)  # ends and midpoints
+    step = _rk4_sens_step(names).mapaccum(n)
+    XS = step(xs0, C[:, 0:2 * n:2], C[:, 1:2 * n:2], C[:, 2:2 * n + 1:2],
+              dC[:, 0:2 * n:2], dC[:, 1:2 * n:2], dC[:, 2:2 * n + 1:2], p, half / n)
+    XS = ca.horzcat(xs0, XS)
+    Cn, dCn = C[:, 0::2], dC[:, 0::2]  # at the nodes; rows of dC: vec(3 x k), r first
+    Y, dY = _node_outputs(k).map(n + 1)(XS, Cn[0, :], Cn[1, :], dCn[0::3, :], dCn[1::3, :],
+                                        hand, Sh)
+    xs_next, hand_next, Sh_next = _reset_sens(side, names)(ta + half, XS[:, -1], hand, Sh, p)
+    tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none")
+    return ca.Function(f"fit_step_{tag}", [xs0, hand, Sh, p],
+                       [Y, dY, xs_next, hand_next, Sh_next],
+                       ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
+
+
+@lru_cache(maxsize=None)
+def step_caller(side: int, nodes: int, names: tuple[str, ...],
+                use_compiled: bool = True) -> NumpyCaller:
+    """:func:`step_function`, compiled to C (cached on disk), with a numpy calling interface."""
+    fun = step_function(side, nodes, names)
+    return NumpyCaller(compiled(fun) if use_compiled else fun)
+
+
+@lru_cache(maxsize=None)
+def initial_state(names: tuple[str, ...]) -> ca.Function:
+    """``f(thb0, p) -> (theta_L0, d theta_L0 / d named)``: the start from rest (section 7).
+
+    theta_L0 (rad) gives the body orientation thb0 at t = 0
+    (:func:`gaitopt.model.initial_stance_angle`); its sensitivity (1 x k) to the named
+    entries of the parameter vector.
+    """
+    thb0, p = ca.SX.sym("thb0"), ca.SX.sym("p", model.N_PARAM)
+    th = model.initial_stance_angle()(0, thb0, p)
+    cols = [model.INDEX[n] for n in names]
+    return ca.Function("fit_initial", [thb0, p], [th, ca.densify(ca.jacobian(th, p)[:, cols])])
+
+
+def hermite(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite basis (h00, h10, h01, h11) at u in [0, 1] and its derivative in u.
+
+    Returns two arrays of shape (4,) + u.shape.
+    """
+    u2, u3 = u * u, u * u * u
+    b = np.stack([2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2])
+    db = np.stack([6 * u2 - 6 * u, 3 * u2 - 4 * u + 1, -6 * u2 + 6 * u, 3 * u2 - 2 * u])
+    return b, db
+
+
+@dataclass
+class Trajectory:
+    """A simulated run from rest: the COM at the RK4 nodes, interpolated in time.
+
+    Attributes
+    ----------
+    Y : ndarray, shape (steps, 4, nodes + 1)
+        COM x, y (m) and COM velocity x, y (m/s) at the nodes of each step.
+    dY : ndarray, shape (steps, 4, nodes + 1, k)
+        Their sensitivities to the k fitted parameters (SI units).
+    footholds : ndarray, shape (steps + 1, 2)
+        Footholds, m (the first is the origin).
+    half : float
+        Step duration tp / 2, s.
+    """
+
+    Y: np.ndarray
+    dY: np.ndarray
+    footholds: np.ndarray
+    half: float
+
+    @property
+    def steps(self) -> int:
+        """Stance phases simulated."""
+        return self.Y.shape[0]
+
+    @property
+    def end(self) -> float:
+        """Gait time of the last node, s."""
+        return self.steps * self.half
+
+    def at(self, tau: np.ndarray, sensitivities: bool = True
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The COM at gait times tau (s), its rate and its parameter sensitivities.
+
+        Before tau = 0 the robot hangs at rest in the initial pose (node 0, zero rate);
+        from tau = 0 the cubic Hermite interpolant of each step's nodes. Times after
+        :attr:`end` are clamped to it.
+
+        Returns
+        -------
+        com : ndarray, shape tau.shape + (2,)
+            COM, m.
+        rate : ndarray, shape tau.shape + (2,)
+            d COM / d tau, m/s (the interpolant's exact derivative).
+        dpar : ndarray, shape tau.shape + (2, k), or None
+            d COM / d parameters.
+        """
+        tau = np.asarray(tau, dtype=float)
+        n = self.Y.shape[2] - 1
+        h = self.half / n
+        tc = np.clip(tau, 0.0, self.end)
+        s = tc / h
+        node = np.minimum(np.floor(s).astype(int), self.steps * n - 1)
+        u = s - node
+        step, j = np.divmod(node, n)
+        b, db = hermite(u)
+        rest = tau < 0
+        db = np.where(rest, 0.0, db)  # at rest: the initial pose, standing still
+        b = np.where(rest, np.array([1.0, 0.0, 0.0, 0.0]).reshape((4,) + (1,) * tau.ndim), b)
+        Y = self.Y
+        p0, v0 = Y[step, :2, j], Y[step, 2:, j]
+        p1, v1 = Y[step, :2, j + 1], Y[step, 2:, j + 1]
+        com = (b[0][..., None] * p0 + (b[1] * h)[..., None] * v0 + b[2][..., None] * p1
+               + (b[3] * h)[..., None] * v1)
+        rate = (db[0][..., None] * p0 + (db[1] * h)[..., None] * v0 + db[2][..., None] * p1
+                + (db[3] * h)[..., None] * v1) / h
+        if not sensitivities:
+            return com, rate, None
+        D = self.dY
+        dpar = (b[0][..., None, None] * D[step, :2, j] + (b[1] * h)[..., None, None] * D[step, 2:, j]
+                + b[2][..., None, None] * D[step, :2, j + 1]
+                + (b[3] * h)[..., None, None] * D[step, 2:, j + 1])
+        return com, rate, dpar
+
+
+class Predictor:
+    """The model's COM for one gait time span: ``steps`` steps from rest, with sensitivities.
+
+    Parameters
+    ----------
+    steps : int
+        Stance phases to simulate.
+    names : tuple of str
+        Entries of the parameter vector whose sensitivities are computed.
+    nodes : int
+        RK4 steps (interpolation nodes) per step.
+    use_compiled : bool
+        Evaluate the step Functions as compiled C (cached on disk).
+    """
+
+    def __init__(self, steps: int, names: tuple[str, ...], nodes: int = DEFAULT_NODES,
+                 use_compiled: bool = True) -> None:
+        self.steps, self.names, self.nodes = int(steps), tuple(names), int(nodes)
+        self._step = {side: step_caller(side, self.nodes, self.names, use_compiled)
+                      for side in (model.LEFT, model.RIGHT)}
+        self._init = initial_state(self.names)
+
+    def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None
+                 ) -> Trajectory | None:
+        """Simulate from rest with parameter vector p (SI) and body orientation theta_b0 (rad).
+
+        ``steps`` (default: the predictor's) stance phases; returns None when the motion
+        diverges (a non-finite state).
+        """
+        k = len(self.names)
+        steps = self.steps if steps is None else max(1, min(int(steps), self.steps))
+        th0, dth0 = self._init(theta_b0, p)
+        S0 = np.vstack([np.asarray(dth0).reshape(1, k), np.zeros((1, k))])
+        xs = np.concatenate([[float(th0), 0.0], S0.ravel(order="F")])
+        hand, Sh = np.zeros(2), np.zeros(2 * k)
+        n1 = self.nodes + 1
+        Y = np.empty((steps, 4, n1))
+        dY = np.empty((steps, 4, n1, k))
+        footholds = [hand]
+        side = model.LEFT
+        for i in range(steps):
+            y, dy, xs, hand, Sh = self._step[side](xs, hand, Sh, p)
+            Y[i] = y
+            dY[i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
+            xs, hand, Sh = xs.ravel(), hand.ravel(), Sh.ravel()
+            footholds.append(hand)
+            side = -side
+        if not (np.isfinite(Y).all() and np.isfinite(dY).all()):
+            return None
+        half = float(p[model.INDEX["tp"]]) / 2
+        return Trajectory(Y=Y, dY=dY, footholds=np.array(footholds), half=half)
