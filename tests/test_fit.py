@@ -288,3 +288,41 @@ def test_non_convergence_is_a_failed_status(vertical_run):
     assert res.robot is None and not res.identifiable
     d = res.to_dict()
     assert d["status"] == "failed" and d["message"] == res.message
+
+
+# ------------------------------------------------------------------ landscape, predictions
+def test_cost_grid_is_lowest_at_the_fit(vertical_run):
+    from gaitopt.fit import Calibration
+
+    cal = Calibration([vertical_run], load_robot())
+    res = cal.solve()
+    F0, C0 = res.params["F"], res.params["C"]
+    J = cal.cost_grid(res, F=[F0 - 0.3, F0, F0 + 0.3], C=[C0 - 0.8, C0, C0 + 0.8])
+    n_res = 2 * vertical_run.recording.t.size
+    assert J[1, 1] == pytest.approx(0.5 * n_res * res.rms_residual_m ** 2, rel=1e-9)
+    assert np.nanargmin(J) == 4  # the centre
+    # along the valley (F up, C down: the negative correlation) the cost rises least
+    assert J[2, 0] - J[1, 1] < J[2, 2] - J[1, 1]
+    with pytest.raises(InputError, match="not a fitted parameter"):
+        cal.cost_grid(res, m=[5.0])
+
+
+def test_predicted_velocity_and_its_uncertainty(vertical_fit):
+    from gaitopt.fit import predicted_velocity
+
+    gait = Gait.from_degrees(10, 5, 180, 2.0)
+    pred = predicted_velocity(vertical_fit, gait)
+    rob = vertical_fit.robot
+    assert np.allclose(pred.velocity, simulate(gait, rob).velocity, atol=1e-6)
+    # the covariance is J Sigma J^T with J from AD: check J by central differences of simulate
+    se = np.array([vertical_fit.stderr["F"], vertical_fit.stderr["C"]])
+    Sigma = vertical_fit.correlation * np.outer(se, se)
+    cols = []
+    for name in ("F", "C"):
+        h = 1e-4
+        vp = simulate(gait, rob.replace(**{name: getattr(rob, name) + h})).velocity
+        vm = simulate(gait, rob.replace(**{name: getattr(rob, name) - h})).velocity
+        cols.append((vp - vm) / (2 * h))
+    Jfd = np.column_stack(cols)
+    assert np.allclose(pred.covariance, Jfd @ Sigma @ Jfd.T, rtol=1e-3, atol=1e-14)
+    assert 0 < pred.speed_se < 0.01 and 0 < pred.heading_se_deg < 1

@@ -10,12 +10,13 @@ calibrated robot file.
 
 from .data import Recording, Run, check_run, load_runs, read_recording
 from .parameters import DEFAULT_PARAMS, FIT_PARAMS, FitParam, parse_params
+from .propagate import VelocityPrediction, predicted_velocity
 from .result import FitResult, RunFit
 from .robotfile import robot_toml, write_robot_file
 from .solve import METHODS, Calibration, fit
 from .synthetic import synthetic_recording, write_recording
 
 __all__ = ["DEFAULT_PARAMS", "FIT_PARAMS", "METHODS", "Calibration", "FitParam", "FitResult",
-           "Recording", "Run", "RunFit", "check_run", "fit", "load_runs", "parse_params",
-           "read_recording", "robot_toml", "synthetic_recording", "write_recording",
-           "write_robot_file"]
+           "Recording", "Run", "RunFit", "VelocityPrediction", "check_run", "fit", "load_runs",
+           "parse_params", "predicted_velocity", "read_recording", "robot_toml",
+           "synthetic_recording", "write_recording", "write_robot_file"]

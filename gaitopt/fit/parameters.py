@@ -86,12 +86,17 @@ FIT_PARAMS: dict[str, FitParam] = dict(sorted(_table().items(),
 def parse_params(spec: str | Sequence[str]) -> tuple[str, ...]:
     """Validated parameter names from ``"F,C,m"`` or a sequence of names.
 
+    An empty sequence (not an empty string) is allowed: a fit of the runs' time offsets
+    and origins only, which checks a robot file against recordings.
+
     Raises
     ------
     InputError
-        For an empty list, a repeated name, or a name that is not a fittable robot-file
+        For an empty string, a repeated name, or a name that is not a fittable robot-file
         scalar (the message lists the valid ones).
     """
+    if not isinstance(spec, str) and len(spec) == 0:
+        return ()
     names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
     if not names or any(not n for n in names):
         raise InputError(f"--params {spec!r}: give comma-separated names, e.g. F,C; valid: "

@@ -232,12 +232,15 @@ class Trajectory:
         Footholds, m (the first is the origin).
     half : float
         Step duration tp / 2, s.
+    dfootholds : ndarray, shape (steps + 1, 2, k)
+        Sensitivities of the footholds to the k fitted parameters.
     """
 
     Y: np.ndarray
     dY: np.ndarray
     footholds: np.ndarray
     half: float
+    dfootholds: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -332,7 +335,7 @@ class Predictor:
         n1 = self.nodes + 1
         Y = np.empty((steps, 4, n1))
         dY = np.empty((steps, 4, n1, k))
-        footholds = [hand]
+        footholds, dfootholds = [hand], [Sh.reshape(k, 2).T]
         side = model.LEFT
         for i in range(steps):
             y, dy, xs, hand, Sh = self._step[side](xs, hand, Sh, p)
@@ -340,8 +343,10 @@ class Predictor:
             dY[i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
             xs, hand, Sh = xs.ravel(), hand.ravel(), Sh.ravel()
             footholds.append(hand)
+            dfootholds.append(Sh.reshape(k, 2).T)  # vec(2 x k) is column-major
             side = -side
         if not (np.isfinite(Y).all() and np.isfinite(dY).all()):
             return None
         half = float(p[model.INDEX["tp"]]) / 2
-        return Trajectory(Y=Y, dY=dY, footholds=np.array(footholds), half=half)
+        return Trajectory(Y=Y, dY=dY, footholds=np.array(footholds), half=half,
+                          dfootholds=np.array(dfootholds))

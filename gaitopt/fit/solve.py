@@ -193,13 +193,13 @@ class Calibration:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
-        the mean difference); the grid spacing is a quarter of the sample period. The seed
+        the mean difference); the grid spacing is half the sample period (at most tp / 100). The seed
         from the first large motion in the data is added.
         """
         rec, (lo, hi) = s.run.recording, s.off_bounds
         if hi <= lo:
             return [lo]
-        dt = min(rec.sample_period / 4, s.run.gait.tp / 200)
+        dt = min(rec.sample_period / 2, s.run.gait.tp / 100)
         grid = np.linspace(lo, hi, int(math.ceil((hi - lo) / dt)) + 1)
         costs = np.empty(len(grid))
         axes = 1 if self.method == "lateral" else 2
@@ -334,6 +334,56 @@ class Calibration:
                                 best, len(seen))
         return self._result(best, len(seen), t_start)
 
+    # ---------------------------------------------------------------- landscape
+    def unknowns_of(self, result: FitResult) -> np.ndarray:
+        """The unknown vector (SI) of a fit's parameters and each run's offsets."""
+        z = self.z_start.copy()
+        for j, (s, name) in enumerate(zip(self.specs, self.names)):
+            z[j] = s.to_si(result.params[name])
+        for st, r in zip(self.setups, result.runs):
+            c = st.cols
+            for key, v in (("offset", r.time_offset_s), ("ox", r.origin_m[0]),
+                           ("oy", r.origin_m[1]), ("rot", math.radians(r.rotation_deg))):
+                if key in c:
+                    z[c[key]] = v
+        return z
+
+    def cost_grid(self, result: FitResult, **axes: Sequence[float]) -> np.ndarray:
+        """The least-squares cost 1/2 sum r^2 (m^2) over a grid of the fitted parameters.
+
+        Each keyword is a fitted parameter (robot-file key and unit) with the values to
+        evaluate; parameters not given stay at the fit's values, the time offsets and
+        rotations too, and each run's origin is re-solved in closed form at every point (its
+        least-squares value), as a paper-style grid search over F and C would. Returns an
+        array of shape (len(values) for each axis, in the order given); NaN where the model
+        cannot be simulated.
+        """
+        for name in axes:
+            if name not in self.names:
+                raise InputError(f"cost_grid: {name!r} is not a fitted parameter "
+                                 f"({', '.join(self.names)})")
+        z0 = self.unknowns_of(result)
+        grids = np.meshgrid(*[np.asarray(v, dtype=float) for v in axes.values()],
+                            indexing="ij")
+        out = np.full(grids[0].shape if grids else (), np.nan)
+        for idx in np.ndindex(out.shape):
+            z = z0.copy()
+            for name, g in zip(axes, grids):
+                j = self.names.index(name)
+                z[j] = self.specs[j].to_si(g[idx])
+            trs = self.trajectories(z)
+            if trs is None:
+                continue
+            total = 0.0
+            for s, tr in zip(self.setups, trs):
+                off, origin, phi = self.nuisance(s, z)
+                com = tr.at(s.run.recording.t - off, sensitivities=False)[0] @ _rot(phi)[0].T
+                d = s.run.recording.xy - com
+                d = d - (d.mean(axis=0) if s.run.origin is None else origin)
+                total += 0.5 * float(np.sum(d[:, :1 if self.method == "lateral" else 2] ** 2))
+            out[idx] = total
+        return out
+
     # ---------------------------------------------------------------- results
     def _covariance(self, res: LMResult) -> np.ndarray:
         """sigma^2 (J^T J)^-1 (inf on directions the data do not determine)."""
@@ -427,7 +477,8 @@ class Calibration:
         robot = self.robot_at(res.z)
         values = ", ".join(f"{n} = {params[n]:.4g} +- {stderr[n]:.2g} {FIT_PARAMS[n].unit}"
                            for n in self.names)
-        message = f"converged ({res.message}; {res.iterations} iterations): {values}"
+        message = f"converged ({res.message}; {res.iterations} iterations)" + \
+            (f": {values}" if values else "")
         if warnings:
             message += "; WARNING: " + "; ".join(warnings)
         return FitResult(status=SUCCESS, message=message, params=params, stderr=stderr,

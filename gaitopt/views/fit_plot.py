@@ -28,12 +28,12 @@ def plot_fit(result: FitResult) -> Figure:
     matplotlib.figure.Figure
     """
     n = max(len(result.runs), 1)
-    fig = Figure(figsize=(4.6 * n, 8.4), layout="constrained")
+    fig = Figure(figsize=(max(6.4, 4.6 * n), 8.6), layout="constrained")
     gs = fig.add_gridspec(2, n, height_ratios=[2.2, 1])
     vals = ", ".join(f"{k} = {v:.4g} ± {result.stderr[k]:.2g} {result.units[k]}"
                      for k, v in result.params.items())
-    fig.suptitle(f"gaitopt fit ({result.method}, {result.status}): {vals}; RMS residual "
-                 f"{1000 * result.rms_residual_m:.2f} mm", fontsize=10)
+    fig.suptitle(f"gaitopt fit ({result.method} least squares, {result.status}): RMS residual "
+                 f"{1000 * result.rms_residual_m:.2f} mm\n{vals}", fontsize=10)
     for i, r in enumerate(result.runs):
         ax = fig.add_subplot(gs[0, i])
         ax.plot(r.measured[:, 0], r.measured[:, 1], ".", ms=3, color="0.45", label="measured")
