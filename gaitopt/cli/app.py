@@ -10,12 +10,14 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.version import __version__
 
-from .options import EXIT_INPUT, Parser
+from .options import EXIT_CODES, EXIT_INPUT, Parser
 
 #: The command modules, in the order of ``gaitopt --help``; each has a
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
@@ -27,7 +29,9 @@ COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "ga
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitopt`` command."""
     parser = Parser(prog="gaitopt", description="Gait design for the two-arm dynamic climbing "
-                    "robot of Ko et al. (2016).")
+                    "robot of Ko et al. (2016).",
+                    epilog="exit status: " + "; ".join(f"{code} {meaning}"
+                                                       for code, meaning in EXIT_CODES.items()))
     parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for modname in COMMANDS:
@@ -35,12 +39,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: Any = None, line: str | None = None) -> None:
+    """Warnings on the command line: one line on stderr, without the Python source line."""
+    text = str(message)
+    print(text if text.startswith("gaitopt") else f"gaitopt: warning: {text}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gaitopt`` console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return args.func(args)
     except InputError as exc:
         print(f"gaitopt {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
