@@ -292,19 +292,19 @@ def test_non_convergence_is_a_failed_status(vertical_run):
 
 # ------------------------------------------------------------------ landscape, predictions
 def test_cost_grid_is_lowest_at_the_fit(vertical_run):
-    from gaitopt.fit import Calibration
+    from gaitopt.fit import Calibration, cost_grid
 
     cal = Calibration([vertical_run], load_robot())
     res = cal.solve()
     F0, C0 = res.params["F"], res.params["C"]
-    J = cal.cost_grid(res, F=[F0 - 0.3, F0, F0 + 0.3], C=[C0 - 0.8, C0, C0 + 0.8])
+    J = cost_grid(cal, res, F=[F0 - 0.3, F0, F0 + 0.3], C=[C0 - 0.8, C0, C0 + 0.8])
     n_res = 2 * vertical_run.recording.t.size
     assert J[1, 1] == pytest.approx(0.5 * n_res * res.rms_residual_m ** 2, rel=1e-9)
     assert np.nanargmin(J) == 4  # the centre
     # along the valley (F up, C down: the negative correlation) the cost rises least
     assert J[2, 0] - J[1, 1] < J[2, 2] - J[1, 1]
     with pytest.raises(InputError, match="not a fitted parameter"):
-        cal.cost_grid(res, m=[5.0])
+        cost_grid(cal, res, m=[5.0])
 
 
 def test_predicted_velocity_and_its_uncertainty(vertical_fit):

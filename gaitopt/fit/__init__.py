@@ -9,6 +9,7 @@ calibrated robot file.
 """
 
 from .data import Recording, Run, check_run, load_runs, read_recording
+from .landscape import cost_grid, unknowns_of
 from .parameters import DEFAULT_PARAMS, FIT_PARAMS, FitParam, parse_params
 from .propagate import VelocityPrediction, predicted_velocity
 from .result import FitResult, RunFit
@@ -17,6 +18,6 @@ from .solve import METHODS, Calibration, fit
 from .synthetic import synthetic_recording, write_recording
 
 __all__ = ["DEFAULT_PARAMS", "FIT_PARAMS", "METHODS", "Calibration", "FitParam", "FitResult",
-           "Recording", "Run", "RunFit", "VelocityPrediction", "check_run", "fit", "load_runs",
+           "Recording", "Run", "RunFit", "VelocityPrediction", "check_run", "cost_grid", "fit", "load_runs",
            "parse_params", "predicted_velocity", "read_recording", "robot_toml",
-           "synthetic_recording", "write_recording", "write_robot_file"]
+           "synthetic_recording", "unknowns_of", "write_recording", "write_robot_file"]

@@ -54,7 +54,7 @@ class LMResult:
 
 def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                         max_iter: int = 100, ftol: float = 1e-10, xtol: float = 1e-10,
-                        gtol: float = 1e-10) -> LMResult | None:
+                        gtol: float = 1e-8) -> LMResult | None:
     """Minimise 1/2 |fun(z)[0]|^2 on [lo, hi] from z0.
 
     Parameters
@@ -69,7 +69,9 @@ def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.
     ftol, xtol, gtol : float
         Convergence: relative reduction of the cost (actual and predicted) below ftol;
         relative scaled step below xtol; largest scaled, projected gradient component
-        (cosine between r and J's columns) below gtol.
+        (cosine between r and J's columns) below gtol; or, when no step reduces the cost any
+        more, a Gauss-Newton step that would reduce it by less than ftol (the cost is then
+        at its rounding level).
 
     Returns
     -------
@@ -99,6 +101,10 @@ def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.
         Js = J[:, free] / D[free]
         A = Js.T @ Js
         b = -(Js.T @ r)
+        try:  # what the undamped Gauss-Newton step promises (for the rounding-level test)
+            gn_red = 0.5 * float(b @ np.linalg.lstsq(A, b, rcond=None)[0])
+        except np.linalg.LinAlgError:
+            gn_red = np.inf
         while True:
             try:
                 ds = np.linalg.solve(A + lam * np.eye(len(b)), b)
@@ -121,6 +127,9 @@ def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.
                 break
             lam *= 4
             if lam > 1e16:
+                if gn_red <= ftol * cost:
+                    return LMResult(z, r, J, cost, True, "no step reduces the sum of squares "
+                                    "below its rounding level (a stationary point)", it, nev)
                 return LMResult(z, r, J, cost, False, "no step reduces the residual (the "
                                 "damping reached 1e16)", it, nev)
             it += 1

@@ -4,24 +4,27 @@ A recording samples the COM at instants that fall anywhere in the steps, and the
 which the gait starts (the run's time offset) is itself an unknown. So the prediction is
 the COM as a continuous function of gait time tau:
 
-* one CasADi graph (built once per step count and node count, compiled to C) runs the
-  hybrid model from rest (section 7 of ``shared/spec/model.md``): each step is the stance
-  RK4 of :func:`gaitopt.model.stance.rk4_core` over ``nodes`` equal steps (so a node every
-  tp / (2 nodes)), chained by the reset map (eqs. 9-12). At every node it gives the COM
-  (m, COM = hand + r (cos theta, sin theta)) and the COM velocity (m/s, r_dot e_r +
-  r theta_dot e_theta, with r_dot from CasADi's AD of eq. 1), and their exact sensitivities
-  to the fitted parameters (forward-mode AD through the whole chain);
+* the compiled unit is one step (:func:`step_function`, one per side, compiled to C once
+  and cached on disk; its cost does not grow with the steps): the stance RK4 of the EOM
+  (eqs. 2-8, through :func:`gaitopt.model.acceleration_from_coefficients` with the
+  time-only coefficients of :func:`gaitopt.model.stance_coefficients`) over ``nodes`` equal
+  steps, then the reset map (eqs. 9-12, :func:`gaitopt.model.reset_map`). Each RK4 step
+  carries the forward sensitivities of the state to the fitted parameters along (the
+  variational equations of the discrete scheme, by CasADi's AD), so they are exact for the
+  computed trajectory. At every node it gives the COM (m, COM = hand + r (cos theta,
+  sin theta)) and the COM velocity (m/s, r_dot e_r + r theta_dot e_theta, r_dot by AD of
+  eq. 1) with their sensitivities. :class:`Predictor` chains the steps from rest
+  (section 7 of ``shared/spec/model.md``: :func:`gaitopt.model.initial_stance_angle`);
 * between nodes the COM is the cubic Hermite interpolant of those positions and velocities
-  (error O(h^4): about 1e-6 m at the paper's gaits), which is C1 within a step, so the
-  derivative of a predicted sample with respect to the time offset, -d(COM)/d(tau), is
-  exact for the interpolant and continuous; at a hand switch the COM is continuous (eq. 9)
-  and its velocity jumps (eq. 11), and each step keeps its own velocities;
+  (:class:`Trajectory`), C1 within a step, so the derivative of a predicted sample with
+  respect to the time offset, -d(COM)/d(tau), is exact for the interpolant and continuous;
+  at a hand switch the COM is continuous (eq. 9) and its velocity jumps (eq. 11), and each
+  step keeps its own velocities. Against the scipy reference the prediction is within
+  0.3 mm on the paper's gaits (worst at tp = 2 s with a large C, where the regularised
+  Coulomb term is stiff for fixed-step RK4; more ``nodes`` refine it);
 * before tau = 0 the robot hangs at rest at the initial pose (left hand at the first
   foothold, the model's origin; body orientation theta_b0): the COM of node 0.
-
-The interpolation and the chain rule through it are numpy (:class:`Trajectory`).
 """
-
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,11 +34,10 @@ import casadi as ca
 import numpy as np
 
 from gaitopt import model
-from gaitopt.model import stance
-from gaitopt.model.codegen import NumpyCaller, compiled
+from gaitopt.model.codegen import NumpyCaller, compiled_library
 
-#: RK4 steps (interpolation nodes) per step in the fit's prediction (as the simulation's
-#: default 20 x 2).
+#: RK4 steps (interpolation nodes) per step in the fit's prediction (as many as the
+#: simulation's default, 20 samples x 2 substeps).
 DEFAULT_NODES = 40
 
 
@@ -56,7 +58,8 @@ def _coefficients(side: int, names: tuple[str, ...]) -> ca.Function:
     c = model.stance_coefficients(side, t, p + ca.mtimes(_selection(names), v))
     dc = ca.substitute(ca.jacobian(c, v), v, ca.DM.zeros(k))
     c = ca.substitute(c, v, ca.DM.zeros(k))
-    return ca.Function("coef_sens", [t, p], [ca.cse(c), ca.cse(ca.vec(dc))])
+    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none")
+    return ca.Function(f"coef_sens_{tag}", [t, p], [ca.cse(c), ca.cse(ca.vec(dc))])
 
 
 @lru_cache(maxsize=None)
@@ -86,7 +89,8 @@ def _rk4_sens_step(names: tuple[str, ...]) -> ca.Function:
     xn = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     zero = ca.DM.zeros(k)
     out = ca.vertcat(ca.substitute(xn, v, zero), ca.vec(ca.substitute(ca.jacobian(xn, v), v, zero)))
-    return ca.Function("rk4_sens", [xs, *cs, *ds, p, dt], [ca.cse(out)])
+    return ca.Function(f"rk4_sens_{'_'.join(names) or 'none'}", [xs, *cs, *ds, p, dt],
+                       [ca.cse(out)])
 
 
 @lru_cache(maxsize=None)
@@ -109,7 +113,7 @@ def _node_outputs(k: int) -> ca.Function:
                    rde * er + re * thd * et)
     zero = ca.DM.zeros(k)
     dy = ca.substitute(ca.jacobian(y, v), v, zero)
-    return ca.Function("node_out", [xs, r, rd, dr, drd, hand, Sh],
+    return ca.Function(f"node_out_{k}", [xs, r, rd, dr, drd, hand, Sh],
                        [ca.cse(ca.substitute(y, v, zero)), ca.cse(ca.vec(dy))])
 
 
@@ -131,7 +135,8 @@ def _reset_sens(side: int, names: tuple[str, ...]) -> ca.Function:
     def at0(e: ca.SX) -> ca.SX:
         return ca.substitute(e, v, zero)
 
-    return ca.Function("reset_sens", [ts, xs, hand, Sh, p],
+    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none")
+    return ca.Function(f"reset_sens_{tag}", [ts, xs, hand, Sh, p],
                        [ca.cse(ca.vertcat(at0(xn), ca.vec(at0(ca.jacobian(xn, v))))),
                         ca.cse(at0(hn)), ca.cse(ca.vec(at0(ca.jacobian(hn, v))))])
 
@@ -186,11 +191,17 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def step_caller(side: int, nodes: int, names: tuple[str, ...],
-                use_compiled: bool = True) -> NumpyCaller:
-    """:func:`step_function`, compiled to C (cached on disk), with a numpy calling interface."""
-    fun = step_function(side, nodes, names)
-    return NumpyCaller(compiled(fun) if use_compiled else fun)
+def step_callers(nodes: int, names: tuple[str, ...],
+                 use_compiled: bool = True) -> dict[int, NumpyCaller]:
+    """Both sides' :func:`step_function`, compiled to C as one library (cached on disk), with
+    numpy calling interfaces, by side."""
+    # (every Function in the graph has a side- and parameter-specific name: functions of one
+    # library must not share a name)
+    funs = [step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT)]
+    if use_compiled:
+        tag = "_".join(names) or "none"
+        funs = compiled_library(f"fit_steps_{nodes}_{tag}", funs)
+    return {model.LEFT: NumpyCaller(funs[0]), model.RIGHT: NumpyCaller(funs[1])}
 
 
 @lru_cache(maxsize=None)
@@ -315,8 +326,7 @@ class Predictor:
     def __init__(self, steps: int, names: tuple[str, ...], nodes: int = DEFAULT_NODES,
                  use_compiled: bool = True) -> None:
         self.steps, self.names, self.nodes = int(steps), tuple(names), int(nodes)
-        self._step = {side: step_caller(side, self.nodes, self.names, use_compiled)
-                      for side in (model.LEFT, model.RIGHT)}
+        self._step = step_callers(self.nodes, self.names, use_compiled)
         self._init = initial_state(self.names)
 
     def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None

@@ -8,10 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 
-SUCCESS = "success"
-FAILED = "failed"
 #: A parameter whose standard error exceeds this fraction of its value is not identifiable.
 MAX_RELATIVE_STDERR = 0.25
 
@@ -73,14 +72,14 @@ class RunFit:
 
 
 @dataclass
-class FitResult:
+class FitResult(Result):
     """Outcome of :func:`gaitopt.fit.fit`, in the spirit of scipy's ``OptimizeResult``.
 
     Attributes
     ----------
-    status : str
-        ``"success"`` (the least-squares solver converged) or ``"failed"`` (its reason in
-        ``message``).
+    status : Status
+        ``Status.SUCCESS`` (the least-squares solver converged) or ``Status.FAILED`` (its
+        reason in ``message``).
     message : str
         Human-readable outcome, including the identifiability warning.
     params : dict
@@ -113,7 +112,7 @@ class FitResult:
         Full fits started.
     """
 
-    status: str
+    status: Status
     message: str
     params: dict[str, float]
     stderr: dict[str, float]
@@ -129,11 +128,6 @@ class FitResult:
     solve_time_s: float = 0.0
     iterations: int = 0
     starts: int = 0
-
-    @property
-    def success(self) -> bool:
-        """True when the solver converged."""
-        return self.status == SUCCESS
 
     @property
     def relative_stderr(self) -> dict[str, float]:
@@ -156,7 +150,7 @@ class FitResult:
             if "rotation_deg" in r.stderr:
                 d["rotation_deg"] = r.rotation_deg
             runs.append(d)
-        return {"status": self.status, "message": self.message, "params": dict(self.params),
+        return {**super().to_dict(), "params": dict(self.params),
                 "stderr": dict(self.stderr), "correlation": np.asarray(self.correlation).tolist(),
                 "rms_residual_m": self.rms_residual_m, "identifiable": self.identifiable,
                 "runs": runs, "solve_time_s": self.solve_time_s}

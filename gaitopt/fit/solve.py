@@ -35,7 +35,9 @@ from gaitopt.fit.data import Run, check_run
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
 from gaitopt.fit.predict import DEFAULT_NODES, Predictor, Trajectory
-from gaitopt.fit.result import FAILED, MAX_RELATIVE_STDERR, SUCCESS, FitResult, RunFit
+from gaitopt.core.results import Status
+from gaitopt.fit.result import FitResult, RunFit
+from gaitopt.fit.uncertainty import correlation, covariance, identifiability
 
 METHODS = ("xy", "lateral")
 #: Largest camera rotation searched, rad.
@@ -54,7 +56,8 @@ class _Setup:
     cols: dict[str, int]
 
 
-def _rot(phi: float) -> tuple[np.ndarray, np.ndarray]:
+def rotation(phi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The camera rotation matrix R(phi) and its derivative dR/dphi (phi in rad)."""
     c, s = math.cos(phi), math.sin(phi)
     return np.array([[c, -s], [s, c]]), np.array([[-s, -c], [c, -s]])
 
@@ -159,7 +162,7 @@ class Calibration:
         off, origin, phi = self.nuisance(s, z)
         rec = s.run.recording
         com, rate, dpar = tr.at(rec.t - off, sensitivities=jac)
-        R, dR = _rot(phi)
+        R, dR = rotation(phi)
         res = origin + com @ R.T - rec.xy
         keep = slice(0, 1) if self.method == "lateral" else slice(0, 2)
         r = res[:, keep].ravel()
@@ -327,87 +330,22 @@ class Calibration:
             progress(total, total, "fit done")
         if not tried:
             return self._failed("the model cannot be simulated at any start", z0, t_start)
-        conv = [r for r in tried if r.converged]
-        best = min(conv or tried, key=lambda r: r.cost)
-        if not conv:
-            return self._failed(f"no start converged: {best.message}", best.z, t_start,
-                                best, len(seen))
+        best = min(tried, key=lambda r: r.cost)  # the lowest cost of all starts ...
+        if not best.converged:  # ... is the answer only if its solver converged
+            conv = [r for r in tried if r.converged and r.cost <= best.cost * (1 + 1e-9)]
+            if not conv:
+                return self._failed(f"the best start did not converge: {best.message}",
+                                    best.z, t_start, best, len(seen))
+            best = conv[0]
         return self._result(best, len(seen), t_start)
 
-    # ---------------------------------------------------------------- landscape
-    def unknowns_of(self, result: FitResult) -> np.ndarray:
-        """The unknown vector (SI) of a fit's parameters and each run's offsets."""
-        z = self.z_start.copy()
-        for j, (s, name) in enumerate(zip(self.specs, self.names)):
-            z[j] = s.to_si(result.params[name])
-        for st, r in zip(self.setups, result.runs):
-            c = st.cols
-            for key, v in (("offset", r.time_offset_s), ("ox", r.origin_m[0]),
-                           ("oy", r.origin_m[1]), ("rot", math.radians(r.rotation_deg))):
-                if key in c:
-                    z[c[key]] = v
-        return z
-
-    def cost_grid(self, result: FitResult, **axes: Sequence[float]) -> np.ndarray:
-        """The least-squares cost 1/2 sum r^2 (m^2) over a grid of the fitted parameters.
-
-        Each keyword is a fitted parameter (robot-file key and unit) with the values to
-        evaluate; parameters not given stay at the fit's values, the time offsets and
-        rotations too, and each run's origin is re-solved in closed form at every point (its
-        least-squares value), as a paper-style grid search over F and C would. Returns an
-        array of shape (len(values) for each axis, in the order given); NaN where the model
-        cannot be simulated.
-        """
-        for name in axes:
-            if name not in self.names:
-                raise InputError(f"cost_grid: {name!r} is not a fitted parameter "
-                                 f"({', '.join(self.names)})")
-        z0 = self.unknowns_of(result)
-        grids = np.meshgrid(*[np.asarray(v, dtype=float) for v in axes.values()],
-                            indexing="ij")
-        out = np.full(grids[0].shape if grids else (), np.nan)
-        for idx in np.ndindex(out.shape):
-            z = z0.copy()
-            for name, g in zip(axes, grids):
-                j = self.names.index(name)
-                z[j] = self.specs[j].to_si(g[idx])
-            trs = self.trajectories(z)
-            if trs is None:
-                continue
-            total = 0.0
-            for s, tr in zip(self.setups, trs):
-                off, origin, phi = self.nuisance(s, z)
-                com = tr.at(s.run.recording.t - off, sensitivities=False)[0] @ _rot(phi)[0].T
-                d = s.run.recording.xy - com
-                d = d - (d.mean(axis=0) if s.run.origin is None else origin)
-                total += 0.5 * float(np.sum(d[:, :1 if self.method == "lateral" else 2] ** 2))
-            out[idx] = total
-        return out
-
     # ---------------------------------------------------------------- results
-    def _covariance(self, res: LMResult) -> np.ndarray:
-        """sigma^2 (J^T J)^-1 (inf on directions the data do not determine)."""
-        J, n = res.J, self.n_unknowns
-        dof = max(len(res.r) - n, 1)
-        sigma2 = 2 * res.cost / dof
-        D = np.maximum(np.linalg.norm(J, axis=0), 1e-300)
-        A = (J / D).T @ (J / D)
-        w, V = np.linalg.eigh(A)
-        null = w <= 1e-12 * max(w.max(), 1e-300)
-        wi = np.where(null, 0.0, 1.0 / np.where(null, 1.0, w))
-        cov = (V * wi) @ V.T * sigma2 / np.outer(D, D)
-        if null.any():
-            bad = (np.abs(V[:, null]) > 1e-6).any(axis=1)
-            cov[bad, :] = np.inf
-            cov[:, bad] = np.inf
-        return cov
-
     def _run_fits(self, z: np.ndarray, trs: list[Trajectory], sd: np.ndarray) -> list[RunFit]:
         out = []
         for s, tr in zip(self.setups, trs):
             rec = s.run.recording
             off, origin, phi = self.nuisance(s, z)
-            R, _ = _rot(phi)
+            R, _ = rotation(phi)
             com = tr.at(rec.t - off, sensitivities=False)[0]
             if self.method == "lateral" and s.run.origin is None:
                 origin[1] = float(np.mean(rec.xy[:, 1] - (com @ R.T)[:, 1]))
@@ -435,39 +373,14 @@ class Calibration:
 
     def _result(self, res: LMResult, n_starts: int, t_start: float) -> FitResult:
         k = len(self.names)
-        cov = self._covariance(res)
-        sd = np.sqrt(np.abs(np.diag(cov)))
-        cp = cov[:k, :k]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            corr = cp / np.outer(sd[:k], sd[:k])
-        corr[~np.isfinite(corr)] = np.nan
-        np.fill_diagonal(corr, 1.0)
+        sd, corr = correlation(covariance(res.J, res.r, res.cost))
+        corr = corr[:k, :k]
         params = {s.key: s.from_si(float(v)) for s, v in zip(self.specs, res.z[:k])}
         stderr = {s.key: abs(s.from_si(float(v))) for s, v in zip(self.specs, sd[:k])}
         trs = self.trajectories(res.z)
         runs = self._run_fits(res.z, trs, sd)
         rms = float(np.sqrt(np.mean(res.r ** 2)))
-        rel = {n: (stderr[n] / abs(v) if v != 0 else math.inf) for n, v in params.items()}
-        poor = [n for n in self.names if not rel[n] <= MAX_RELATIVE_STDERR]
-        warnings = []
-        if poor:
-            pct = ", ".join(f"{n} {100 * rel[n]:.0f} %" if math.isfinite(rel[n]) else f"{n} inf"
-                            for n in poor)
-            if len(self.names) > 1:
-                singular = any(not math.isfinite(stderr[n]) for n in poor)
-                warnings.append(
-                    f"{' and '.join(self.names)} are not separately determined by these runs "
-                    f"(relative standard error {pct}"
-                    + ("; the Jacobian is singular: the model cannot tell them apart" if singular
-                       else "") + "): add a run at another tp, or fit fewer parameters")
-            else:
-                warnings.append(f"{poor[0]} is not determined by these runs (relative standard "
-                                f"error {pct}): add runs or longer recordings")
-        for s, v in zip(self.specs, res.z[:k]):
-            if v <= s.to_si(s.lower) or v >= s.to_si(s.upper):
-                warnings.append(f"{s.key} = {s.from_si(v):g} {s.unit} is on its bound "
-                                f"[{s.lower:g}, {s.upper:g}] {s.unit}: its standard error is not "
-                                "meaningful")
+        poor, warnings = identifiability(self.specs, params, stderr)
         for st in self.setups:
             if "offset" in st.cols and res.z[st.cols["offset"]] >= st.off_bounds[1] - 1e-9:
                 return self._failed(
@@ -481,7 +394,7 @@ class Calibration:
             (f": {values}" if values else "")
         if warnings:
             message += "; WARNING: " + "; ".join(warnings)
-        return FitResult(status=SUCCESS, message=message, params=params, stderr=stderr,
+        return FitResult(status=Status.SUCCESS, message=message, params=params, stderr=stderr,
                          correlation=corr, rms_residual_m=rms, identifiable=not poor,
                          warnings=warnings, runs=runs, method=self.method, robot=robot,
                          start_robot=self.robot, units={n: FIT_PARAMS[n].unit for n in self.names},
@@ -494,7 +407,7 @@ class Calibration:
         trs = self.trajectories(z)
         runs = self._run_fits(z, trs, np.full(self.n_unknowns, np.nan)) if trs else []
         return FitResult(
-            status=FAILED, message=message,
+            status=Status.FAILED, message=message,
             params={s.key: s.from_si(float(v)) for s, v in zip(self.specs, z[:k])},
             stderr={n: math.nan for n in self.names}, correlation=np.full((k, k), np.nan),
             rms_residual_m=float(np.sqrt(np.mean(res.r ** 2))) if res is not None else math.nan,
