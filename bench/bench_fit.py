@@ -18,9 +18,11 @@ loaded):
 2. gaitopt's Levenberg-Marquardt alone from one start (the same start as 3);
 3. ``scipy.optimize.least_squares`` (trust-region reflective, 2-point finite-difference
    Jacobian) over the scipy model from one start: the robot file's F, C, the true offset
-   + 40 ms, the origin from the first samples. Its solve_ivp tolerance is the loosest on a
-   grid whose COM error against the reference is at most twice gaitopt's. One start near
-   the true offset favours scipy (no scan, no multistart).
+   + 40 ms, the origin from the first samples. solve_ivp (DOP853) at three tolerances: the
+   loosest on a grid whose COM error against the reference is at most twice gaitopt's
+   ("matched"), and rtol 1e-4 and 1e-6 (tighter: a smoother finite-difference Jacobian,
+   fewer iterations). The fastest of them is the baseline of the ratio, and one start near
+   the true offset favours scipy too (no scan, no multistart).
 
 Plus one-time costs in fresh processes: the first fit with an empty compile cache (C code
 generation and compilation of the step Functions) and with a warm one.
@@ -55,7 +57,7 @@ from gaitopt.fit.solve import Calibration  # noqa: E402
 
 ONE = [(0.0, -5.0, 180.0, 2.0)]
 THREE = [(0.0, -5.0, 180.0, 2.0), (0.0, -5.0, 180.0, 1.5), (0.0, -5.0, 180.0, 1.0)]
-RTOL_GRID = [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 1e-8]
+RTOL_GRID = [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-7, 1e-8]
 
 _CHILD = r"""
 import json, sys, time
@@ -162,12 +164,16 @@ def main() -> None:
                          ("three runs (tp 2, 1.5, 1 s; 8 steps each)", THREE)):
         runs = make_runs(gaits)
         rtol, e_sp, e_ours = choose_rtol(runs)
-        residual, z0 = scipy_problem(runs, rtol)
+        rtols = {"matched": rtol, "1e-4": 1e-4, "1e-6": 1e-6}
+        problems = {k: scipy_problem(runs, v) for k, v in rtols.items()}
+        z0 = problems["matched"][1]
         cal = Calibration(runs, robot)
         res = fit(runs, robot)  # warm-up: compile and load
         assert res.success, res.message
-        t_fit, t_lm, t_sp = [], [], []
-        sp = lm = None
+        t_fit, t_lm = [], []
+        t_sp: dict[str, list[float]] = {k: [] for k in rtols}
+        sp: dict[str, object] = {}
+        lm = None
         for rep in range(max(args.reps_gaitopt, args.reps_scipy)):
             if rep < args.reps_gaitopt:
                 t0 = clock(); res = fit(runs, robot); t_fit.append(clock() - t0)
@@ -175,16 +181,18 @@ def main() -> None:
                 lm = levenberg_marquardt(cal.residuals, z0, cal.z_lo, cal.z_hi)
                 t_lm.append(clock() - t0)
             if rep < args.reps_scipy:
-                t0 = clock()
-                sp = least_squares(residual, z0, x_scale="jac", xtol=1e-10, ftol=1e-10)
-                t_sp.append(clock() - t0)
-        med = {k: float(np.median(v)) for k, v in (("fit", t_fit), ("lm", t_lm), ("sp", t_sp))}
-        rows.append((label, res, lm, sp, med, rtol, e_sp, e_ours))
+                for k, (residual, _) in problems.items():
+                    t0 = clock()
+                    sp[k] = least_squares(residual, z0, x_scale="jac", xtol=1e-10, ftol=1e-10)
+                    t_sp[k].append(clock() - t0)
+        med = {"fit": float(np.median(t_fit)), "lm": float(np.median(t_lm))}
+        med |= {k: float(np.median(v)) for k, v in t_sp.items()}
+        rows.append((label, res, lm, sp, med, rtols, e_sp, e_ours))
 
-    for label, res, lm, sp, med, rtol, e_sp, e_ours in rows:
+    for label, res, lm, sp, med, rtols, e_sp, e_ours in rows:
         print(f"\n### {label}\n")
-        print(f"scipy solve_ivp DOP853 rtol {rtol:g} (COM error {e_sp:.1e} m; gaitopt's "
-              f"prediction {e_ours:.1e} m)\n")
+        print(f"matched scipy tolerance: DOP853 rtol {rtols['matched']:g} (COM error {e_sp:.1e} "
+              f"m; gaitopt's prediction {e_ours:.1e} m)\n")
         print("| method | median time (s) | F (N) | C (N s/m) | cost 1/2 sum r^2 (m^2) "
               "| residual evaluations | time / gaitopt fit |")
         print("|---|---:|---:|---:|---:|---:|---:|")
@@ -195,11 +203,16 @@ def main() -> None:
         print(f"| gaitopt LM alone, one start (exact AD Jacobian) | {med['lm']:.3f} "
               f"| {lm.z[0]:.4f} | {lm.z[1]:.4f} | {lm.cost:.4e} | {lm.evaluations} "
               f"| {med['lm'] / med['fit']:.2f} |")
-        print(f"| scipy `least_squares` over the scipy model, one start (2-point FD) "
-              f"| {med['sp']:.2f} | {sp.x[0]:.4f} | {sp.x[1]:.4f} | {sp.cost:.4e} "
-              f"| {sp.nfev} + {sp.njev} x {len(sp.x)} | {med['sp'] / med['fit']:.1f} |")
-        print(f"\nscipy one start / gaitopt whole fit: {med['sp'] / med['fit']:.1f}x; "
-              f"scipy / gaitopt one start: {med['sp'] / med['lm']:.1f}x")
+        for k, v in rtols.items():
+            r = sp[k]
+            print(f"| scipy `least_squares` over the scipy model, one start (2-point FD), "
+                  f"DOP853 rtol {v:g}{' (matched)' if k == 'matched' else ''} "
+                  f"| {med[k]:.2f} | {r.x[0]:.4f} | {r.x[1]:.4f} | {r.cost:.4e} "
+                  f"| {r.nfev} + {r.njev} x {len(r.x)} | {med[k] / med['fit']:.1f} |")
+        best = min(rtols, key=lambda k: med[k])
+        print(f"\nfastest scipy variant (rtol {rtols[best]:g}) / gaitopt whole fit: "
+              f"{med[best] / med['fit']:.1f}x; / gaitopt one start: "
+              f"{med[best] / med['lm']:.1f}x")
     targets = (2.0, 5.0)
     print("\ntargets: one run <= 2 s warm: "
           f"{'met' if rows[0][4]['fit'] <= targets[0] else 'NOT met'} "
