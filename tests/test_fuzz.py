@@ -21,6 +21,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -400,3 +401,47 @@ def test_the_fuzz_reaches_both_sides():
         assert cli(["export", "-o", str(d / "t.csv"), "--strides", "1"], d)[0] == 0
         assert cli(["optimize", "--heading", "45"], d)[0] == 0  # reached the stand-in solver
         shutil.rmtree(d / "t.csv", ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def recording():
+    """A synthetic recorded climb (t, x, y) of a simulated gait, as ``gaitopt fit`` reads."""
+    res = g.simulate(g.Gait.from_degrees(0, -5, 180, 2.0), steps=8)
+    t, idx = np.unique(res.t, return_index=True)
+    keep = idx[::4]
+    rows = ["t,x,y"] + [f"{float(a)!r},{float(x)!r},{float(y)!r}" for a, (x, y) in
+                        zip(res.t[keep], res.com[keep])]
+    return ("\n".join(rows) + "\n").encode()
+
+
+@given(data=st.data(), opts=options({"--params": st.sampled_from(["F,C", "F", "C,Rg", "x",
+                                                                   "F,F", "m"]),
+                                     "--method": st.sampled_from(["xy", "lateral", "z"]),
+                                     "--starts": small_ints, "--max-iter": small_ints,
+                                     "--time-offset": numbers, "--json": st.none()}))
+@settings(max_examples=30 * SCALE)
+def test_fuzz_fit(recording, data, opts):
+    lines = recording.split(b"\n")
+    for _ in range(data.draw(st.integers(0, 2))):
+        if len(lines) < 4:
+            break
+        i = data.draw(st.integers(1, len(lines) - 2))
+        kind = data.draw(st.sampled_from(["cell", "drop", "garble", "truncate"]))
+        if kind == "cell":
+            cells = lines[i].split(b",")
+            cells[data.draw(st.integers(0, len(cells) - 1))] = data.draw(
+                st.sampled_from(NASTY)).encode()
+            lines[i] = b",".join(cells)
+        elif kind == "drop":
+            lines.pop(i)
+        elif kind == "garble":
+            lines[i] = data.draw(st.binary(max_size=12))
+        else:
+            lines = lines[:i]
+    gait = data.draw(st.sampled_from([["--Am", "0", "--Om", "-5", "--phim", "180", "--tp", "2"],
+                                      ["--Am", "0", "--Om", "-5", "--phim", "180"],
+                                      ["--Am", "nan", "--Om", "-5", "--phim", "180", "--tp",
+                                       "2"]]))
+    existing = {"fitted.toml": b"old"} if data.draw(st.integers(0, 3)) == 0 else {}
+    with folder_with({"climb.csv": b"\n".join(lines), **existing}) as d:
+        cli(["fit", str(d / "climb.csv"), *gait, *opts, "-o", str(d / "fitted.toml")], d)
