@@ -25,7 +25,9 @@ def tables(tmp_path_factory):
     paths = {}
     for name, gd in PAPER_GAITS.items():
         paths[name] = folder / f"{name}.csv"
-        write_setpoints(setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=4), paths[name])
+        # the paper's gaits, some beyond the assumed claw limit (Om +5 deg, Fig. 10 at tp 2 s)
+        write_setpoints(setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=4,
+                                  check_hardware=False), paths[name])
     return paths
 
 
@@ -93,7 +95,6 @@ def test_load_matches_statics_of_a_hanging_body():
     """Hanging at rest straight below the hand, the wall carries the weight m g; the crank
     feels its component along the arm, the sprawl drive its moment about the shoulder."""
     from gaitopt import model
-    from gaitopt.robotio.closedloop import plant_load
     from gaitopt.model.params import param_vector
 
     R = ROBOT
@@ -103,7 +104,7 @@ def test_load_matches_statics_of_a_hanging_body():
         jets = model.drive_jets()(q, np.zeros(3), np.zeros(3), p, R.home_sprawl, R.N)
         u, r, psi, du_dc = (float(jets[i][0]) for i in (0, 2, 5, 7))
         theta = -np.pi / 2  # COM straight below the hand: an equilibrium at rest
-        tau, _ = plant_load()(np.array([theta, 0.0]), 1, q, np.zeros(3), np.zeros(3),
+        tau, _ = model.motor_load()(np.array([theta, 0.0]), 1, q, np.zeros(3), np.zeros(3),
                               np.array(p), R.home_sprawl, R.N, R.Ns)
         tau = np.array(tau).ravel()
         # geometry from section 3, independently: COM, body orientation, shoulder, hand

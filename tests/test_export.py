@@ -33,7 +33,8 @@ def read_csv(path):
 def exported(request, tmp_path_factory):
     gait = g.Gait.from_degrees(*request.param)
     path = tmp_path_factory.mktemp("export") / "table.csv"
-    write_setpoints(setpoints(gait, ROBOT, strides=3), path)
+    # the table's format for any gait: some of these exceed the assumed hardware limits
+    write_setpoints(setpoints(gait, ROBOT, strides=3, check_hardware=False), path)
     return gait, read_csv(path), json.loads(path.with_suffix(".json").read_text())
 
 
@@ -116,14 +117,14 @@ def test_sidecar_describes_the_table(exported):
 
 def test_cli_export_and_no_overwrite(tmp_path, capsys):
     out = tmp_path / "gait.csv"
-    args = ["export", "--Am", "10", "--Om", "5", "--tp", "1.5", "--strides", "2", "-o", str(out)]
+    args = ["export", "--Am", "0", "--Om", "-5", "--tp", "2", "--strides", "2", "-o", str(out)]
     code, stdout, err = run(capsys, *args)
     assert code == 0, err
     assert "ramp" in stdout and out.exists() and out.with_suffix(".json").exists()
     before = out.read_bytes()
-    code, _, err = run(capsys, *args[:-2], "--tp", "1.2", "-o", str(out))
+    code, _, err = run(capsys, *args[:-2], "--tp", "1.0", "-o", str(out))
     assert code == 2 and "--force" in err and out.read_bytes() == before
-    code, _, _ = run(capsys, *args[:-2], "--tp", "1.2", "-o", str(out), "--force")
+    code, _, _ = run(capsys, *args[:-2], "--tp", "1.0", "-o", str(out), "--force")
     assert code == 0 and out.read_bytes() != before
 
 

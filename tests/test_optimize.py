@@ -102,7 +102,8 @@ def test_floquet_multipliers_match_finite_differences_of_scipy(opt, heading):
 
 
 def test_fastest_vertical_beats_a_brute_force_grid(opt):
-    problem = Problem(heading_deg=90)
+    # the kinematic bounds only: the grid below knows nothing of motor effort or claws
+    problem = Problem(heading_deg=90, hardware_limits=False)
     sol = opt.solve(problem)
     lim = limits(problem, ROBOT)
     best = -np.inf

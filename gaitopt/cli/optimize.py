@@ -38,6 +38,14 @@ def register(sub: Any) -> None:
                     help="weight on the squared peak motor speeds over their limits, >= 0")
     og.add_argument("--starts", type=int, metavar="N", help="IPOPT starts seeded from a coarse "
                     "sweep, >= 1 (default 6)")
+    lg = opt.add_argument_group("limits (default: the robot file's, all of them)")
+    lg.add_argument("--within-validated", action="store_true", default=None,
+                    help="keep tp, Am and Om inside the robot file's [validated] ranges (where "
+                    "the model was checked against the robot)")
+    lg.add_argument("--no-hardware-limits", action="store_true", default=None,
+                    help="drop the hardware limits (motor voltage <= voltage_margin x supply "
+                    "and current <= current_max along the orbit, claw engagement, claw "
+                    "closing time): kinematic bounds and motor speeds only")
     add_robot_options(opt)
     oo = opt.add_argument_group("output")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -45,6 +53,11 @@ def register(sub: Any) -> None:
                     help="write the optimised gait's COM trajectory and footholds as a PNG")
     oo.add_argument("--export", metavar="FILE.csv", help="write the optimised gait's motor "
                     "setpoint table (and FILE.json) for the controller; only on success")
+    oo.add_argument("--closed-loop", action="store_true",
+                    help="final check: export the gait in memory and run the robot's position "
+                    "loop on it with the motor models and the climbing model; report the "
+                    "achieved velocity against the orbit's, peak voltage and current against "
+                    "the planned ones, and the tracking errors")
     add_export_options(opt)
     opt.set_defaults(func=cmd_optimize)
 
@@ -54,10 +67,12 @@ def _problem_from_args(args: argparse.Namespace):
 
     over: dict = {}
     for flag, key in (("swing_weight", "swing_weight"), ("motor_weight", "motor_speed_weight"),
-                      ("starts", "starts")):
+                      ("starts", "starts"), ("within_validated", "within_validated")):
         v = getattr(args, flag)
         if v is not None:
             over[key] = v
+    if args.no_hardware_limits:
+        over["hardware_limits"] = False
     if args.velocity is not None and (args.heading is not None or args.speed is not None):
         raise InputError("--velocity cannot be combined with --heading or --speed")
     for name, unit in (("heading", "deg"), ("speed", "m/s")):
@@ -104,12 +119,24 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     exported = None
     if args.export and sol.success:
         exported = export_table(sol.gait, robot, args, args.export)
+    check = None
+    if args.closed_loop and sol.gait is not None and sol.status != FAILED:
+        from gaitopt.optim.check import closed_loop_check
+
+        check = closed_loop_check(sol.gait, robot, sol.velocity, sol.peak_voltage_V,
+                                  sol.peak_current_A, check_hardware=False)
     if args.json:
         d = sol.to_dict()
         d["export"] = exported
+        if args.closed_loop:
+            d["closed_loop"] = check.to_dict() if check is not None else None
         print(dumps(d))
     else:
-        print(opt_summary(sol) + (f"\n{exported}" if exported else ""))
+        print(opt_summary(sol) + (f"\n{exported}" if exported else "")
+              + (f"\n{check.text()}" if check is not None else ""))
+    if check is not None and check.status != "success":
+        print(f"gaitopt optimize: closed loop: {check.message}", file=sys.stderr)
+        return EXIT_FAILED
     if sol.status == INFEASIBLE:
         print(f"gaitopt optimize: infeasible: {sol.message}", file=sys.stderr)
         return EXIT_INFEASIBLE

@@ -65,6 +65,10 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--claw-overlap", type=float, metavar="S",
                    help="time both claws are closed at each switch, s (default: the robot "
                    "file's, 0.05 s)")
+    g.add_argument("--no-hardware-check", action="store_true",
+                   help="export even if the gait exceeds the robot's hardware limits (motor "
+                   "voltage and current, claw engagement, claw closing time: assumed values "
+                   "of the robot file); the motor speed limits always apply")
     g.add_argument("--force", action="store_true", help="overwrite existing files")
 
 
@@ -76,12 +80,20 @@ def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
     check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
                       force=args.force)
     table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
-                      claw_overlap=args.claw_overlap)
+                      claw_overlap=args.claw_overlap,
+                      check_hardware=not args.no_hardware_check)
     out = write_setpoints(table, path, force=args.force)
     ramp = table.meta["ramp"]
     pk = table.meta["peak_motor_speed_rpm"]
-    return (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
+    line = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
             f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
             f"{table.meta['strides']} strides; peak motor speeds arm {pk['arm']:.0f} rpm, "
             f"sprawl {pk['sprawl']:.0f} rpm")
+    hw = table.meta.get("hardware_check")
+    if hw:
+        V, i = hw["peak_voltage_V"], hw["peak_current_A"]
+        line += (f"; peak voltage {max(V.values()):.1f} V, current {max(i.values()):.2f} A")
+    if table.meta.get("extrapolated"):
+        line += "\nextrapolated: " + "; ".join(table.meta["outside_validated"])
+    return line

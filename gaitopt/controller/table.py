@@ -74,6 +74,19 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
         raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    return parse_table(text, meta, robot, p, side)
+
+
+def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<memory>",
+                side: str | Path = "<memory sidecar>") -> Table:
+    """Validate a setpoint table given as CSV text and its sidecar dict (what
+    :func:`load_table` reads from the files; ``p`` and ``side`` name them in messages).
+
+    Raises
+    ------
+    InputError
+        As :func:`load_table`.
+    """
     rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise InputError(f"setpoint table {p}: empty file")

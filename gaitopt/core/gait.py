@@ -74,3 +74,21 @@ class Gait:
                 f"({math.degrees(lo):.4g}, {math.degrees(hi):.4g}) deg: beyond it the arm "
                 "geometry (eq. 1) is degenerate")
 
+    def outside_validated(self, robot: RobotParams) -> list[str]:
+        """Where the gait leaves the range the model was validated in on the robot.
+
+        Returns
+        -------
+        list of str
+            One phrase per parameter outside ``robot``'s ``[validated]`` ranges, e.g.
+            ``"tp 0.63 s outside the validated 1-2 s"``; empty inside (not extrapolated).
+        """
+        out = []
+        for name, (lo, hi), unit, k in (("tp", robot.validated_tp, "s", 1.0),
+                                        ("Am", robot.validated_Am, "deg", 1 / _DEG),
+                                        ("Om", robot.validated_Om, "deg", 1 / _DEG)):
+            v = getattr(self, name)
+            if not lo - 1e-9 <= v <= hi + 1e-9:
+                out.append(f"{name} {v * k:.3g} {unit} outside the validated "
+                           f"{lo * k:g}..{hi * k:g} {unit}")
+        return out

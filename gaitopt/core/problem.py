@@ -17,6 +17,14 @@ A problem is plain data, validated once, before any solver is built, and readabl
     Om_deg = [-5, 35]
     phim_deg = [0, 360]
     tp_s = [0.5, 4.0]
+    [limits]
+    hardware = true         # motor voltage and current, claw engagement, claw closing time
+    within_validated = false  # keep tp, Am, Om inside the robot file's [validated] ranges
+    [robust]                # optional: one gait for several model scenarios
+    heading_tol_deg = 3     # every scenario's heading within this of the target, deg
+    box = { F = [0.7, 1.3], C = [0.7, 1.3] }  # factors on the robot file's values: the
+                            # box's corners and centre are the scenarios ...
+    # scenarios = [{ F = 0.7, C = 1.3 }, { F = 1.3 }]  # ... or list them
     [solver]
     nodes_per_phase = 4     # shooting nodes per stance phase (a divisor of the 40 RK4 steps)
     starts = 6              # IPOPT starts seeded from a coarse sweep
@@ -38,7 +46,12 @@ _SECTIONS = {
     "weights": {"swing", "motor_speed"},
     "bounds": {"Am_deg", "Om_deg", "phim_deg", "tp_s"},
     "solver": {"nodes_per_phase", "starts", "verify_steps"},
+    "limits": {"hardware", "within_validated"},
+    "robust": {"heading_tol_deg", "box", "scenarios"},
 }
+
+#: A model scenario: factors on robot-file values by name, e.g. (("C", 0.7), ("F", 1.3)).
+Scenario = tuple[tuple[str, float], ...]
 
 
 @dataclass(frozen=True)
@@ -64,6 +77,16 @@ class Problem:
         Number of IPOPT starts, seeded from the best points of a coarse sweep.
     verify_steps : int
         Steps of the verifying forward simulation from the upright start (>= 8).
+    hardware_limits : bool
+        Enforce the robot's hardware limits: motor voltage (``voltage_margin`` x supply) and
+        current along the orbit, claw engagement at each grab and the claw closing time.
+    within_validated : bool
+        Keep tp, Am and Om inside the robot file's ``[validated]`` ranges.
+    robust : tuple of Scenario
+        Model scenarios for a robust gait (empty: the nominal robot only): each a tuple of
+        (robot-file name, factor on its value) pairs; see :func:`box_scenarios`.
+    heading_tol_deg : float
+        Robust gaits: every scenario's heading within this of the target, deg (> 0).
     name, description : str
         Labels.
     """
@@ -79,6 +102,10 @@ class Problem:
     nodes_per_phase: int = 4
     starts: int = 6
     verify_steps: int = 20
+    hardware_limits: bool = True
+    within_validated: bool = False
+    robust: tuple[Scenario, ...] = ()
+    heading_tol_deg: float = 3.0
     name: str = "cli"
     description: str = field(default="", compare=False)
 
@@ -105,6 +132,16 @@ class Problem:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise InputError(f"solver.{name} = {v!r} must be an integer >= {lo}")
+        for name, key in (("hardware_limits", "hardware"), ("within_validated", "within_validated")):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"limits.{key} must be true or false, got {getattr(self, name)!r}")
+        _check_finite("robust.heading_tol_deg", self.heading_tol_deg, "deg")
+        if not 0 < self.heading_tol_deg < 90:
+            raise InputError(f"heading tolerance {self.heading_tol_deg:g} deg must be in (0, 90) deg")
+        object.__setattr__(self, "robust", _scenarios(self.robust))
+        if self.robust and self.speed is not None:
+            raise InputError("robust gaits maximise the worst-case speed on the heading: give "
+                             "no target speed (speed = \"max\") with robust scenarios")
 
     @property
     def target_text(self) -> str:
@@ -125,6 +162,70 @@ def _pair(name: str, v: Any) -> tuple[float, float]:
     for x in v:
         _check_finite(f"bounds.{name}", x, "")
     return float(v[0]), float(v[1])
+
+
+def _scenarios(value: Any) -> tuple[Scenario, ...]:
+    """Validated, canonical scenarios: tuples of (name, factor > 0) sorted by name."""
+    out = []
+    if not isinstance(value, (tuple, list)):
+        raise InputError(f"robust scenarios must be a list, got {value!r}")
+    for sc in value:
+        items = sc.items() if isinstance(sc, dict) else sc
+        try:
+            pairs = sorted((str(k), v) for k, v in items)
+        except (TypeError, ValueError):
+            raise InputError(f"robust scenario {sc!r} must map robot-file names to factors") from None
+        for k, v in pairs:
+            _check_finite(f"robust scenario factor {k}", v, "")
+            if v <= 0:
+                raise InputError(f"robust scenario factor {k} = {v:g} must be > 0")
+        out.append(tuple((k, float(v)) for k, v in pairs))
+    return tuple(out)
+
+
+def box_scenarios(box: dict[str, tuple[float, float]]) -> tuple[Scenario, ...]:
+    """The corners and the centre of a box of factors, e.g. ``{"F": (0.7, 1.3)}``.
+
+    Raises
+    ------
+    InputError
+        An empty box, a bad range, or more than 6 names (2^n corners).
+    """
+    if not box:
+        raise InputError("the robust box needs at least one name=low:high")
+    if len(box) > 6:
+        raise InputError(f"the robust box has {len(box)} names; at most 6 (2^n corners)")
+    names = sorted(box)
+    ranges = []
+    for k in names:
+        lo, hi = _pair(f"robust {k}", box[k])
+        if not 0 < lo <= hi:
+            raise InputError(f"robust {k} = {lo:g}:{hi:g}: factors must be 0 < low <= high")
+        ranges.append((lo, hi))
+    corners = {tuple(r[(i >> j) & 1] for j, r in enumerate(ranges)) for i in range(2 ** len(names))}
+    centre = tuple((lo + hi) / 2 for lo, hi in ranges)
+    return _scenarios([dict(zip(names, c)) for c in sorted(corners)] + [dict(zip(names, centre))])
+
+
+def parse_robust(text: str) -> tuple[Scenario, ...]:
+    """Scenarios from ``"F=0.7:1.3,C=0.7:1.3"`` (factors on robot-file values; a single
+    value ``name=f`` fixes a factor): the box's corners and centre."""
+    box: dict[str, tuple[float, float]] = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        name, eq, rng = part.partition("=")
+        name = name.strip()
+        try:
+            if not eq or not name:
+                raise ValueError
+            vals = [float(v) for v in rng.split(":")]
+            if len(vals) not in (1, 2):
+                raise ValueError
+        except ValueError:
+            raise InputError(f"--robust: {part!r} must be name=low:high, e.g. F=0.7:1.3") from None
+        if name in box:
+            raise InputError(f"--robust: {name} given twice")
+        box[name] = (vals[0], vals[-1])
+    return box_scenarios(box)
 
 
 def problem_from_target(heading_deg: float | None = None, speed: float | None = None,
@@ -171,6 +272,24 @@ def load_problem(path: str | Path, **overrides: Any) -> Problem:
               motor_speed_weight=weights.get("motor_speed", 0.0))
     for key, v in data.get("bounds", {}).items():
         kw[key] = tuple(_pair(key, v))
+    lim = data.get("limits", {})
+    for key, attr in (("hardware", "hardware_limits"), ("within_validated", "within_validated")):
+        if key in lim:
+            kw[attr] = lim[key]
+    rob = data.get("robust", {})
+    try:
+        if "box" in rob and "scenarios" in rob:
+            raise InputError("robust: give box or scenarios, not both")
+        if "box" in rob:
+            if not isinstance(rob["box"], dict):
+                raise InputError("robust.box must be a table of name = [low, high]")
+            kw["robust"] = box_scenarios(rob["box"])
+        elif "scenarios" in rob:
+            kw["robust"] = _scenarios(rob["scenarios"])
+    except InputError as exc:
+        raise InputError(f"problem file {p}: {exc}") from None
+    if "heading_tol_deg" in rob:
+        kw["heading_tol_deg"] = rob["heading_tol_deg"]
     kw.update(data.get("solver", {}))
     kw.update(overrides)
     try:

@@ -2,7 +2,9 @@
 
 The schema is fixed: every key below is required and an unknown key is an error, so a typo
 in a robot file cannot silently fall back to a default. Angles are given in degrees in the
-file and stored in radians; speeds in rpm in the file and stored in rad/s.
+file and stored in radians; speeds in rpm in the file and stored in rad/s. :data:`SCHEMA`
+holds the scalar keys, :data:`RANGES` the ``[lower, upper]`` pairs (the ``[validated]``
+table: where the model was checked against the real robot).
 """
 
 from __future__ import annotations
@@ -40,16 +42,26 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                "sprawl_max_deg": ("sprawl_max", "deg", *_ANY, _DEG),
                "arm_motor_speed_max_rpm": ("arm_motor_speed_max", "rpm", *_POS, _RPM),
                "sprawl_motor_speed_max_rpm": ("sprawl_motor_speed_max", "rpm", *_POS, _RPM),
-               "tp_min": ("tp_min", "s", *_POS, 1.0), "tp_max": ("tp_max", "s", *_POS, 1.0)},
+               "tp_min": ("tp_min", "s", *_POS, 1.0), "tp_max": ("tp_max", "s", *_POS, 1.0),
+               "voltage_margin": ("voltage_margin", "", lambda v: 0 < v <= 1, "in (0, 1]",
+                                  1.0)},
     "motor": {"voltage_max": ("voltage_max", "V", *_POS, 1.0),
               "resistance": ("motor_resistance", "ohm", *_POS, 1.0),
               "kt": ("kt", "N m/A", *_POS, 1.0), "ke": ("ke", "V s/rad", *_POS, 1.0),
               "inertia": ("motor_inertia", "kg m^2", *_POS, 1.0),
-              "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0)},
+              "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0),
+              "current_max": ("current_max", "A", *_POS, 1.0)},
     "controller": {"rate_hz": ("control_rate", "Hz", *_POS, 1.0),
                    "kp": ("kp", "V/rad", *_NONNEG, 1.0), "kd": ("kd", "V s/rad", *_NONNEG, 1.0),
                    "ki": ("ki", "V/(rad s)", *_NONNEG, 1.0),
                    "claw_overlap_s": ("claw_overlap", "s", *_NONNEG, 1.0)},
+    "claw": {"close_time_s": ("claw_close_time", "s", *_NONNEG, 1.0),
+             "grab_rise_speed_max": ("grab_rise_speed_max", "m/s", *_ANY, 1.0)},
+}
+#: Range keys ([lower, upper] in the file): section -> key -> (attribute, unit, to-SI factor).
+RANGES: dict[str, dict[str, tuple]] = {
+    "validated": {"tp_s": ("validated_tp", "s", 1.0), "Am_deg": ("validated_Am", "deg", _DEG),
+                  "Om_deg": ("validated_Om", "deg", _DEG)},
 }
 
 DEFAULT_ROBOT = "ko2016.toml"
@@ -62,7 +74,12 @@ class RobotParams:
     Attributes follow the paper's Table 1 (m, Rg, a, alpha, ln, l1, l2), the fitted
     resistance (F in N, C in N s/m) with the Coulomb regularisation eps (m/s), gravity g,
     the drive ratios N and Ns with the encoder resolution and the home sprawl, the assumed
-    limits, the assumed DC-motor constants and the assumed controller settings. ``name``, ``source`` and ``sha256`` identify the file.
+    limits (with ``voltage_margin``, the share of the supply the optimiser may plan for), the
+    assumed DC-motor constants (with ``current_max``, A), the assumed controller settings,
+    the claws (servo ``claw_close_time``, s; ``grab_rise_speed_max``, m/s, the largest upward
+    speed of the grabbing hand at a switch at which the claws still engage) and the ranges
+    in which the model was validated on the robot (``validated_tp`` s, ``validated_Am``,
+    ``validated_Om`` rad; pairs). ``name``, ``source`` and ``sha256`` identify the file.
     """
 
     name: str
@@ -89,17 +106,24 @@ class RobotParams:
     sprawl_motor_speed_max: float
     tp_min: float
     tp_max: float
+    voltage_margin: float
     voltage_max: float
     motor_resistance: float
     kt: float
     ke: float
     motor_inertia: float
     motor_friction: float
+    current_max: float
     control_rate: float
     kp: float
     kd: float
     ki: float
     claw_overlap: float
+    claw_close_time: float
+    grab_rise_speed_max: float
+    validated_tp: tuple[float, float]
+    validated_Am: tuple[float, float]
+    validated_Om: tuple[float, float]
     source: str = "<builtin>"
     sha256: str = ""
 
@@ -137,6 +161,15 @@ def _validate(rp: RobotParams, where: str) -> None:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and check(shown)):
                 u = f" {unit}" if unit else ""
                 raise InputError(f"{where}: {section}.{key} = {shown!r} must be {allowed}{u}")
+    for section, keys in RANGES.items():
+        for key, (attr, unit, factor) in keys.items():
+            v = getattr(rp, attr)
+            ok = (isinstance(v, tuple) and len(v) == 2
+                  and all(isinstance(x, (int, float)) and math.isfinite(x) for x in v)
+                  and v[0] <= v[1])
+            if not ok:
+                raise InputError(f"{where}: {section}.{key} = {v!r} must be a pair [lower, "
+                                 f"upper] of finite numbers ({unit}) with lower <= upper")
     if rp.l2 <= rp.l1:
         raise InputError(f"{where}: arm.l2 = {rp.l2} m must be > arm.l1 = {rp.l1} m "
                          "(otherwise the crank-slider cannot close)")
@@ -179,7 +212,7 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
     p = Path(path) if path is not None else default_robot_path()
     data, raw = read_toml_bytes(p, "robot file")
     values: dict[str, object] = {}
-    check_keys(data, sorted(set(SCHEMA) | {"name"}), f"robot file {p}")
+    check_keys(data, sorted(set(SCHEMA) | set(RANGES) | {"name"}), f"robot file {p}")
     name = data.get("name", p.stem)
     if not isinstance(name, str):
         raise InputError(f"robot file {p}: name must be a string")
@@ -195,5 +228,17 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"robot file {p}: {section}.{key} must be a number, got {v!r}")
             values[attr] = float(v) * factor
+    for section, keys in RANGES.items():
+        sec = data.get(section)
+        if not isinstance(sec, dict):
+            raise InputError(f"robot file {p}: missing section [{section}]")
+        check_keys(sec, list(keys), f"robot file {p}", section)
+        for key, (attr, unit, factor) in keys.items():
+            v = sec.get(key)
+            if not (isinstance(v, list) and len(v) == 2 and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                raise InputError(f"robot file {p}: {section}.{key} must be a pair [lower, "
+                                 f"upper] ({unit}), got {v!r}")
+            values[attr] = (float(v[0]) * factor, float(v[1]) * factor)
     return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
                        **values)  # type: ignore[arg-type]

@@ -13,8 +13,10 @@ This package's namespace collects the equations, so ``from gaitopt import model`
 ``model.kinematics()`` or ``model.reset_map(model.LEFT)`` finds each of them.
 """
 
-from .drive import (CRANK_HOME, attached, drive_jets, gait_motor_angles, motor_load,
-                    peak_motor_speeds)
+from .claw import grab_velocity, grabs
+from .drive import (CRANK_HOME, MOTOR_NAMES, armature_current, attached, drive_jets,
+                    gait_motor_angles, motor_angles, motor_drive_torque, motor_effort,
+                    motor_load, motor_vector, peak_motor_speeds, steady_voltage_current)
 from .dynamics import (acceleration_from_coefficients, resistance_force, stance_acceleration,
                        stance_coefficients, stance_ode)
 from .kinematics import (LEFT, RIGHT, arm_direction, arm_lengths, body_angle, body_pose,
@@ -24,7 +26,9 @@ from .params import (GAIT, GAIT_NAMES, INDEX, N_GAIT, N_PARAM, PARAM_NAMES, PHYS
                      param_columns, param_vector, phys_vector, unpack)
 from .reset import reset_map, switch_geometry, switch_state
 
-__all__ = ["CRANK_HOME", "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",
+__all__ = ["grab_velocity", "grabs", "CRANK_HOME", "MOTOR_NAMES", "armature_current", "motor_angles",
+           "motor_drive_torque", "motor_effort", "motor_vector", "steady_voltage_current",
+           "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",
            "PARAM_NAMES", "PHYS", "PHYS_NAMES", "RIGHT", "acceleration_from_coefficients",
            "arm_direction", "arm_lengths", "attached", "body_angle", "body_pose",
            "crank_slider", "drive_jets", "gait_motor_angles", "hand_geometry",

@@ -1,16 +1,22 @@
-"""The robot's drive (section 9, eq. 15): motor angles, arm geometry from them, motor loads.
+"""The robot's drive (section 9, eq. 15): motor angles, arm geometry, motor loads and effort.
 
 The arm motors turn continuously, phi_L / N = omega t (eq. 15); the crank angle that sets the
 arm length is measured from the slider's rail, which turns with the sprawl, so
 c = phi / N - (theta_m - theta_m_home) + c_home (eq. 14 with the home calibration). The sprawl
 motor drives both arms through a reduction Ns: theta_m - theta_m_home = phi_S / Ns.
+
+Each motor is a brushed DC motor without inductance (the robot file's ``[motor]``):
+J phi'' = kt i - b phi' - tau_load with the armature current i = (V - ke phi') / R. The
+closed loop integrates it (:func:`motor_drive_torque`, :func:`armature_current`); the
+optimiser and the export check use its steady form, the voltage and current that hold a
+prescribed motion against the load (:func:`steady_voltage_current`, :func:`motor_effort`).
 """
 
 from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import Any
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -34,15 +40,26 @@ def peak_motor_speeds(Am: Any, tp: Any, N: float, Ns: float) -> dict[str, Any]:
     return {"arm": N * w, "sprawl": Ns * Am * w}
 
 
+def motor_angles(s: Any, Am: Any, Om: Any, phim: Any, tp: Any, home: Any, N: Any,
+                 cos: Callable[[Any], Any] = ca.cos) -> tuple[Any, Any]:
+    """Arm motor-shaft angle (rad) and sprawl angle theta_m (rad) at gait time s (s).
+
+    phi_L = phi_R = N (omega s + Om - theta_m_home) (eq. 15 with the home constant; the right
+    crank's home is half a turn from the left's) and theta_m = Am cos(omega s + phim) + Om
+    (eq. 13). ``cos`` is ``ca.cos`` for symbols, ``np.cos`` for arrays.
+    """
+    w = 2 * math.pi / tp
+    thm = Am * cos(w * s + phim) + Om  # (13)
+    return N * (w * s + Om - home), thm  # (15)
+
+
 def gait_motor_angles(gait: Any, robot: Any, s: np.ndarray) -> np.ndarray:
     """Motor-shaft angles (phi_L, phi_R, phi_S) in rad at gait times s (s), shape (3, n).
 
-    phi_L = phi_R = N (omega s + Om - theta_m_home) (eq. 15 with the home constant; the right
-    crank's home is half a turn from the left's), phi_S = Ns (theta_m(s) - theta_m_home).
+    :func:`motor_angles` with the sprawl motor at phi_S = Ns (theta_m(s) - theta_m_home).
     """
-    w = 2 * math.pi / gait.tp
-    thm = gait.Am * np.cos(w * s + gait.phim) + gait.Om  # (13)
-    arm = robot.N * (w * s + gait.Om - robot.home_sprawl)  # (15)
+    arm, thm = motor_angles(np.asarray(s, float), gait.Am, gait.Om, gait.phim, gait.tp,
+                            robot.home_sprawl, robot.N, cos=np.cos)
     return np.vstack([arm, arm, robot.Ns * (thm - robot.home_sprawl)])
 
 
@@ -145,3 +162,84 @@ def motor_load() -> ca.Function:
     names = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
     return ca.Function("motor_load", ins, [tau, ca.jacobian(tau, qdd)], names,
                        ["tau", "dtau_dqdd"])
+
+
+#: The motor constants of :func:`motor_vector`, in order: rotor inertia J (kg m^2), torque
+#: constant kt (N m/A), back-EMF constant ke (V s/rad), armature resistance R (ohm), viscous
+#: friction b (N m s/rad).
+MOTOR_NAMES: tuple[str, ...] = ("J", "kt", "ke", "R", "b")
+
+
+def motor_vector(robot: Any) -> np.ndarray:
+    """The robot file's motor constants in the order of :data:`MOTOR_NAMES` (SI units)."""
+    return np.array([robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
+                     robot.motor_friction])
+
+
+def _motor(m: Any) -> dict[str, Any]:
+    return {name: m[i] for i, name in enumerate(MOTOR_NAMES)}
+
+
+def armature_current(V: Any, w: Any, m: Any) -> Any:
+    """Armature current i = (V - ke w) / R (A) at voltage V (V) and shaft speed w (rad/s)."""
+    c = _motor(m)
+    return (V - c["ke"] * w) / c["R"]
+
+
+def motor_drive_torque(V: Any, w: Any, m: Any) -> Any:
+    """Net motor torque kt i - b w (N m): J w' = this - tau_load (the motor model)."""
+    c = _motor(m)
+    return c["kt"] * armature_current(V, w, m) - c["b"] * w
+
+
+def steady_voltage_current(w: Any, a: Any, tau: Any, m: Any) -> tuple[Any, Any]:
+    """Voltage (V) and current (A) that hold shaft speed w and acceleration a against tau.
+
+    The motor model J a = kt i - b w - tau solved for the current, i = (J a + b w + tau) / kt,
+    and the armature relation V = R i + ke w; ``m`` is :func:`motor_vector`.
+    """
+    c = _motor(m)
+    i = (c["J"] * a + c["b"] * w + tau) / c["kt"]
+    return c["R"] * i + c["ke"] * w, i
+
+
+@lru_cache(maxsize=None)
+def motor_effort(side: int | None = None) -> ca.Function:
+    """Voltage and current each motor needs to follow the gait exactly, with the body's load.
+
+    The prescribed motion (:func:`motor_angles`, derivatives by AD), the load of the wall's
+    force on the attached hand reflected through N and Ns (:func:`motor_load`) and the
+    steady motor relation (:func:`steady_voltage_current`).
+
+    Parameters
+    ----------
+    side : {None, 1, -1}
+        None: the attached hand is an input; +1 / -1: fixed to the left / right hand (a
+        smaller graph: the other arm's load terms vanish).
+
+    Returns
+    -------
+    casadi.Function
+        ``effort(x[2], side, t, p, drive[3], motor[5]) -> (V[3], i[3], tau[3], w[3])``: for
+        the body in stance state x on hand ``side`` at gait time t (s), with drive = (home
+        sprawl rad, N, Ns) and motor = :func:`motor_vector`; per motor (left arm, right arm,
+        sprawl) the voltage (V), current (A), load torque (N m) and shaft speed (rad/s).
+        With a fixed side the ``side`` input is absent.
+    """
+    x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
+    side_in = [ca.SX.sym("side")] if side is None else []
+    side = side_in[0] if side is None else side
+    p, drive, m = ca.SX.sym("p", N_PARAM), ca.SX.sym("drive", 3), ca.SX.sym("motor", 5)
+    home, n_arm, n_spr = drive[0], drive[1], drive[2]
+    q = unpack(p)
+    arm, thm = motor_angles(t, q["Am"], q["Om"], q["phim"], q["tp"], home, n_arm)
+    qv = ca.vertcat(arm, arm, thm)
+    qd = ca.jacobian(qv, t)
+    qdd = ca.jacobian(qd, t)
+    tau, _ = motor_load()(x, side, qv, qd, qdd, p, home, n_arm, n_spr)
+    to_shaft = ca.vertcat(1, 1, n_spr)  # (phi_L, phi_R, theta_m) -> motor shafts
+    w, a = qd * to_shaft, qdd * to_shaft
+    V, i = steady_voltage_current(w, a, tau, m)
+    names = ["x", *(["side"] if side_in else []), "t", "p", "drive", "motor"]
+    return ca.Function("motor_effort", [x, *side_in, t, p, drive, m], [V, i, tau, w],
+                       names, ["V", "i", "tau", "w"])

@@ -138,9 +138,12 @@ def initial_stance_angle() -> ca.Function:
                        ["t", "thb0", "p"], ["theta_L"])
 
 
-def shoulder(side: int, a: float, alpha: float) -> tuple[float, float]:
-    """Shoulder position in the body frame, m: (-a cos alpha, a sin alpha) for the left."""
-    return (-side * a * math.cos(alpha), a * math.sin(alpha))
+def shoulder(side: Any, a: Any, alpha: Any) -> tuple[Any, Any]:
+    """Shoulder position in the body frame, m: (-a cos alpha, a sin alpha) for the left.
+
+    Floats give floats; CasADi symbols give symbols.
+    """
+    return (-side * a * ca.cos(alpha), a * ca.sin(alpha))
 
 
 def arm_direction(side: Any, thm: Any) -> tuple[Any, Any]:

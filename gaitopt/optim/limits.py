@@ -43,6 +43,13 @@ class Limits:
         Range of the sprawl angle theta_m = Om -+ Am, rad.
     arm_speed_max, sprawl_speed_max : float
         Motor-shaft speed limits, rad/s.
+    hardware : bool
+        The hardware limits are enforced: motor voltage and current along the orbit, the
+        claws' engagement at each grab (and the claw closing time, in the tp bound).
+    voltage_max, current_max : float
+        Largest motor voltage (``voltage_margin`` x supply, V) and current (A) planned for.
+    grab_rise_max : float
+        Largest upward speed of the grabbing hand at a switch, m/s.
     by : dict of str
         Which limit sets each gait bound: keys ``"<name>_lo"``/``"<name>_hi"`` (e.g.
         ``"tp_lo"``), values the limit's name (e.g. ``"arm motor speed"``, ``"tp_min"``,
@@ -56,6 +63,10 @@ class Limits:
     sprawl: tuple[float, float]
     arm_speed_max: float
     sprawl_speed_max: float
+    hardware: bool = True
+    voltage_max: float = math.inf
+    current_max: float = math.inf
+    grab_rise_max: float = math.inf
     by: dict[str, str] = field(default_factory=dict, compare=False)
 
     def gait_bounds(self, name: str) -> tuple[float, float]:
@@ -93,29 +104,39 @@ def limits(problem: Problem, robot: RobotParams) -> Limits:
     # period at which the peak arm speed equals the limit (the speed scales as 1 / tp)
     arm_at_1s = model.peak_motor_speeds(0.0, 1.0, robot.N, robot.Ns)["arm"]
     # the robot's limits first: on a tie (a problem bound equal to the robot's) they name it
-    tp_lo, tp_lo_by = _tightest({"tp_min": robot.tp_min,
-                                 "arm motor speed": arm_at_1s / robot.arm_motor_speed_max,
-                                 "problem bounds": problem.tp_s[0]}, lower=True)
-    tp_hi, tp_hi_by = _tightest({"tp_max": robot.tp_max, "problem bounds": problem.tp_s[1]},
-                                lower=False)
-    Am_hi, Am_hi_by = _tightest({"sprawl range": (spr_hi - spr_lo) / 2,
-                                 "problem bounds": problem.Am_deg[1] * DEG}, lower=False)
-    Om_lo, Om_lo_by = _tightest({spr_lo_by: spr_lo, "problem bounds": problem.Om_deg[0] * DEG},
-                                lower=True)
-    Om_hi, Om_hi_by = _tightest({spr_hi_by: spr_hi, "problem bounds": problem.Om_deg[1] * DEG},
-                                lower=False)
-    bounds = {"tp": (tp_lo, tp_hi), "Am": (problem.Am_deg[0] * DEG, Am_hi), "Om": (Om_lo, Om_hi)}
+    lo = {"tp": {"tp_min": robot.tp_min,
+                 "arm motor speed": arm_at_1s / robot.arm_motor_speed_max},
+          "Am": {}, "Om": {spr_lo_by: spr_lo}}
+    hi = {"tp": {"tp_max": robot.tp_max}, "Am": {"sprawl range": (spr_hi - spr_lo) / 2},
+          "Om": {spr_hi_by: spr_hi}}
+    if problem.hardware_limits:  # a step leaves the claws time to close before the overlap
+        lo["tp"]["claw close time"] = 2 * (robot.claw_close_time + robot.claw_overlap)
+    if problem.within_validated:
+        for name, (vlo, vhi) in (("tp", robot.validated_tp), ("Am", robot.validated_Am),
+                                 ("Om", robot.validated_Om)):
+            lo[name]["validated range"], hi[name]["validated range"] = vlo, vhi
+    user = {"tp": problem.tp_s, "Am": (problem.Am_deg[0] * DEG, problem.Am_deg[1] * DEG),
+            "Om": (problem.Om_deg[0] * DEG, problem.Om_deg[1] * DEG)}
+    bounds, by = {}, {}
+    for name in ("tp", "Am", "Om"):
+        lo[name]["problem bounds"], hi[name]["problem bounds"] = user[name]
+        b_lo, by[f"{name}_lo"] = _tightest(lo[name], lower=True)
+        b_hi, by[f"{name}_hi"] = _tightest(hi[name], lower=False)
+        bounds[name] = (b_lo, b_hi)
     for name, unit, k in (("tp", "s", 1), ("Am", "deg", 1 / DEG), ("Om", "deg", 1 / DEG)):
         lo, hi = bounds[name]
         if lo > hi:
             key = f"{name}_{unit}"
             raise InputError(f"bounds.{key}: empty range [{lo * k:.4g}, {hi * k:.4g}] {unit} "
                              "after applying the robot's limits")
-    by = {"tp_lo": tp_lo_by, "tp_hi": tp_hi_by, "Am_lo": "problem bounds", "Am_hi": Am_hi_by,
-          "Om_lo": Om_lo_by, "Om_hi": Om_hi_by, "phim_lo": "problem bounds",
-          "phim_hi": "problem bounds", "sprawl_lo": spr_lo_by, "sprawl_hi": spr_hi_by}
+    by.update({"phim_lo": "problem bounds", "phim_hi": "problem bounds",
+               "sprawl_lo": spr_lo_by, "sprawl_hi": spr_hi_by})
+    hw = problem.hardware_limits
     return Limits(Am=bounds["Am"], Om=bounds["Om"],
                   phim=(problem.phim_deg[0] * DEG, problem.phim_deg[1] * DEG),
                   tp=bounds["tp"], sprawl=(spr_lo, spr_hi),
                   arm_speed_max=robot.arm_motor_speed_max,
-                  sprawl_speed_max=robot.sprawl_motor_speed_max, by=by)
+                  sprawl_speed_max=robot.sprawl_motor_speed_max, hardware=hw,
+                  voltage_max=robot.voltage_margin * robot.voltage_max if hw else math.inf,
+                  current_max=robot.current_max if hw else math.inf,
+                  grab_rise_max=robot.grab_rise_speed_max if hw else math.inf, by=by)

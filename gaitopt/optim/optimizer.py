@@ -35,6 +35,7 @@ from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
+from gaitopt.optim.active import active_constraints
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
@@ -43,6 +44,7 @@ from gaitopt.simulation import simulate, steady_velocity
 
 MIN_SPEED = 1e-4  # m/s: a "fastest" orbit slower than this on its heading stands still
 CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+MOTORS = ("L", "R", "S")  # left arm, right arm, sprawl motor
 IPOPT_OPTIONS = {"expand": True, "print_time": False, "ipopt.print_level": 0,
                  "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
                  "ipopt.max_iter": 150, "ipopt.hessian_approximation": "limited-memory"}
@@ -85,13 +87,16 @@ class GaitOptimizer:
         tr = stride(self.nodes)
         self._stride = tr
         par = terms.symbols(phys=tr.phys)
-        ctx = terms.Context(gait=tr.gait, velocity=tr.velocity, defects=tr.defects, par=par,
-                            robot=self.robot)
+        ctx = terms.Context.of(tr, par, self.robot)
         g, self._rows = terms.constraints(ctx)
         nlp = {"x": tr.z, "f": terms.objective(ctx), "g": g, "p": par["all"]}
         self._solver = ca.nlpsol("gait_nlp", "ipopt", nlp, IPOPT_OPTIONS)
         self._g = ca.Function("g", [tr.z, par["all"]], [g]).expand()
         self._v = ca.Function("v", [tr.z, par["all"]], [tr.velocity]).expand()
+        eff, grab = ctx.effort(), ctx.grabs()
+        self._effort = ca.Function("effort", [tr.z, par["all"]], [eff["V"], eff["i"]]).expand()
+        self._grabs = ca.Function("grabs", [tr.z, par["all"]],
+                                  [grab["v"], grab["rise"], grab["speed"]]).expand()
 
     def _bounds(self, lim: Limits, goal: terms.Goal | None) -> dict[str, np.ndarray]:
         """Variable and constraint bounds; ``goal`` says which targets are enforced."""
@@ -141,7 +146,8 @@ class GaitOptimizer:
         picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), problem.starts)
         runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
                                 self._bounds(lim, goal), "start")
-        sol = GaitSolution(status=FAILED, message="", problem=problem, starts_tried=len(picked),
+        sol = GaitSolution(status=FAILED, message="", problem=problem, robot=self.robot,
+                           starts_tried=len(picked),
                            starts_converged=sum(r.converged for r in runs),
                            iterations=[r.iterations for r in runs])
         good = [r for r in runs if r.converged]
@@ -200,7 +206,7 @@ class GaitOptimizer:
                               status=st["return_status"], iterations=int(st["iter_count"]),
                               objective=float(out["f"]), z=np.array(out["x"]).ravel(),
                               par=par, lam_g=np.array(out["lam_g"]).ravel(),
-                              lam_x=np.array(out["lam_x"]).ravel()))
+                              lam_x=np.array(out["lam_x"]).ravel(), bounds=bounds))
         if self.progress:
             self.progress(len(picked), len(picked), f"IPOPT {label}s done")
         return runs
@@ -231,6 +237,19 @@ class GaitOptimizer:
         rob = self.robot
         peaks = model.peak_motor_speeds(sol.gait.Am, sol.gait.tp, rob.N, rob.Ns)
         sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
+        V, i = (np.abs(np.array(a)) for a in self._effort(run.z, run.par))
+        sol.peak_voltage_V = dict(zip(MOTORS, V.max(axis=1).tolist()))
+        sol.peak_current_A = dict(zip(MOTORS, i.max(axis=1).tolist()))
+        v, rise, speed = (np.array(a) for a in self._grabs(run.z, run.par))
+        tp = sol.gait.tp
+        sol.grabs = [{"hand": hand, "t_s": t, "rise_speed": float(rise.ravel()[k]),
+                      "speed": float(speed.ravel()[k]), "velocity": v[:, k].tolist()}
+                     for k, (hand, t) in enumerate((("R", tp / 2), ("L", tp)))]
+        sol.outside_validated = sol.gait.outside_validated(rob)
+        b = run.bounds
+        sol.active_constraints = active_constraints(
+            g, run.lam_g, b["lbg"], b["ubg"], self._rows, terms.BLOCKS, run.z, run.lam_x,
+            b["lbx"], b["ubx"], lim, rob)
 
 
 def optimize(problem: Problem, robot: RobotParams | None = None,

@@ -49,6 +49,8 @@ class Start:
         NLP parameter vector of the solve.
     lam_g, lam_x : ndarray or None
         IPOPT's multipliers of the constraints and of the variable bounds.
+    bounds : dict
+        The variable and constraint bounds of the solve (lbx, ubx, lbg, ubg).
     """
 
     seed: np.ndarray
@@ -60,7 +62,7 @@ class Start:
     par: np.ndarray | None = None
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
 
 
 def seed_grid(lim: Limits, robot: RobotParams) -> np.ndarray:

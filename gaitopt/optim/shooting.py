@@ -47,6 +47,13 @@ class Stride:
         Physical parameters (symbolic, :data:`gaitopt.model.PHYS_NAMES`).
     nodes : int
         Shooting nodes per stance phase, M.
+    points, point_times, point_sides : MX, MX, DM
+        The stance state at every RK4 step of both phases (2 x P; each phase's start, every
+        step end, the state just before its switch), their times (1 x P, s) and attached
+        hands (1 x P, +1 left): where the orbit's motor effort is sampled.
+    switch_states, switch_times, switch_sides : MX, MX, DM
+        The old hand's state just before each of the two switches (2 x 2), the switch times
+        tp/2 and tp (1 x 2) and the old hands (+1 left then -1 right): the grabs.
     """
 
     z: ca.MX
@@ -58,6 +65,12 @@ class Stride:
     velocity: ca.MX
     phys: ca.MX
     nodes: int
+    points: ca.MX
+    point_times: ca.MX
+    point_sides: ca.DM
+    switch_states: ca.MX
+    switch_times: ca.MX
+    switch_sides: ca.DM
 
     @property
     def n_z(self) -> int:
@@ -94,24 +107,38 @@ def stride(nodes: int) -> Stride:
     gait = {name: v for name, v in model.unpack(p).items() if name in model.GAIT_NAMES}
     tp = gait["tp"]
     h = tp / (2 * nodes)
-    core = stance.rk4_core(1, substeps)
-    defects, feet = [], []
+    core = stance.rk4_core(substeps, 1)  # every RK4 step's end state: the effort samples
+    frac = ca.DM(np.arange(substeps) / substeps).T  # the steps' starts in a node interval
+    defects, feet, points, times, sides = [], [], [], [], []
+    switch_states, switch_times = [], []
     for side, X, t0 in ((model.LEFT, XL, 0), (model.RIGHT, XR, tp / 2)):
-        tables = stance.phase_tables(side, 1, substeps)
+        tables = stance.phase_tables(side, substeps, 1)
         nxt = XR if side == model.LEFT else XL
         for j in range(nodes):
             coefs, _ = tables(p, t0 + j * h, h)
-            x_end = core(X[:, j], coefs, p, h)
+            xs = core(X[:, j], coefs, p, h)
+            x_end = xs[:, -1]
+            points.append(ca.horzcat(X[:, j], xs[:, :-1]))
+            times.append(t0 + (j + frac) * h)
             if j < nodes - 1:
                 defects.append(X[:, j + 1] - x_end)  # continuity inside the phase
             else:
                 x_new, foot = model.reset_map(side)(t0 + tp / 2, x_end, ca.DM.zeros(2), p)
                 defects.append(nxt[:, 0] - x_new)  # reset (L->R), periodicity (R->L)
                 feet.append(foot)
+                points.append(x_end)  # just before the switch
+                times.append(t0 + tp / 2)
+                switch_states.append(x_end)
+                switch_times.append(t0 + tp / 2)
+        sides += [side] * (nodes * substeps + 1)
     velocity = (feet[0] + feet[1]) / tp  # two foothold displacements per stride
     z = ca.vertcat(w, ca.vec(XL), ca.vec(XR))
     return Stride(z=z, w=w, XL=XL, XR=XR, gait=gait, defects=ca.vertcat(*defects),
-                  velocity=velocity, phys=phys, nodes=nodes)
+                  velocity=velocity, phys=phys, nodes=nodes, points=ca.horzcat(*points),
+                  point_times=ca.horzcat(*times), point_sides=ca.DM(sides).T,
+                  switch_states=ca.horzcat(*switch_states),
+                  switch_times=ca.horzcat(*switch_times),
+                  switch_sides=ca.DM([model.LEFT, model.RIGHT]).T)
 
 
 @lru_cache(maxsize=None)

@@ -10,6 +10,7 @@ import numpy as np
 
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
+from gaitopt.core.robot import RobotParams
 from gaitopt.simulation import Climb
 
 SUCCESS, INFEASIBLE, FAILED = "success", "infeasible", "failed"
@@ -52,6 +53,19 @@ class GaitSolution(Climb):
         Node states ``XL``, ``XR`` (2 x M) of the periodic orbit.
     peak_motor_speed_rpm : dict
         Peak motor-shaft speeds, rpm, ``arm`` and ``sprawl``.
+    peak_voltage_V, peak_current_A : dict
+        Peak voltage (V) and current (A) each motor needs along the periodic orbit (``L``,
+        ``R`` arm motors, ``S`` sprawl motor), sampled at every RK4 step.
+    grabs : list of dict
+        The two grabs of a stride: ``hand`` that grabs, time ``t_s`` (s), ``rise_speed``
+        (upward speed of the grabbing hand relative to the wall, m/s; the claw engagement
+        measure), ``speed`` and ``velocity`` of the hand (m/s).
+    outside_validated : list of str
+        Where the gait leaves the robot file's ``[validated]`` ranges (empty inside).
+    active_constraints : list of ActiveConstraint
+        The limits on their bounds at the optimum and the speed each one costs.
+    robot : RobotParams or None
+        The robot the gait was optimised for.
     """
 
     status: str
@@ -70,11 +84,28 @@ class GaitSolution(Climb):
     iterations: list[int] = field(default_factory=list)
     orbit: dict[str, np.ndarray] = field(default_factory=dict)
     peak_motor_speed_rpm: dict[str, float] = field(default_factory=dict)
+    peak_voltage_V: dict[str, float] = field(default_factory=dict)
+    peak_current_A: dict[str, float] = field(default_factory=dict)
+    grabs: list[dict[str, Any]] = field(default_factory=list)
+    outside_validated: list[str] = field(default_factory=list)
+    active_constraints: list[Any] = field(default_factory=list)
+    robot: RobotParams | None = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
         """True when the target was met."""
         return self.status == SUCCESS
+
+    @property
+    def extrapolated(self) -> bool:
+        """The gait lies outside the range the model was validated in on the robot."""
+        return bool(self.outside_validated)
+
+    def limited_by(self) -> str:
+        """``"limited by: arm motor voltage 21.6 V (+0.01 m/s per +10 %); sprawl_min ..."``."""
+        if not self.active_constraints:
+            return "limited by: nothing (an interior optimum)"
+        return "limited by: " + "; ".join(a.text() for a in self.active_constraints)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the CLI's ``--json`` object). Units: m/s, deg, s."""
@@ -95,5 +126,11 @@ class GaitSolution(Climb):
             "solve_time_s": self.solve_time_s,
             "starts": {"tried": self.starts_tried, "converged": self.starts_converged},
             "iterations": self.iterations, "peak_motor_speed_rpm": self.peak_motor_speed_rpm,
-            "units": {"velocity": "m/s", "gait": "Am, Om, phim in deg; tp in s"},
+            "peak_voltage_V": self.peak_voltage_V, "peak_current_A": self.peak_current_A,
+            "grabs": self.grabs, "extrapolated": self.extrapolated,
+            "outside_validated": self.outside_validated,
+            "active_constraints": [a.to_dict() for a in self.active_constraints],
+            "units": {"velocity": "m/s", "gait": "Am, Om, phim in deg; tp in s",
+                      "peak_voltage_V": "V", "peak_current_A": "A",
+                      "grabs": "t_s in s; rise_speed, speed, velocity in m/s"},
         }

@@ -9,7 +9,9 @@ constraint or a problem type touches one place:
 * :data:`TERMS`: objective terms, each an expression of the :class:`Context`; the objective
   is the weighted sum, the speed terms in units of :data:`V_REF`;
 * :data:`BLOCKS`: constraint blocks (rows of g) with their bounds, unit and the scale from
-  the NLP's value to the user's unit (for reports of active constraints);
+  the NLP's value to the user's unit (for reports of active constraints): the orbit's
+  defects, the targets, the sprawl range and motor speed, and the hardware limits (motor
+  voltage and current at every RK4 step of the orbit, claw engagement at each grab);
 * :data:`GOALS`: problem types: which term weights are on and which target constraints
   (heading, speed) are enforced.
 """
@@ -17,7 +19,7 @@ constraint or a problem type touches one place:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import casadi as ca
@@ -62,6 +64,11 @@ class Block:
         ``bounds(limits)``: (lower, upper), NLP units, scalars or one per row.
     target : bool
         A target of the problem (enforced only when the goal asks for it, else free).
+    symmetric : bool
+        The rows are bounded by -limit <= row <= limit (a magnitude limit).
+    per_scenario : bool
+        The rows depend on the model scenario (the orbit), not on the gait alone: a robust
+        NLP repeats them for every scenario.
     """
 
     name: str
@@ -71,6 +78,8 @@ class Block:
     expr: Callable[["Context"], Any]
     bounds: Callable[[Limits], tuple[Any, Any]]
     target: bool = False
+    symmetric: bool = False
+    per_scenario: bool = False
 
 
 @dataclass(frozen=True)
@@ -103,6 +112,8 @@ class Context:
         The NLP parameters by name (:data:`PARAMS`).
     robot : RobotParams
         The robot of the build (drive ratios and limits are constants of the NLP).
+    stride : Stride, optional
+        The transcription (dense orbit samples and the grabs), for the hardware blocks.
     """
 
     gait: dict[str, Any]
@@ -110,6 +121,65 @@ class Context:
     defects: Any
     par: dict[str, Any]
     robot: RobotParams
+    stride: Any = None
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, tr: Any, par: dict[str, Any], robot: RobotParams) -> "Context":
+        """The context of a transcription (:class:`gaitopt.optim.shooting.Stride`)."""
+        return cls(gait=tr.gait, velocity=tr.velocity, defects=tr.defects, par=par,
+                   robot=robot, stride=tr)
+
+    @property
+    def p(self) -> Any:
+        """The model's parameter vector (gait, then physical parameters)."""
+        return ca.vertcat(*[self.gait[n] for n in model.GAIT_NAMES], self.par["phys"])
+
+    def effort(self) -> dict[str, Any]:
+        """Motor voltage (V) and current (A) along the orbit, at every RK4 step.
+
+        :func:`gaitopt.model.motor_effort` at every sample of the stride. Keys ``V``, ``i``:
+        all three motors (3 x P, rows left arm, right arm, sprawl); ``V_arm``, ``i_arm``: the
+        attached arm's motor at every sample, then the swinging arm's at the start of each
+        phase (unloaded at a constant speed, its effort is constant over the phase);
+        ``V_sprawl``, ``i_sprawl``: the sprawl motor at every sample.
+        """
+        if "effort" not in self._cache:
+            tr, r = self.stride, self.robot
+            n = tr.points.shape[1]
+            sides = np.array(tr.point_sides).ravel()
+            consts = (self.p, np.array([r.home_sprawl, r.N, r.Ns]), model.motor_vector(r))
+            Vs, Is = [], []
+            for sd in (model.LEFT, model.RIGHT):  # a graph per hand: the other arm unloaded
+                cols = np.flatnonzero(sides == sd)
+                a, b = int(cols[0]), int(cols[-1]) + 1
+                if not np.array_equal(cols, np.arange(a, b)):
+                    raise ValueError("the stride's samples must be grouped by phase")
+                out = model.motor_effort(sd).map(b - a)(tr.points[:, a:b],
+                                                        tr.point_times[:, a:b], *consts)
+                Vs.append(out[0]), Is.append(out[1])
+            V, i = ca.horzcat(*Vs), ca.horzcat(*Is)
+            rows = [(0 if sd > 0 else 1, j) for j, sd in enumerate(sides)]
+            firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]
+            rows += [(1 if sides[j] > 0 else 0, j) for j in firsts]  # the swinging arm
+            pick = lambda M: ca.vertcat(*[M[a, j] for a, j in rows])  # noqa: E731
+            self._cache["effort"] = {"V": V, "i": i, "V_arm": pick(V), "i_arm": pick(i),
+                                     "V_sprawl": V[2, :].T, "i_sprawl": i[2, :].T}
+        return self._cache["effort"]
+
+    def grabs(self) -> dict[str, Any]:
+        """The grabbing hand at the two switches (:func:`gaitopt.model.grab_velocity`):
+        ``v`` (2 x 2, m/s, one column per grab), ``rise`` and ``speed`` (1 x 2, m/s)."""
+        if "grab" not in self._cache:
+            tr = self.stride
+            v, rise, speed = model.grab_velocity().map(2)(
+                tr.switch_states, tr.switch_sides, tr.switch_times, self.p)
+            self._cache["grab"] = {"v": v, "rise": rise, "speed": speed}
+        return self._cache["grab"]
+
+    def grab_rise(self) -> Any:
+        """Upward speed of the grabbing hand at the two switches (1 x 2, m/s)."""
+        return self.grabs()["rise"]
 
     @property
     def along(self) -> Any:
@@ -148,9 +218,17 @@ TERMS: tuple[Term, ...] = (
 #: All NLP parameters: the base ones and one weight per objective term.
 PARAMS: dict[str, int] = {**BASE_PARAMS, **{f"w_{t.name}": 1 for t in TERMS}}
 
+def _hardware(lim: Limits) -> tuple[float, float]:
+    return (-1.0, 1.0) if lim.hardware else (-INF, INF)
+
+
+def _volts(r: RobotParams) -> float:
+    return r.voltage_margin * r.voltage_max
+
+
 BLOCKS: tuple[Block, ...] = (
     Block("defects", "periodic orbit defects", "rad, rad/s", lambda r: 1.0,
-          lambda c: c.defects, lambda lim: (0.0, 0.0)),
+          lambda c: c.defects, lambda lim: (0.0, 0.0), per_scenario=True),
     Block("heading", "velocity across the heading", "m/s", lambda r: 1.0,
           lambda c: c.across, lambda lim: (0.0, 0.0), target=True),
     Block("speed", "speed along the heading minus the target", "m/s", lambda r: 1.0,
@@ -163,6 +241,21 @@ BLOCKS: tuple[Block, ...] = (
           lambda r: r.sprawl_motor_speed_max * RPM,
           lambda c: c.peak_speeds()["sprawl"] / c.robot.sprawl_motor_speed_max,
           lambda lim: (-INF, 1.0)),
+    # the hardware limits, normalised by the robot's values (the NLP is built per robot)
+    Block("arm_motor_voltage", "arm motor voltage", "V", _volts,
+          lambda c: c.effort()["V_arm"] / _volts(c.robot), _hardware, symmetric=True,
+          per_scenario=True),
+    Block("sprawl_motor_voltage", "sprawl motor voltage", "V", _volts,
+          lambda c: c.effort()["V_sprawl"] / _volts(c.robot), _hardware, symmetric=True,
+          per_scenario=True),
+    Block("arm_motor_current", "arm motor current", "A", lambda r: r.current_max,
+          lambda c: c.effort()["i_arm"] / c.robot.current_max, _hardware, symmetric=True,
+          per_scenario=True),
+    Block("sprawl_motor_current", "sprawl motor current", "A", lambda r: r.current_max,
+          lambda c: c.effort()["i_sprawl"] / c.robot.current_max, _hardware, symmetric=True,
+          per_scenario=True),
+    Block("claw_grab", "grab rise speed", "m/s", lambda r: 1.0, lambda c: c.grab_rise(),
+          lambda lim: (-INF, lim.grab_rise_max), per_scenario=True),
 )
 
 

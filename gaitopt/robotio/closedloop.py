@@ -15,9 +15,14 @@ Per control tick (dt = 1 / rate):
 5. a hand switch (reset map, eqs. 9-12, with the achieved geometry) happens when the
    swinging hand's claws close, after the optional servo delay;
 6. the load on the motors for the next tick comes from the force the wall puts on the
-   attached hand, F = m a_COM - m g - F_resistance: its component along the arm (tension T)
-   loads the crank through the crank-slider slope (tau = -T du/dc / N), its moment about
-   the shoulder loads the sprawl drive. Gearbox losses and the arms' mass are neglected.
+   attached hand (:func:`gaitopt.model.motor_load`, F = m a_COM - m g - F_resistance): its
+   component along the arm (tension T) loads the crank through the crank-slider slope
+   (tau = -T du/dc / N), its moment about the shoulder loads the sprawl drive. Gearbox
+   losses and the arms' mass are neglected.
+
+The motor model (:func:`gaitopt.model.motor_drive_torque`,
+:func:`gaitopt.model.armature_current`) is the one the optimiser's effort constraints use in
+its steady form (:func:`gaitopt.model.steady_voltage_current`).
 
 With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
 the loop reproduces the open-loop model.
@@ -44,7 +49,7 @@ from gaitopt import model
 from gaitopt.model import stance
 from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
 from gaitopt.core.errors import InputError
-from gaitopt.robotio.export import counts_per_rad
+from gaitopt.robotio.export import SetpointTable, counts_per_rad
 from gaitopt.core.gait import Gait
 from gaitopt.model.params import param_vector
 from gaitopt.core.robot import RobotParams
@@ -90,47 +95,6 @@ def plant_tick() -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def plant_load() -> ca.Function:
-    """Motor load torques from the wall's force on the attached hand, and their slope.
-
-    ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], dtau_dqdd[3x3])``:
-    torques at the three motor shafts (N m) for the body in stance state x with the arms
-    moving as (q, qd, qdd), and their derivative with respect to qdd (the body's inertia
-    reflected through the drives: the load is affine in qdd, and the motor update uses
-    this slope implicitly, which keeps the coupled loop stable).
-    """
-    s = _symbols()
-    j = model.drive_jets()(q=s["q"], qd=s["qd"], qdd=s["qdd"], p=s["p"], home=s["home"],
-                           N=s["N"])
-    side, x, p = s["side"], s["x"], s["p"]
-    r, rd, rdd = (_attached(j[k], side) for k in ("r", "rd", "rdd"))
-    psi, u, du_dc = (_attached(j[k], side) for k in ("psi", "u", "du_dc"))
-    c = ca.vertcat(r, rd, _attached(j["drive"], side))
-    th, thd = x[0], x[1]
-    thdd = model.acceleration_from_coefficients(x, c, p)
-    pr = {name: p[i] for i, name in enumerate(model.PARAM_NAMES)}
-    e_r = ca.vertcat(ca.cos(th), ca.sin(th))
-    e_t = ca.vertcat(-ca.sin(th), ca.cos(th))
-    speed = ca.sqrt(rd**2 + r**2 * thd**2 + pr["eps"] ** 2)
-    f_res = -pr["F"] * r * thd / speed - pr["C"] * r * thd  # Q / r: force along e_theta, N
-    acc = (rdd - r * thd**2) * e_r + (r * thdd + 2 * rd * thd) * e_t
-    f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
-    thm = s["q"][2]
-    thb = th - side * (psi + thm) + ca.pi / 2
-    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
-    e_arm = rot @ ca.vertcat(-side * ca.sin(thm), ca.cos(thm))  # shoulder -> hand, world
-    tension = ca.dot(f_pin, e_arm)
-    moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder
-    tau_arm = -tension * du_dc / s["N"]  # crank power -T u_dot, the motor's share
-    tau_spr = (-side * moment + tension * du_dc) / s["Ns"]  # holds the arm and turns the rail
-    left = (side + 1) / 2
-    tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
-    ins = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
-    return ca.Function("plant_load", [s[k] for k in ins], [tau, ca.jacobian(tau, s["qdd"])],
-                       ins, ["tau", "dtau_dqdd"])
-
-
-@lru_cache(maxsize=None)
 def _switch() -> ca.Function:
     side, x, hand = ca.SX.sym("side"), ca.SX.sym("x", 2), ca.SX.sym("hand", 2)
     r_old, rd_old, r_new = ca.SX.sym("r_old"), ca.SX.sym("rd_old"), ca.SX.sym("r_new")
@@ -155,7 +119,7 @@ def control_tick() -> ca.Function:
     ke V s/rad, R ohm, b N m s/rad, backlash half-width rad).
 
     The motor update is implicit Euler in the speeds with the load's reflected inertia (the
-    load is affine in the acceleration: tau = tau0 + S a, from :func:`plant_load` at the
+    load is affine in the acceleration: tau = tau0 + S a, from :func:`gaitopt.model.motor_load` at the
     tick-start state with zero acceleration), J a = kt (V - ke w) / R - b w - tau; the angle
     is advanced with the trapezoidal rule. Inside the backlash gap the sprawl drive carries
     no load and the sprawl output holds still; at the gap's edges it is dragged along.
@@ -164,18 +128,20 @@ def control_tick() -> ca.Function:
     v = {k: ca.SX.sym(k, n) for k, n in (("phi", 3), ("w", 3), ("y", 1), ("engaged", 1),
                                           ("volts", 3), ("ref", 9), ("ideal", 1),
                                           ("motor", 6))}
-    J, kt, ke, R, b, gap = (v["motor"][i] for i in range(6))
+    motor, gap = v["motor"][0:5], v["motor"][5]  # model.MOTOR_NAMES, backlash half-width
+    J = motor[0]
     phi, w, y, dt = v["phi"], v["w"], v["y"], s["dt"]
     to_q = ca.vertcat(1, 1, 1 / s["Ns"])  # motor shaft -> (phi_L, phi_R, theta_m)
     mask0 = ca.diag(ca.vertcat(1, 1, v["engaged"]))  # no sprawl load inside the gap
     q0, qd0 = ca.vertcat(phi[0], phi[1], y), mask0 @ (w * to_q)
-    tau0, slope = plant_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
-                               s["N"], s["Ns"])
+    tau0, slope = model.motor_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"],
+                                     s["home"], s["N"], s["Ns"])
     tau0, slope = mask0 @ tau0, mask0 @ slope @ ca.diag(to_q) @ mask0
-    eye = ca.DM.eye(3)
-    inertia = J * eye + slope
-    rhs = inertia @ w + dt * (kt * v["volts"] / R - tau0)
-    w_m = ca.solve(inertia + dt * (kt * ke / R + b) * eye, rhs)  # implicit Euler
+    inertia = J * ca.DM.eye(3) + slope
+    # implicit Euler of (J + S) w' = kt i - b w - tau0: the residual is linear in w1
+    w1s = ca.SX.sym("w1", 3)
+    resid = inertia @ (w1s - w) - dt * (model.motor_drive_torque(v["volts"], w1s, motor) - tau0)
+    w_m = ca.solve(ca.jacobian(resid, w1s), -ca.substitute(resid, w1s, ca.DM.zeros(3)))
     ideal = v["ideal"]
     ref = v["ref"]
     phi1 = ca.if_else(ideal, ref[0:3], phi + dt * (w + w_m) / 2)
@@ -189,7 +155,7 @@ def control_tick() -> ca.Function:
     q1, qd1, qdd1 = ca.vertcat(phi1[0], phi1[1], y1), mask1 @ (w1 * to_q), mask1 @ (acc1 * to_q)
     x1, c1, com, _thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
                                              s["hand"], s["p"], s["home"], s["N"], dt)
-    current = ca.if_else(ideal, ca.DM.zeros(3), (v["volts"] - ke * w1) / R)
+    current = ca.if_else(ideal, ca.DM.zeros(3), model.armature_current(v["volts"], w1, motor))
     ins = {**{k: s[k] for k in ("x", "side", "c0", "hand")}, **v,
            **{k: s[k] for k in ("p", "home", "N", "Ns", "dt")}}
     order = ["x", "side", "c0", "hand", "phi", "w", "y", "engaged", "volts", "ref", "ideal",
@@ -281,14 +247,17 @@ class ClosedLoopResult:
                           "arm": "mm", "sprawl": "deg"}}
 
 
-def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = False,
-                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0) -> ClosedLoopResult:
+def run_closed_loop(table_path: str | Path | SetpointTable, robot: RobotParams,
+                    ideal: bool = False, backlash_deg: float = 0.0,
+                    claw_delay_s: float = 0.0) -> ClosedLoopResult:
     """Run the position loop on a setpoint table, closed with the motors and the model.
 
     Parameters
     ----------
-    table_path : str or Path
-        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.export`.
+    table_path : str, Path or SetpointTable
+        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.robotio.export`, or
+        the table in memory (:func:`gaitopt.robotio.export.setpoints`): the controller then
+        reads its CSV text and sidecar exactly as it would read the files.
     robot : RobotParams
         Robot description; must be the one the table was made for.
     ideal : bool
@@ -303,11 +272,14 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     InputError
         Bad table or sidecar, or bad options.
     """
-    from gaitopt.controller import PositionLoop, load_table
+    from gaitopt.controller import PositionLoop, load_table, parse_table
 
     if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
         raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
-    table = load_table(table_path, robot)
+    if isinstance(table_path, SetpointTable):
+        table = parse_table(table_path.csv_text(), table_path.meta, robot)
+    else:
+        table = load_table(table_path, robot)
     overlap = float(table.meta.get("claw_overlap_s", 0.0))
     if not (math.isfinite(claw_delay_s) and 0 <= claw_delay_s <= overlap):
         raise InputError(f"claw delay = {claw_delay_s!r} s must be in [0, claw overlap = "
@@ -330,8 +302,7 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     w_tab = np.gradient(phi_tab, dt, axis=1)
     a_tab = np.gradient(w_tab, dt, axis=1)
     ref_tab = np.ascontiguousarray(np.vstack([phi_tab, w_tab, a_tab]).T)  # (n, 9)
-    arg["motor"][:] = (robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
-                       robot.motor_friction, math.radians(backlash_deg))
+    arg["motor"][:] = (*model.motor_vector(robot), math.radians(backlash_deg))
     arg["p"][:], arg["home"][:], arg["N"][:] = p, robot.home_sprawl, robot.N
     arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = robot.Ns, dt, float(ideal)
     arg["volts"][:], arg["ref"][:] = 0.0, 0.0

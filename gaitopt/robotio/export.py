@@ -37,6 +37,7 @@ from gaitopt.core.fileio import atomic_path, check_output_path
 from gaitopt.core.gait import Gait
 from gaitopt.model.params import param_vector
 from gaitopt.core.robot import RobotParams
+from gaitopt.robotio.feasibility import check_gait
 
 COLUMNS = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R",
            "u_L", "u_R", "theta_m", "s")
@@ -88,7 +89,7 @@ def _quintic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | None = None,
-              claw_overlap: float | None = None) -> SetpointTable:
+              claw_overlap: float | None = None, check_hardware: bool = True) -> SetpointTable:
     """Sample the setpoint table of a gait (see the module docstring for its parts).
 
     Parameters
@@ -104,11 +105,17 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     claw_overlap : float, optional
         Time both claws are closed at each switch, s (default: the robot file's); must be
         shorter than a step (tp / 2).
+    check_hardware : bool
+        Refuse a gait that violates the robot's hardware limits (motor voltage and current
+        along the orbit, claw engagement, claw closing time:
+        :func:`gaitopt.robotio.feasibility.check_gait`); False exports it anyway (e.g. to
+        study the paper's gaits against assumed limits). The motor speed limits always apply.
 
     Raises
     ------
     InputError
-        Bad arguments, or a gait whose motor speeds exceed the robot's limits.
+        Bad arguments, or a gait whose motor speeds (or, with ``check_hardware``, effort or
+        claw engagement) exceed the robot's limits; the message names the limits.
     """
     rate = robot.control_rate if rate is None else rate
     overlap = robot.claw_overlap if claw_overlap is None else claw_overlap
@@ -121,6 +128,13 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     gait.check_geometry(robot)
     peaks = peak_motor_speeds(gait, robot)
     _check_speeds(peaks, robot)
+    check = None
+    if check_hardware:
+        check = check_gait(gait, robot.replace(claw_overlap=overlap))
+        if check.violations:
+            raise InputError("the gait exceeds the robot's hardware limits: "
+                             + "; ".join(check.violations)
+                             + " (export anyway with check_hardware=False / --no-hardware-check)")
     dt = 1.0 / rate
     spin = math.ceil(gait.tp * rate) * dt  # spin-up: one period
     s0 = -spin / 2
@@ -174,6 +188,9 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
         "peak_motor_speed_rpm": {k: v * 60 / (2 * math.pi) for k, v in peaks.items()},
         "motor_speed_limit_rpm": {"arm": robot.arm_motor_speed_max * 60 / (2 * math.pi),
                                   "sprawl": robot.sprawl_motor_speed_max * 60 / (2 * math.pi)},
+        "hardware_check": check.to_dict() if check is not None else None,
+        "extrapolated": bool(gait.outside_validated(robot)),
+        "outside_validated": gait.outside_validated(robot),
         "columns": {c: COLUMN_MEANING[c] for c in COLUMNS},
         "units": {"t": "s", "phi_L": "rad", "phi_R": "rad", "phi_S": "rad", "enc_L": "counts",
                   "enc_R": "counts", "enc_S": "counts", "claw_L": "1 closed / 0 open",

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.robotio.feasibility import effort_text, grab_table
 from gaitopt.simulation import SimResult, arm_state
 
 
@@ -62,8 +63,13 @@ def sim_dict(result: SimResult) -> dict[str, Any]:
         "speed": result.speed,
         "heading_deg": result.heading_deg,
         "transient_included": result.transient_included,
+        "grabs": grab_table(result) if result.success else [],
+        "extrapolated": bool(result.gait.outside_validated(rob)),
+        "outside_validated": result.gait.outside_validated(rob),
         "units": {"footholds": "m", "velocity": "m/s", "speed": "m/s", "heading_deg": "deg",
-                  "gait": "Am, Om, phim in deg; tp in s"},
+                  "gait": "Am, Om, phim in deg; tp in s",
+                  "grabs": "t_s in s; rise_speed (claw engagement: upward speed of the "
+                           "grabbing hand), speed, velocity in m/s"},
     }
 
 
@@ -75,6 +81,9 @@ def sim_summary(result: SimResult) -> str:
              f"tp {gd['tp']:g} s; {result.steps} steps from theta_b0 "
              f"{math.degrees(result.theta_b0):g} deg; robot {rob.name} "
              f"(F {rob.F:g} N, C {rob.C:g} N s/m)"]
+    outside = result.gait.outside_validated(rob)
+    if outside:
+        lines.append("extrapolated: " + "; ".join(outside) + " (robot file [validated])")
     if not result.success:
         lines.append(f"FAILED: {result.message}")
         return "\n".join(lines)
@@ -90,6 +99,17 @@ def sim_summary(result: SimResult) -> str:
         for i, (sx, sy) in enumerate(result.stride_velocity, start=1):
             lines.append(f"{i:>6} {sx:>+10.4f} {sy:>+10.4f} {math.hypot(sx, sy):>12.4f}"
                          f" {math.degrees(math.atan2(sy, sx)):>14.1f}")
+    grabs = grab_table(result)
+    if grabs:
+        lim = rob.grab_rise_speed_max
+        lines.append(f"claw engagement per grab (rise speed: upward speed of the grabbing hand "
+                     f"at the switch; limit {lim:+g} m/s, claw.grab_rise_speed_max)")
+        lines.append(f"{'':>8} {'hand':>5} {'t (s)':>8} {'rise (m/s)':>11} "
+                     f"{'hand speed (m/s)':>17}")
+        for gr in grabs:
+            flag = "  > limit: the claws may slide" if gr["rise_speed"] > lim else ""
+            lines.append(f"{'grab ' + str(gr['step']):>8} {gr['hand']:>5} {gr['t_s']:>8.3f} "
+                         f"{gr['rise_speed']:>+11.4f} {gr['speed']:>17.4f}{flag}")
     return "\n".join(lines)
 
 
@@ -134,7 +154,12 @@ def opt_summary(sol) -> str:
         f"{'stable' if sol.stable else 'NOT stable'}",
         f"peak motor speeds: arm {rob_lim.get('arm', float('nan')):.0f} rpm, sprawl "
         f"{rob_lim.get('sprawl', float('nan')):.0f} rpm",
-        f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged (iterations "
-        f"{', '.join(map(str, sol.iterations))}); solve time {sol.solve_time_s:.2f} s",
+        *effort_text(sol, sol.robot),
+        sol.limited_by(),
     ]
+    if sol.outside_validated:
+        lines.append("extrapolated: " + "; ".join(sol.outside_validated)
+                     + " (robot file [validated])")
+    lines.append(f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged (iterations "
+                 f"{', '.join(map(str, sol.iterations))}); solve time {sol.solve_time_s:.2f} s")
     return "\n".join(lines)
