@@ -10,7 +10,7 @@ positioning ramp + one-period spin-up + the 4 strides), written once to a tempor
 1. In one process, after a warm-up, interleaved round by round (``--repeats`` rounds):
    ``run_closed_loop(table.csv, robot)`` with the default DC motors (what
    ``gaitopt controller table.csv`` runs), with ``ideal=True`` and with
-   ``backlash_deg=5``; its parts: ``robot.controller.load_table`` (CSV parse + validation),
+   ``backlash_deg=5``; its parts: ``gaitopt.controller.load_table`` (CSV parse + validation),
    the ``PositionLoop`` set-up, ``ClosedLoopResult.to_dict()`` (the CLI's summary), and the
    tick loop by difference (the run's own ``wall_time_s``, which starts after the table
    load, minus the set-up and minus the 8-step reference ``simulate`` the run does at its
@@ -21,7 +21,7 @@ positioning ramp + one-period spin-up + the 4 strides), written once to a tempor
    compiled ``control_tick`` (motor update with the body's load, backlash, body; one C call
    into preset buffers) and the controller's ``PositionLoop.step``.
 3. One-time costs, each in a fresh subprocess (``python -c``): import, the first and the
-   second closed-loop run, then ``import gaitopt.plotting``; with an empty compiled-code
+   second closed-loop run, then ``import gaitopt.views.plotting``; with an empty compiled-code
    cache (GAITOPT_CACHE_DIR = a new temporary folder: CasADi graphs, C generation,
    compilation, loading) and then with that cache warm; and the whole
    ``python -m gaitopt.cli controller table.csv`` command with the warm cache. The user's
@@ -157,7 +157,7 @@ def main() -> None:
         loop = PositionLoop(mi["table"], robot)
         pieces = {
             "p_ctick": step,
-            "p_step": lambda: loop.step(mi["k"], mi["counts"]),
+            "p_step": lambda: loop.tick(mi["k"], mi["counts"]),
         }
         for f in pieces.values():
             for _ in range(100):
@@ -265,7 +265,7 @@ def main() -> None:
     print("|---|---:|---:|---:|")
     plabels = [("p_ctick", "compiled `control_tick` (motors, load, backlash, body; one "
                 "`BufferedCaller` evaluation, 17 inputs, 13 outputs)", 1),
-               ("p_step", "`PositionLoop.step` (PID + feed-forward, numpy)", 1)]
+               ("p_step", "`PositionLoop.tick` (PID + feed-forward, numpy)", 1)]
     for k, lab, calls in plabels:
         print(f"| {lab} | {calls} | {ms(k, 1e6, '.1f')} |")
     listed = med["p_ctick"] + med["p_step"]
@@ -283,14 +283,14 @@ def main() -> None:
     cli_rc = sorted({c[1] for c in cli})
     print("\n| one-time cost (fresh process) | time (s) |")
     print("|---|---:|")
-    print(f"| `import gaitopt` + `gaitopt.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
+    print(f"| `import gaitopt` + `gaitopt.robotio.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
     print(f"| first run, empty cache (graphs + C codegen + compile + load + run) "
           f"| {cold['first']:.2f} |")
     print(f"| second run in that process | {cold['second']:.2f} |")
     print(f"| first run, warm cache (graphs + codegen for the key + load + run), median of "
           f"{len(warm_p)} | {warm_first:.2f} |")
     print(f"| second run in a warm-cache process, median of {len(warm_p)} | {warm_second:.2f} |")
-    print(f"| `import gaitopt.plotting` (matplotlib), which `gaitopt controller` needs only "
+    print(f"| `import gaitopt.views.plotting` (matplotlib), which `gaitopt controller` needs only "
           f"for --plot (median of {1 + len(warm_p)}) | {plot_imp:.3f} |")
     print(f"| whole `python -m gaitopt.cli controller table.csv`, warm cache, median of "
           f"{len(cli)} (exit status {', '.join(map(str, cli_rc))}) | {cli_t:.2f} |")

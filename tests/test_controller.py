@@ -95,6 +95,7 @@ def test_load_matches_statics_of_a_hanging_body():
     """Hanging at rest straight below the hand, the wall carries the weight m g; the crank
     feels its component along the arm, the sprawl drive its moment about the shoulder."""
     from gaitopt import model
+    from gaitopt.model import motor_load as plant_load
     from gaitopt.model.params import param_vector
 
     R = ROBOT
@@ -104,7 +105,7 @@ def test_load_matches_statics_of_a_hanging_body():
         jets = model.drive_jets()(q, np.zeros(3), np.zeros(3), p, R.home_sprawl, R.N)
         u, r, psi, du_dc = (float(jets[i][0]) for i in (0, 2, 5, 7))
         theta = -np.pi / 2  # COM straight below the hand: an equilibrium at rest
-        tau, _ = model.motor_load()(np.array([theta, 0.0]), 1, q, np.zeros(3), np.zeros(3),
+        tau, _ = plant_load()(np.array([theta, 0.0]), 1, q, np.zeros(3), np.zeros(3),
                               np.array(p), R.home_sprawl, R.N, R.Ns)
         tau = np.array(tau).ravel()
         # geometry from section 3, independently: COM, body orientation, shoulder, hand

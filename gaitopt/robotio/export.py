@@ -126,7 +126,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     if not (math.isfinite(overlap) and 0 <= overlap < gait.tp / 2):
         raise InputError(f"claw overlap = {overlap!r} s must be in [0, tp/2 = {gait.tp / 2:g}) s")
     gait.check_geometry(robot)
-    peaks = peak_motor_speeds(gait, robot)
+    peaks = model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns)  # (15)
     _check_speeds(peaks, robot)
     check = None
     if check_hardware:
@@ -211,12 +211,6 @@ def _claws(t: np.ndarray, t0: float, tp: float, strides: int, overlap: float) ->
         claws[new][t >= ts - eps] = 1
         claws[old][t >= ts + overlap - eps] = 0
     return claws
-
-
-def peak_motor_speeds(gait: Gait, robot: RobotParams) -> dict[str, float]:
-    """Peak motor-shaft speeds of the gait, rad/s (:func:`gaitopt.model.peak_motor_speeds`)."""
-    return {k: float(v) for k, v in
-            model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns).items()}
 
 
 def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:
