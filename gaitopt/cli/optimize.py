@@ -134,7 +134,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     else:
         print(opt_summary(sol) + (f"\n{exported}" if exported else "")
               + (f"\n{check.text()}" if check is not None else ""))
-    if check is not None and check.status != "success":
+    if check is not None and not check.success:
         print(f"gaitopt optimize: closed loop: {check.message}", file=sys.stderr)
         return EXIT_FAILED
     if sol.status == INFEASIBLE:

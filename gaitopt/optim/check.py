@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from gaitopt.core.gait import Gait
+from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.robotio.closedloop import ClosedLoopResult, run_closed_loop
 from gaitopt.robotio.export import setpoints
@@ -32,13 +33,15 @@ MOTORS = ("L", "R", "S")
 
 
 @dataclass
-class ClosedLoopCheck:
+class ClosedLoopCheck(Result):
     """Outcome of :func:`closed_loop_check` (SI units: m/s, V, A).
 
     Attributes
     ----------
-    status, message : str
+    status : Status
         The closed-loop run's outcome.
+    message : str
+        Its message.
     velocity_orbit, velocity_achieved : ndarray, shape (2,)
         The orbit's velocity and the closed loop's steady velocity, m/s.
     velocity_error : float
@@ -58,7 +61,7 @@ class ClosedLoopCheck:
         :meth:`gaitopt.robotio.closedloop.ClosedLoopResult.tracking`.
     """
 
-    status: str
+    status: Status
     message: str
     velocity_orbit: np.ndarray
     velocity_achieved: np.ndarray
@@ -87,8 +90,7 @@ class ClosedLoopCheck:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the ``closed_loop`` object of ``optimize --closed-loop --json``)."""
-        return {"status": self.status, "message": self.message,
-                "velocity_orbit": self.velocity_orbit.tolist(),
+        return {**super().to_dict(), "velocity_orbit": self.velocity_orbit.tolist(),
                 "velocity_achieved": self.velocity_achieved.tolist(),
                 "velocity_error": self.velocity_error,
                 "peak_voltage_V": self.peak_voltage_V, "peak_current_A": self.peak_current_A,

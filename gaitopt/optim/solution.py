@@ -10,19 +10,20 @@ import numpy as np
 
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
+from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.simulation import Climb
 
-SUCCESS, INFEASIBLE, FAILED = "success", "infeasible", "failed"
+SUCCESS, INFEASIBLE, FAILED = Status.SUCCESS, Status.INFEASIBLE, Status.FAILED
 
 
 @dataclass
-class GaitSolution(Climb):
+class GaitSolution(Climb, Result):
     """Outcome of :meth:`gaitopt.optim.optimizer.GaitOptimizer.solve`.
 
     Attributes
     ----------
-    status : str
+    status : Status
         ``"success"``, ``"infeasible"`` (target unreachable within the bounds: the fields
         describe the closest achievable gait) or ``"failed"`` (IPOPT's reason in message).
     message : str
@@ -68,7 +69,7 @@ class GaitSolution(Climb):
         The robot the gait was optimised for.
     """
 
-    status: str
+    status: Status
     message: str
     problem: Problem
     gait: Gait | None = None
@@ -92,11 +93,6 @@ class GaitSolution(Climb):
     robot: RobotParams | None = field(default=None, repr=False)
 
     @property
-    def success(self) -> bool:
-        """True when the target was met."""
-        return self.status == SUCCESS
-
-    @property
     def extrapolated(self) -> bool:
         """The gait lies outside the range the model was validated in on the robot."""
         return bool(self.outside_validated)
@@ -111,7 +107,7 @@ class GaitSolution(Climb):
         """Plain dict (the CLI's ``--json`` object). Units: m/s, deg, s."""
         vv = self.verified_velocity
         return {
-            "status": self.status, "message": self.message,
+            **Result.to_dict(self),
             "target": {"heading_deg": self.problem.heading_deg, "speed": self.problem.speed,
                        "problem": self.problem.name},
             "gait": self.gait.degrees() if self.gait else None,

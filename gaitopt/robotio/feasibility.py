@@ -18,6 +18,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.gait import Gait
+from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.model import stance
 from gaitopt.model.params import param_vector
@@ -54,15 +55,17 @@ def grab_table(result: SimResult) -> list[dict[str, Any]]:
 
 
 @dataclass
-class GaitCheck:
+class GaitCheck(Result):
     """What the robot needs for a gait, and which limits it breaks.
 
     Attributes
     ----------
     gait : Gait
         The gait checked.
-    status : str
+    status : Status
         ``"success"`` (the checking simulation ran) or ``"failed"``.
+    message : str
+        What was checked, or why the check failed.
     peak_voltage_V, peak_current_A : dict
         Peak |voltage| (V) and |current| (A) per motor (``L``, ``R``, ``S``) on the steady
         stride, at every RK4 step.
@@ -75,7 +78,8 @@ class GaitCheck:
     """
 
     gait: Gait
-    status: str
+    status: Status
+    message: str = ""
     peak_voltage_V: dict[str, float] = field(default_factory=dict)
     peak_current_A: dict[str, float] = field(default_factory=dict)
     grabs: list[dict[str, Any]] = field(default_factory=list)
@@ -85,11 +89,11 @@ class GaitCheck:
     @property
     def ok(self) -> bool:
         """No limit is violated."""
-        return self.status == "success" and not self.violations
+        return self.success and not self.violations
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (units: V, A, m/s, s)."""
-        return {"status": self.status, "peak_voltage_V": self.peak_voltage_V,
+        return {**super().to_dict(), "peak_voltage_V": self.peak_voltage_V,
                 "peak_current_A": self.peak_current_A, "grabs": self.grabs,
                 "violations": self.violations, "extrapolated": bool(self.outside_validated),
                 "outside_validated": self.outside_validated}
@@ -129,11 +133,13 @@ def check_gait(gait: Gait, robot: RobotParams, hardware: bool = True) -> GaitChe
     hardware : bool
         Check the hardware limits (False: report the measures only).
     """
-    out = GaitCheck(gait=gait, status="success", outside_validated=gait.outside_validated(robot))
+    out = GaitCheck(gait=gait, status=Status.SUCCESS,
+                    message=f"steady stride of a {CHECK_STEPS}-step run, every RK4 step",
+                    outside_validated=gait.outside_validated(robot))
     res, V, i = steady_effort(gait, robot)
     if not res.success:
-        out.status = "failed"
-        out.violations.append(f"the checking simulation failed: {res.message}")
+        out.status, out.message = Status.FAILED, f"the checking simulation failed: {res.message}"
+        out.violations.append(out.message)
         return out
     out.peak_voltage_V = dict(zip(MOTORS, np.abs(V).max(axis=1).tolist()))
     out.peak_current_A = dict(zip(MOTORS, np.abs(i).max(axis=1).tolist()))
