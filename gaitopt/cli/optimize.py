@@ -46,6 +46,16 @@ def register(sub: Any) -> None:
                     help="drop the hardware limits (motor voltage <= voltage_margin x supply "
                     "and current <= current_max along the orbit, claw engagement, claw "
                     "closing time): kinematic bounds and motor speeds only")
+    rg = opt.add_argument_group("robust gaits (one gait for several model scenarios)")
+    rg.add_argument("--robust", metavar="NAME=LO:HI,...",
+                    help="factors on robot-file values, e.g. F=0.7:1.3,C=0.7:1.3 (the box's "
+                    "corners and centre are the scenarios; names: the model's physical "
+                    "parameters m, Rg, a, alpha, ln, l1, l2, g, F, C, eps): maximise the "
+                    "worst-case speed along the heading with every scenario's heading within "
+                    "--heading-tol and a stable orbit in each; or a [robust] table in --problem")
+    rg.add_argument("--heading-tol", type=float, metavar="DEG",
+                    help="robust gaits: largest heading error of any scenario, deg, in (0, 90) "
+                    "(default 3, or the problem file's)")
     add_robot_options(opt)
     oo = opt.add_argument_group("output")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -73,6 +83,14 @@ def _problem_from_args(args: argparse.Namespace):
             over[key] = v
     if args.no_hardware_limits:
         over["hardware_limits"] = False
+    if args.robust is not None:
+        from gaitopt.core.problem import parse_robust
+
+        over["robust"] = parse_robust(args.robust)
+    if args.heading_tol is not None:
+        if not (math.isfinite(args.heading_tol) and 0 < args.heading_tol < 90):
+            raise InputError(f"--heading-tol = {args.heading_tol:g} deg must be in (0, 90) deg")
+        over["heading_tol_deg"] = args.heading_tol
     if args.velocity is not None and (args.heading is not None or args.speed is not None):
         raise InputError("--velocity cannot be combined with --heading or --speed")
     for name, unit in (("heading", "deg"), ("speed", "m/s")):
@@ -132,7 +150,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
             d["closed_loop"] = check.to_dict() if check is not None else None
         print(dumps(d))
     else:
-        print(opt_summary(sol) + (f"\n{exported}" if exported else "")
+        robust = f"\n{sol.robust_text()}" if hasattr(sol, "robust_text") else ""
+        print(opt_summary(sol) + robust + (f"\n{exported}" if exported else "")
               + (f"\n{check.text()}" if check is not None else ""))
     if check is not None and not check.success:
         print(f"gaitopt optimize: closed loop: {check.message}", file=sys.stderr)

@@ -78,6 +78,7 @@ class GaitOptimizer:
         self.nodes = nodes_per_phase
         self.progress = progress
         self._seed_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._robust: dict[int, object] = {}
         t0 = time.perf_counter()
         self._build()
         self.build_time_s = time.perf_counter() - t0
@@ -109,6 +110,18 @@ class GaitOptimizer:
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     # ---------------------------------------------------------------- seeds
+    def robust_nlp(self, n_scenarios: int):
+        """The multi-model NLP for ``n_scenarios`` (built on first use, then reused)."""
+        from gaitopt.optim.robust import RobustNLP
+
+        if n_scenarios not in self._robust:
+            self._robust[n_scenarios] = RobustNLP(self.robot, self.nodes, n_scenarios)
+        return self._robust[n_scenarios]
+
+    def _seed_sweep(self, lim: Limits) -> tuple[np.ndarray, np.ndarray]:
+        """The seeding sweep of :meth:`solve` (shared with robust solves)."""
+        return self._sweep(lim)
+
     def _sweep(self, lim: Limits) -> tuple[np.ndarray, np.ndarray]:
         """Coarse grid of gaits within the limits and their steady velocities (cached)."""
         key = (lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl)
@@ -133,6 +146,10 @@ class GaitOptimizer:
         if problem.nodes_per_phase != self.nodes:
             raise InputError(f"solver.nodes_per_phase = {problem.nodes_per_phase} differs from "
                              f"this optimiser's {self.nodes}; build a GaitOptimizer for it")
+        if problem.robust:
+            from gaitopt.optim.robust import solve_robust
+
+            return solve_robust(self, problem)
         t0 = time.perf_counter()
         lim = limits(problem, self.robot)
         psi = problem.heading_deg * DEG
@@ -149,7 +166,7 @@ class GaitOptimizer:
         sol = GaitSolution(status=FAILED, message="", problem=problem, robot=self.robot,
                            starts_tried=len(picked),
                            starts_converged=sum(r.converged for r in runs),
-                           iterations=[r.iterations for r in runs])
+                           iterations=[r.iterations for r in runs], starts=runs)
         good = [r for r in runs if r.converged]
         if good:
             self._fill(sol, min(good, key=lambda r: r.objective), lim)

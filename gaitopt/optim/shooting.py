@@ -97,12 +97,16 @@ def _substeps(nodes: int) -> int:
     return steps // nodes
 
 
-def stride(nodes: int) -> Stride:
-    """Build the multiple-shooting transcription of one stride with ``nodes`` per phase."""
+def stride(nodes: int, w: ca.MX | None = None, tag: str = "") -> Stride:
+    """Build the multiple-shooting transcription of one stride with ``nodes`` per phase.
+
+    ``w`` is the gait symbol to use (shared by several strides in a robust NLP: one orbit
+    per model scenario); ``tag`` suffixes the names of the new symbols.
+    """
     substeps = _substeps(nodes)
-    w = ca.MX.sym("w", model.N_GAIT)
-    phys = ca.MX.sym("phys", len(model.PHYS_NAMES))
-    XL, XR = ca.MX.sym("XL", 2, nodes), ca.MX.sym("XR", 2, nodes)
+    w = ca.MX.sym("w", model.N_GAIT) if w is None else w
+    phys = ca.MX.sym("phys" + tag, len(model.PHYS_NAMES))
+    XL, XR = ca.MX.sym("XL" + tag, 2, nodes), ca.MX.sym("XR" + tag, 2, nodes)
     p = ca.vertcat(w, phys)
     gait = {name: v for name, v in model.unpack(p).items() if name in model.GAIT_NAMES}
     tp = gait["tp"]

@@ -67,6 +67,8 @@ class GaitSolution(Climb, Result):
         The limits on their bounds at the optimum and the speed each one costs.
     robot : RobotParams or None
         The robot the gait was optimised for.
+    starts : list of Start
+        Every IPOPT start of the solve and where it ended (:class:`gaitopt.optim.seeds.Start`).
     """
 
     status: Status
@@ -91,6 +93,7 @@ class GaitSolution(Climb, Result):
     outside_validated: list[str] = field(default_factory=list)
     active_constraints: list[Any] = field(default_factory=list)
     robot: RobotParams | None = field(default=None, repr=False)
+    starts: list[Any] = field(default_factory=list, repr=False)
 
     @property
     def extrapolated(self) -> bool:

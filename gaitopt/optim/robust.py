@@ -1,0 +1,471 @@
+"""Robust gaits: one gait for several model scenarios at once (multi-model shooting).
+
+The model's resistance F and C were fitted to one robot on one wall; other values give other
+orbits and headings. A robust problem lists scenarios (factors on robot-file values, e.g. the
+corners and the centre of ``F = 0.7:1.3, C = 0.7:1.3``) and asks for one gait that works in
+all of them. The NLP carries one periodic orbit per scenario, all driven by the same gait
+(multiple shooting as in :mod:`gaitopt.optim.shooting`, a stride per scenario with its own
+physical parameters), and
+
+* maximises the worst-case speed along the heading, t <= v_k . d for every scenario k;
+* keeps every scenario's heading within the tolerance: |v_k . n| <= tan(tol) v_k . d;
+* applies the gait's bounds once and the hardware limits (motor effort, claws) to every
+  scenario's orbit.
+
+Stability is checked, not constrained: a smooth constraint on the Floquet multipliers (the
+Schur conditions on the 2 x 2 stride Jacobian, |det J| < 1, |tr J| < 1 + det J) would put
+the Jacobian of the whole RK4 chain into the constraints and second derivatives into every
+iteration, for orbits that in this strongly damped model come out with |lambda| of about 0.4
+(notebook 03). So each converged start's orbits are checked by their multipliers, best first,
+and the first start that is stable in every scenario is the answer; if none is, the answer
+says so (``failed``). When no gait meets the tolerance, the same NLP minimises the tolerance
+instead (every scenario still climbing along the heading) and the answer is ``infeasible``
+with the smallest tolerance achievable and its gait.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from gaitopt import model
+from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
+from gaitopt.core.problem import Problem, Scenario
+from gaitopt.core.results import Result, Status
+from gaitopt.core.robot import RobotParams
+from gaitopt.optim import seeds, terms
+from gaitopt.optim.active import ActiveConstraint, active_constraints
+from gaitopt.optim.limits import DEG, RPM, Limits, limits
+from gaitopt.optim.seeds import Start
+from gaitopt.optim.shooting import stride, stride_map
+from gaitopt.optim.solution import GaitSolution
+from gaitopt.simulation import simulate, steady_velocity
+
+MIN_SPEED = 1e-4  # m/s: every scenario must climb at least this fast along the heading
+MAX_TAN = math.tan(math.radians(89.0))  # the largest tolerance the NLP may try
+CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+MOTORS = ("L", "R", "S")
+#: Robot-file names a scenario may scale: the model's physical parameters (they enter the orbit).
+SCALABLE = model.PHYS_NAMES
+
+
+def scenario_robot(robot: RobotParams, scenario: Scenario) -> RobotParams:
+    """The robot of one scenario: each named value times its factor.
+
+    Raises
+    ------
+    InputError
+        A name that is not a physical model parameter.
+    """
+    for name, _ in scenario:
+        if name not in SCALABLE:
+            raise InputError(f"robust scenario: {name!r} cannot be varied; allowed: "
+                             f"{', '.join(SCALABLE)} (the model's physical parameters; motor "
+                             "constants and limits apply as in the robot file)")
+    return robot.replace(**{n: f * getattr(robot, n) for n, f in scenario})
+
+
+@dataclass
+class ScenarioResult:
+    """One scenario of a robust answer (SI units: m/s, deg, V, A).
+
+    Attributes
+    ----------
+    factors : dict
+        Factor on each varied robot-file value.
+    velocity : ndarray, shape (2,)
+        Stride velocity of the scenario's periodic orbit, m/s.
+    verified_velocity : ndarray, shape (2,)
+        Steady velocity of a forward simulation of the scenario from the upright start, m/s.
+    floquet_multipliers : ndarray of complex, shape (2,)
+        Of the scenario's stride map at its orbit.
+    stable : bool
+        All multipliers inside the unit circle.
+    peak_voltage_V, peak_current_A : dict
+        Peak effort per motor along the scenario's orbit.
+    grabs : list of dict
+        Claw engagement at the two grabs of the scenario's orbit.
+    """
+
+    factors: dict[str, float]
+    velocity: np.ndarray
+    verified_velocity: np.ndarray
+    floquet_multipliers: np.ndarray
+    stable: bool
+    peak_voltage_V: dict[str, float] = field(default_factory=dict)
+    peak_current_A: dict[str, float] = field(default_factory=dict)
+    grabs: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def heading_deg(self) -> float:
+        """Heading of the orbit's velocity, deg."""
+        return float(np.degrees(np.arctan2(self.velocity[1], self.velocity[0])))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (one entry of ``robust.scenarios`` in the JSON output)."""
+        return {"factors": self.factors, "velocity": self.velocity.tolist(),
+                "speed": float(np.hypot(*self.velocity)), "heading_deg": self.heading_deg,
+                "verified_velocity": self.verified_velocity.tolist(),
+                "floquet_multipliers": np.abs(self.floquet_multipliers).tolist(),
+                "stable": self.stable, "peak_voltage_V": self.peak_voltage_V,
+                "peak_current_A": self.peak_current_A, "grabs": self.grabs}
+
+
+@dataclass
+class RobustSolution(GaitSolution):
+    """A robust gait (:class:`GaitSolution` fields describe the worst-case scenario's orbit).
+
+    Attributes
+    ----------
+    scenarios : list of ScenarioResult
+        Every scenario's orbit under the gait.
+    heading_tol_deg : float
+        The tolerance asked for, deg.
+    worst_heading_error_deg : float
+        The largest heading error over the scenarios, deg.
+    worst_speed : float
+        The smallest speed along the heading over the scenarios, m/s.
+    smallest_tol_deg : float or None
+        When infeasible: the smallest tolerance any gait achieves (from the starts tried), deg.
+    """
+
+    scenarios: list[ScenarioResult] = field(default_factory=list)
+    heading_tol_deg: float = math.nan
+    worst_heading_error_deg: float = math.nan
+    worst_speed: float = math.nan
+    smallest_tol_deg: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The GaitSolution's dict plus ``robust``: tolerance, worst case, scenarios."""
+        d = super().to_dict()
+        d["robust"] = {"heading_tol_deg": self.heading_tol_deg,
+                       "worst_heading_error_deg": self.worst_heading_error_deg,
+                       "worst_speed": self.worst_speed, "smallest_tol_deg": self.smallest_tol_deg,
+                       "scenarios": [s.to_dict() for s in self.scenarios]}
+        return d
+
+    def robust_text(self) -> str:
+        """Text lines: the tolerance and one line per scenario."""
+        lines = [f"robust over {len(self.scenarios)} scenarios: worst speed along the heading "
+                 f"{self.worst_speed:.4f} m/s, worst heading error "
+                 f"{self.worst_heading_error_deg:.2f} deg (tolerance {self.heading_tol_deg:g} deg"
+                 + (f"; smallest achievable {self.smallest_tol_deg:.2f} deg"
+                    if self.smallest_tol_deg is not None else "") + ")"]
+        for s in self.scenarios:
+            fac = ", ".join(f"{k} x{v:g}" for k, v in s.factors.items())
+            mult = ", ".join(f"{abs(m):.3f}" for m in s.floquet_multipliers)
+            lines.append(f"  {fac}: v = ({s.velocity[0]:+.4f}, {s.velocity[1]:+.4f}) m/s, heading "
+                         f"{s.heading_deg:.2f} deg, |lambda| = {mult}"
+                         f"{'' if s.stable else ' NOT stable'}")
+        return "\n".join(lines)
+
+
+class RobustNLP:
+    """The multi-model NLP for K scenarios, built once per robot, node count and K.
+
+    Decision vector: the gait (4), the worst-case speed t (m/s), the tangent of the heading
+    tolerance s, then each scenario's node states. Parameters: the heading's d and n, the
+    objective's weights on -t / V_REF and on s, each scenario's physical parameters.
+    """
+
+    def __init__(self, robot: RobotParams, nodes: int, n_scenarios: int) -> None:
+        self.robot, self.nodes, self.K = robot, nodes, n_scenarios
+        w = ca.MX.sym("w", model.N_GAIT)
+        t, s = ca.MX.sym("t"), ca.MX.sym("s")
+        self.strides = [stride(nodes, w, tag=f"_{k}") for k in range(n_scenarios)]
+        d, n = ca.MX.sym("direction", 2), ca.MX.sym("normal", 2)
+        w_t, w_s = ca.MX.sym("w_t"), ca.MX.sym("w_s")
+        par = ca.vertcat(d, n, w_t, w_s, *[tr.phys for tr in self.strides])
+        self.n_fixed_par = 6
+        z = ca.vertcat(w, t, s, *[ca.vertcat(ca.vec(tr.XL), ca.vec(tr.XR))
+                                  for tr in self.strides])
+        ctxs = [terms.Context.of(tr, {"direction": d, "normal": n, "speed": 0.0,
+                                      "phys": tr.phys}, robot) for tr in self.strides]
+        gait_blocks = tuple(b for b in terms.BLOCKS if not b.per_scenario and not b.target)
+        groups: list[tuple[terms.Context, tuple[terms.Block, ...]]] = [(ctxs[0], gait_blocks)]
+        for k, c in enumerate(ctxs):
+            groups.append((c, tuple(dataclasses.replace(b, name=f"{b.name}[{k}]",
+                                                        label=f"{b.label} (scenario {k + 1})")
+                                    for b in terms.BLOCKS if b.per_scenario)))
+        exprs, slices, at, blocks = [], {}, 0, []
+        for c, bl in groups:
+            g, rows = terms.constraints(c, bl)
+            for name, sl in rows.slices.items():
+                slices[name] = slice(sl.start + at, sl.stop + at)
+            at += rows.total
+            exprs.append(g)
+            blocks += bl
+        worst = ca.vertcat(*[t - c.along for c in ctxs])  # t <= v_k . d
+        tol = ca.vertcat(*[ca.vertcat(c.across - s * c.along, -c.across - s * c.along)
+                           for c in ctxs])  # |v_k . n| <= s v_k . d
+        for name, e in (("worst_case", worst), ("heading_tol", tol)):
+            slices[name] = slice(at, at + e.numel())
+            at += e.numel()
+            exprs.append(e)
+        self.rows = terms.Rows(slices)
+        self.blocks = tuple(blocks)
+        self.z, self.w, self.t, self.s, self.par = z, w, t, s, par
+        g_all = ca.vertcat(*exprs)
+        f = w_t * (-t / terms.V_REF) + w_s * s
+        from gaitopt.optim.optimizer import IPOPT_OPTIONS  # one set of IPOPT options
+
+        self._nlp, self._options = {"x": z, "f": f, "g": g_all, "p": par}, IPOPT_OPTIONS
+        self.solver = ca.nlpsol("robust_nlp", "ipopt", self._nlp,
+                                {**IPOPT_OPTIONS, "ipopt.max_iter": ROBUST_MAX_ITER})
+        self._closest: ca.Function | None = None
+        self.g = ca.Function("g", [z, par], [g_all]).expand()
+        self.v = ca.Function("v", [z, par], [ca.horzcat(*[c.velocity for c in ctxs])]).expand()
+        eff = [c.effort() for c in ctxs]
+        grab = [c.grabs() for c in ctxs]
+        self.effort = ca.Function("effort", [z, par], [e["V"] for e in eff]
+                                  + [e["i"] for e in eff]).expand()
+        self.grabs = ca.Function("grabs", [z, par], [gr["rise"] for gr in grab]
+                                 + [gr["speed"] for gr in grab]).expand()
+        self.n_z = z.numel()
+
+    @property
+    def closest_solver(self) -> ca.Function:
+        """The same NLP with more iterations, for the smallest tolerance (built on first use:
+        an infeasible robust problem is the rare case, and it takes IPOPT longer)."""
+        if self._closest is None:
+            self._closest = ca.nlpsol("robust_closest", "ipopt", self._nlp,
+                                      {**self._options, "ipopt.max_iter": CLOSEST_MAX_ITER})
+        return self._closest
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, float, float, list[tuple[np.ndarray, np.ndarray]]]:
+        """(gait, t, s, [(XL, XR) per scenario]) of a decision vector."""
+        ng, m = model.N_GAIT, self.nodes
+        per = 4 * m
+        nodes = []
+        for k in range(self.K):
+            a = ng + 2 + k * per
+            nodes.append((z[a:a + 2 * m].reshape(2, m, order="F"),
+                          z[a + 2 * m:a + per].reshape(2, m, order="F")))
+        return z[:ng], float(z[ng]), float(z[ng + 1]), nodes
+
+    def bounds(self, lim: Limits, tan_tol: float | None) -> dict[str, np.ndarray]:
+        """Bounds; ``tan_tol`` None: the tolerance is free (minimised), t >= MIN_SPEED."""
+        lbx, ubx = np.full(self.n_z, -np.inf), np.full(self.n_z, np.inf)
+        for name in model.GAIT_NAMES:
+            if name == "phim" and lim.phim_free:
+                continue
+            lbx[model.INDEX[name]], ubx[model.INDEX[name]] = lim.gait_bounds(name)
+        it, is_ = model.N_GAIT, model.N_GAIT + 1
+        if tan_tol is None:
+            lbx[it], lbx[is_], ubx[is_] = MIN_SPEED, 0.0, MAX_TAN
+        else:
+            lbx[is_] = ubx[is_] = tan_tol
+        lbg, ubg = terms.constraint_bounds(self.rows, lim, None, self.blocks)
+        for name in ("worst_case", "heading_tol"):
+            lbg[self.rows.slices[name]], ubg[self.rows.slices[name]] = -np.inf, 0.0
+        return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+
+
+def _initial_guess(nlp: RobustNLP, gait: np.ndarray, robots: list[RobotParams],
+                   d: np.ndarray, tan_tol: float) -> np.ndarray | None:
+    parts, along = [], []
+    for rob in robots:
+        z0 = seeds.initial_guess(gait, rob, nlp.strides[0])
+        if z0 is None:
+            return None
+        parts.append(z0[model.N_GAIT:])
+        res = seeds.simulate_on_grid(gait, rob, nlp.nodes)
+        along.append(float(res.velocity @ d))
+    return np.concatenate([gait, [min(along), tan_tol], *parts])
+
+
+ROBUST_STARTS = 2  # at most this many robust starts (each costs about K nominal ones)
+ROBUST_MAX_ITER = 60  # a robust start that needs more has started in the wrong basin
+CLOSEST_MAX_ITER = 300  # the smallest-tolerance problem, from starts that failed
+EXCESS_WEIGHT = 10.0  # seed score: m/s of speed per m/s across the heading beyond the tolerance
+
+
+def _robust_score(vel: np.ndarray, d: np.ndarray, n: np.ndarray, tan_tol: float) -> np.ndarray:
+    """Seed score from each scenario's simulated velocity, (K, m, 2): the worst speed along
+    the heading, less EXCESS_WEIGHT times the worst excess over the heading tolerance (m/s)."""
+    along, across = vel @ d, np.abs(vel @ n)
+    excess = np.clip(across - tan_tol * along, 0.0, None)
+    return along.min(axis=0) - EXCESS_WEIGHT * excess.max(axis=0)
+
+
+def _robust_seeds(opt: Any, problem: Problem, lim: Limits, robots: list[RobotParams],
+                  d: np.ndarray, n: np.ndarray, tan_tol: float) -> list[np.ndarray]:
+    """Seeds of the robust starts, best first by :func:`_robust_score`: the distinct optima of
+    the nominal problem's starts (the nominal multi-start has explored the landscape) and the
+    points of the seeding sweep, each simulated in every scenario (the sweep's runs cached)."""
+    nominal = opt.solve(dataclasses.replace(problem, robust=()))
+    lo = np.array([lim.gait_bounds(nm)[0] for nm in model.GAIT_NAMES])
+    hi = np.array([lim.gait_bounds(nm)[1] for nm in model.GAIT_NAMES])
+    if lim.phim_free:
+        i = model.INDEX["phim"]
+        lo[i], hi[i] = -np.inf, np.inf
+    ends = np.array([np.clip(r.z[:model.N_GAIT], lo, hi)  # IPOPT may end a hair outside
+                     for r in nominal.starts if r.converged]).reshape(-1, model.N_GAIT)
+    grid, _ = opt._seed_sweep(lim)
+    key = ("robust", lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl,
+           tuple(tuple(model.phys_vector(r)) for r in robots))
+    if key not in opt._seed_cache:
+        opt._seed_cache[key] = (grid, np.stack([seeds.sweep_velocities(grid, r, opt.nodes)
+                                                for r in robots]))
+    grid, vel = opt._seed_cache[key]
+    if len(ends):
+        end_vel = np.stack([seeds.sweep_velocities(ends, r, opt.nodes) for r in robots])
+        grid, vel = np.vstack([ends, grid]), np.concatenate([end_vel, vel], axis=1)
+    score = _robust_score(vel, d, n, tan_tol)
+    k = max(1, min(ROBUST_STARTS, problem.starts))
+    return seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), k)
+
+
+def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
+    """Solve a robust problem with the optimiser ``opt`` (:class:`GaitOptimizer`).
+
+    Raises
+    ------
+    InputError
+        Bad scenario names, or bounds inconsistent with the robot's limits.
+    """
+    t0 = time.perf_counter()
+    robot = opt.robot
+    robots = [scenario_robot(robot, sc) for sc in problem.robust]
+    lim = limits(problem, robot)
+    nlp = opt.robust_nlp(len(robots))
+    psi = problem.heading_deg * DEG
+    d, n = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
+    phys = np.concatenate([model.phys_vector(r) for r in robots])
+    tan_tol = math.tan(math.radians(problem.heading_tol_deg))
+    picked = _robust_seeds(opt, problem, lim, robots, d, n, tan_tol)
+    sol = RobustSolution(status=Status.FAILED, message="", problem=problem, robot=robot,
+                         heading_tol_deg=problem.heading_tol_deg)
+
+    def run(par: np.ndarray, bounds: dict, label: str,
+            solver: ca.Function = nlp.solver) -> list[Start]:
+        out = []
+        for i, w in enumerate(picked):
+            if opt.progress:
+                opt.progress(i, len(picked), f"robust IPOPT {label} {i + 1}/{len(picked)}")
+            z0 = _initial_guess(nlp, w, robots, d, tan_tol)
+            if z0 is None:
+                out.append(Start(seed=w, status="seed simulation failed"))
+                continue
+            res = solver(x0=z0, p=par, **bounds)
+            st = solver.stats()
+            out.append(Start(seed=w, converged=st["return_status"] in CONVERGED,
+                             status=st["return_status"], iterations=int(st["iter_count"]),
+                             objective=float(res["f"]), z=np.array(res["x"]).ravel(), par=par,
+                             lam_g=np.array(res["lam_g"]).ravel(),
+                             lam_x=np.array(res["lam_x"]).ravel(), bounds=bounds))
+        return out
+
+    par = np.concatenate([d, n, [1.0, 0.0], phys])
+    runs = run(par, nlp.bounds(lim, tan_tol), "start")
+    sol.starts_tried, sol.iterations = len(runs), [r.iterations for r in runs]
+    sol.starts_converged = sum(r.converged for r in runs)
+    good = sorted((r for r in runs if r.converged), key=lambda r: r.objective)
+    for r in good:  # best first; the first stable in every scenario is the answer
+        _fill(sol, nlp, r, lim, robots, problem)
+        if all(s.stable for s in sol.scenarios) and sol.worst_speed >= MIN_SPEED:
+            sol.status = Status.SUCCESS
+            sol.message = (f"{problem.target_text}, robust over {len(robots)} scenarios: worst "
+                           f"case {sol.worst_speed:.4g} m/s within {problem.heading_tol_deg:g} deg")
+            break
+    else:
+        if good:
+            sol.message = ("no converged start is stable in every scenario"
+                           if sol.worst_speed >= MIN_SPEED else
+                           "the best robust gait stands still in some scenario")
+            sol.status = Status.INFEASIBLE if sol.worst_speed < MIN_SPEED else Status.FAILED
+        else:
+            closest = [r for r in run(np.concatenate([d, n, [0.0, 1.0], phys]),
+                                      nlp.bounds(lim, None), "smallest tolerance",
+                                      nlp.closest_solver) if r.converged]
+            if not closest:
+                reasons = ", ".join(sorted({r.status for r in runs}))
+                sol.message = f"IPOPT failed from every start: {reasons}"
+            else:
+                best = min(closest, key=lambda r: r.objective)
+                _fill(sol, nlp, best, lim, robots, problem)
+                sol.smallest_tol_deg = math.degrees(math.atan(nlp.split(best.z)[2]))
+                sol.status = Status.INFEASIBLE
+                sol.message = (f"no gait keeps every scenario within {problem.heading_tol_deg:g} "
+                               f"deg of heading {problem.heading_deg:g} deg; the smallest "
+                               f"tolerance achievable is {sol.smallest_tol_deg:.2f} deg")
+    sol.solve_time_s = time.perf_counter() - t0
+    return sol
+
+
+def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
+          robots: list[RobotParams], problem: Problem) -> None:
+    """Gait, scenarios (orbits, multipliers, verification, effort, grabs) and active limits."""
+    w, t, s, nodes = nlp.split(run.z)
+    gd = dict(zip(model.GAIT_NAMES, w))
+    if lim.phim_free:
+        gd["phim"] = gd["phim"] % (2 * math.pi)
+    if gd["Am"] < 1e-8:
+        gd["Am"], gd["phim"] = 0.0, math.pi
+    sol.gait = Gait(**gd)
+    V = np.array(nlp.v(run.z, run.par))
+    eff = [np.abs(np.array(a)) for a in nlp.effort(run.z, run.par)]
+    gr = [np.array(a).ravel() for a in nlp.grabs(run.z, run.par)]
+    K = nlp.K
+    psi = problem.heading_deg * DEG
+    d = np.array([math.cos(psi), math.sin(psi)])
+    tp = sol.gait.tp
+    sol.scenarios = []
+    for k, rob in enumerate(robots):
+        phys = model.phys_vector(rob)
+        J = np.array(stride_map(nlp.nodes)(nodes[k][0][:, 0], w, phys)[1])
+        mult = np.linalg.eigvals(J)
+        res = simulate(sol.gait, rob, steps=problem.verify_steps)
+        vv = np.full(2, np.nan)
+        if res.success:
+            half = (problem.verify_steps // 2) & ~1
+            vv, _ = steady_velocity(res.footholds[half - 2:], tp)
+        sol.scenarios.append(ScenarioResult(
+            factors=dict(problem.robust[k]), velocity=V[:, k], verified_velocity=vv,
+            floquet_multipliers=mult, stable=bool(np.all(np.abs(mult) < 1)),
+            peak_voltage_V=dict(zip(MOTORS, eff[k].max(axis=1).tolist())),
+            peak_current_A=dict(zip(MOTORS, eff[K + k].max(axis=1).tolist())),
+            grabs=[{"hand": h, "t_s": ts, "rise_speed": float(gr[k][j]),
+                    "speed": float(gr[K + k][j])}
+                   for j, (h, ts) in enumerate((("R", tp / 2), ("L", tp)))]))
+    along = np.array([sc.velocity @ d for sc in sol.scenarios])
+    errors = [abs((sc.heading_deg - problem.heading_deg + 180) % 360 - 180)
+              for sc in sol.scenarios]
+    worst = int(np.argmin(along))
+    sol.worst_speed = float(along.min())
+    sol.worst_heading_error_deg = float(max(errors))
+    ws = sol.scenarios[worst]
+    sol.velocity, sol.verified_velocity = ws.velocity, ws.verified_velocity
+    sol.verified_steps = problem.verify_steps
+    mags = [np.abs(sc.floquet_multipliers).max() for sc in sol.scenarios]
+    sol.floquet_multipliers = sol.scenarios[int(np.argmax(mags))].floquet_multipliers
+    sol.stable = all(sc.stable for sc in sol.scenarios)
+    g = np.array(nlp.g(run.z, run.par)).ravel()
+    sol.periodicity_residual = float(max(np.max(np.abs(g[nlp.rows.slices[f"defects[{k}]"]]))
+                                         for k in range(K)))
+    sol.orbit = {"XL": nodes[worst][0], "XR": nodes[worst][1]}
+    rob = sol.robot
+    peaks = model.peak_motor_speeds(sol.gait.Am, tp, rob.N, rob.Ns)
+    sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
+    sol.peak_voltage_V = {m: max(sc.peak_voltage_V[m] for sc in sol.scenarios) for m in MOTORS}
+    sol.peak_current_A = {m: max(sc.peak_current_A[m] for sc in sol.scenarios) for m in MOTORS}
+    sol.grabs = max((sc.grabs for sc in sol.scenarios),
+                    key=lambda gs: max(x["rise_speed"] for x in gs))
+    sol.outside_validated = sol.gait.outside_validated(rob)
+    b = run.bounds
+    act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], nlp.rows, nlp.blocks, run.z,
+                             run.lam_x, b["lbx"], b["ubx"], lim, rob)
+    i_s = model.N_GAIT + 1
+    if b["lbx"][i_s] == b["ubx"][i_s]:  # the tolerance, fixed: what it costs
+        tol = math.atan(s)
+        act.append(ActiveConstraint("heading_tol", "heading tolerance", math.degrees(tol),
+                                    math.degrees(tol), float(terms.V_REF * run.lam_x[i_s]
+                                                             / math.cos(tol) ** 2 * DEG), "deg"))
+    sol.active_constraints = sorted(act, key=lambda a: -abs(a.sensitivity * (a.bound or 1.0)))
