@@ -26,10 +26,10 @@ from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.robotio.closedloop import ClosedLoopResult, run_closed_loop
 from gaitopt.robotio.export import setpoints
+from gaitopt.robotio.feasibility import MOTORS
 
 SMOOTH_S = 0.005  # s, moving-average window of the closed loop's voltage and current
 SETTLE_STRIDES = 2  # strides left out before the peaks are taken
-MOTORS = ("L", "R", "S")
 
 
 @dataclass

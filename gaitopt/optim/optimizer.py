@@ -39,15 +39,11 @@ from gaitopt.optim.active import active_constraints
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
+from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
+from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 from gaitopt.simulation import simulate, steady_velocity
 
-MIN_SPEED = 1e-4  # m/s: a "fastest" orbit slower than this on its heading stands still
-CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-MOTORS = ("L", "R", "S")  # left arm, right arm, sprawl motor
-IPOPT_OPTIONS = {"expand": True, "print_time": False, "ipopt.print_level": 0,
-                 "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
-                 "ipopt.max_iter": 150, "ipopt.hessian_approximation": "limited-memory"}
 
 __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "Limits",
            "limits", "optimize"]

@@ -46,12 +46,11 @@ from gaitopt.optim.limits import DEG, RPM, Limits, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.solution import GaitSolution
+from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
+from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.simulation import simulate, steady_velocity
 
-MIN_SPEED = 1e-4  # m/s: every scenario must climb at least this fast along the heading
 MAX_TAN = math.tan(math.radians(89.0))  # the largest tolerance the NLP may try
-CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-MOTORS = ("L", "R", "S")
 #: Robot-file names a scenario may scale: the model's physical parameters (they enter the orbit).
 SCALABLE = model.PHYS_NAMES
 
@@ -214,8 +213,6 @@ class RobustNLP:
         self.z, self.w, self.t, self.s, self.par = z, w, t, s, par
         g_all = ca.vertcat(*exprs)
         f = w_t * (-t / terms.V_REF) + w_s * s
-        from gaitopt.optim.optimizer import IPOPT_OPTIONS  # one set of IPOPT options
-
         self._nlp, self._options = {"x": z, "f": f, "g": g_all, "p": par}, IPOPT_OPTIONS
         self.solver = ca.nlpsol("robust_nlp", "ipopt", self._nlp,
                                 {**IPOPT_OPTIONS, "ipopt.max_iter": ROBUST_MAX_ITER})

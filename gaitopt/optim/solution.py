@@ -103,6 +103,8 @@ class GaitSolution(Climb, Result):
     def limited_by(self) -> str:
         """``"limited by: arm motor voltage 21.6 V (+0.01 m/s per +10 %); sprawl_min ..."``."""
         if not self.active_constraints:
+            if self.problem.speed is not None:
+                return "limited by: nothing (the target is met inside every limit)"
             return "limited by: nothing (an interior optimum)"
         return "limited by: " + "; ".join(a.text() for a in self.active_constraints)
 
