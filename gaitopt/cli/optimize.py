@@ -169,5 +169,9 @@ def _gait_line(sol) -> str:
     from gaitopt.views.report import signed_pair
 
     gd = sol.gait.degrees()
-    return (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
+    line = (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
             f"orbit v = {signed_pair(sol.velocity)} m/s")
+    if sol.active_constraints:
+        line += "\nlimited by: " + ", ".join(f"{a.label} {a.bound:.3g} {a.unit}"
+                                              for a in sol.active_constraints[:2])
+    return line
