@@ -1,6 +1,7 @@
 """The calibrated robot file: every key of the robot schema, the fitted values, provenance.
 
-The file is generated from :data:`gaitopt.core.robot.SCHEMA` (so it is complete and every
+The file is generated from :data:`gaitopt.core.robot.SCHEMA` and
+:data:`gaitopt.core.robot.RANGES` (so it is complete and every
 command's ``--robot`` reads it), with the fitted values in place of the starting robot's
 and a header saying where they came from: the data files' SHA-256, the date, the residual
 and the standard errors. It is validated by :func:`gaitopt.core.robot.load_robot` before
@@ -16,7 +17,7 @@ from pathlib import Path
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
-from gaitopt.core.robot import SCHEMA, RobotParams, load_robot
+from gaitopt.core.robot import RANGES, SCHEMA, RobotParams, load_robot
 from gaitopt.core.version import __version__
 from gaitopt.fit.parameters import FIT_PARAMS
 from gaitopt.fit.result import FitResult
@@ -86,6 +87,11 @@ def robot_toml(result: FitResult, date: _dt.datetime | None = None) -> str:
                 note += (f"{',' if unit else '  #'} FITTED ({result.stderr[k]:.3g} {unit} "
                          f"standard error; was {getattr(start, attr) / factor:.6g})")
             lines.append(f"{key} = {_num(getattr(rob, attr), factor)}{note}")
+    for section, keys in RANGES.items():  # the [lower, upper] pairs (e.g. [validated])
+        lines += ["", f"[{section}]"]
+        for key, (attr, unit, factor) in keys.items():
+            lo, hi = getattr(rob, attr)
+            lines.append(f"{key} = [{_num(lo, factor)}, {_num(hi, factor)}]  # {unit}")
     return "\n".join(lines) + "\n"
 
 
