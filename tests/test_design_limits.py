@@ -228,6 +228,14 @@ def test_simulate_reports_grabs_and_extrapolation(capsys):
     assert "extrapolated: tp 0.8 s" in out
 
 
+def test_controller_json_flags_extrapolation(tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    code, _, err = run(capsys, "export", "--tp", "0.8", "--strides", "1", "-o", str(out))
+    assert code == 0, err
+    code, stdout, err = run(capsys, "controller", str(out), "--json", "--ideal")
+    assert code == 0 and json.loads(stdout)["extrapolated"] is True
+
+
 def test_optimize_json_and_text_say_what_limits_the_gait(capsys):
     code, out, err = run(capsys, "optimize", "--json", "--starts", "2")
     obj = json.loads(out)

@@ -34,11 +34,16 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
         write_atomic(plot, lambda tmp: plot_closed_loop(res).savefig(tmp, dpi=120, format="png"))
     d = res.to_dict()
+    d["outside_validated"] = res.gait.outside_validated(robot)
+    d["extrapolated"] = bool(d["outside_validated"])
     if args.json:
         print(dumps(d))
     else:
         from gaitopt.views.report import signed_pair
 
+        if d["extrapolated"]:
+            print("extrapolated: " + "; ".join(d["outside_validated"])
+                  + " (robot file [validated])")
         vi, va = d["velocity_ideal"], d["velocity_achieved"]
         print(f"status: {res.status}: {res.message}")
         print(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "

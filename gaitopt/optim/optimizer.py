@@ -114,16 +114,16 @@ class GaitOptimizer:
             self._robust[n_scenarios] = RobustNLP(self.robot, self.nodes, n_scenarios)
         return self._robust[n_scenarios]
 
-    def _seed_sweep(self, lim: Limits) -> tuple[np.ndarray, np.ndarray]:
-        """The seeding sweep of :meth:`solve` (shared with robust solves)."""
-        return self._sweep(lim)
-
-    def _sweep(self, lim: Limits) -> tuple[np.ndarray, np.ndarray]:
-        """Coarse grid of gaits within the limits and their steady velocities (cached)."""
-        key = (lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl)
+    def seed_sweep(self, lim: Limits,
+                   robot: RobotParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The seeding sweep: a coarse grid of gaits within the limits (rows Am, Om, phim rad,
+        tp s) and the steady velocity (m/s) of each on ``robot`` (default: the optimiser's),
+        cached per limits and physical parameters."""
+        rob = self.robot if robot is None else robot
+        key = (lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl, tuple(model.phys_vector(rob)))
         if key not in self._seed_cache:
             grid = seeds.seed_grid(lim, self.robot)
-            self._seed_cache[key] = (grid, seeds.sweep_velocities(grid, self.robot, self.nodes,
+            self._seed_cache[key] = (grid, seeds.sweep_velocities(grid, rob, self.nodes,
                                                                   self.progress))
         return self._seed_cache[key]
 
@@ -150,7 +150,7 @@ class GaitOptimizer:
         lim = limits(problem, self.robot)
         psi = problem.heading_deg * DEG
         d, n = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
-        grid, vel = self._sweep(lim)
+        grid, vel = self.seed_sweep(lim)
         fastest = problem.speed is None
         if fastest:  # maximise v.d on the heading (v.n = 0)
             goal, score = terms.GOALS["fastest"], vel @ d - 2 * np.abs(vel @ n)
