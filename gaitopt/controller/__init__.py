@@ -9,7 +9,9 @@ climbing model.
 
 from .loop import MOTORS, PositionLoop
 from .table import (FORMAT, MAX_ROWS, MAX_STRIDES, REQUIRED, Table, allowed_ranges,
-                    check_ranges, load_table, read_sidecar, table_sha256)
+                    check_ranges, check_sidecar, load_table, parse_table, read_sidecar,
+                    table_sha256)
 
 __all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "MOTORS", "REQUIRED", "PositionLoop", "Table",
-           "allowed_ranges", "check_ranges", "load_table", "read_sidecar", "table_sha256"]
+           "allowed_ranges", "check_ranges", "check_sidecar", "load_table", "parse_table",
+           "read_sidecar", "table_sha256"]

@@ -7,6 +7,7 @@ gaitopt's model, simulation or optimiser.
 
 from __future__ import annotations
 
+import copy
 import csv
 import hashlib
 import json
@@ -113,10 +114,31 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     except UnicodeDecodeError as exc:
         line = raw[:exc.start].count(b"\n") + 1
         raise InputError(f"setpoint table {p}: row {line} is not UTF-8 text") from None
+    return parse_table(text, meta, robot, p, side)
+
+
+def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<memory>",
+                side: str | Path = "<memory sidecar>") -> Table:
+    """Validate a setpoint table given as CSV text and its sidecar dict (what
+    :func:`load_table` reads from the files; ``p`` and ``side`` name them in messages).
+
+    The sidecar is checked as by :func:`load_table` (a copy is kept), except that an
+    in-memory one need not carry ``csv_sha256`` (there is no file to bind); the rows must
+    be the sidecar's ``rows``, and every cell is checked.
+
+    Raises
+    ------
+    InputError
+        As :func:`load_table`.
+    """
+    meta = check_sidecar(meta, robot, f"sidecar {side}", bound=False)
     try:
         rows = list(csv.reader(text.splitlines()))
     except csv.Error as exc:
         raise InputError(f"setpoint table {p}: not a CSV table ({exc})") from None
+    if len(rows) - 1 != meta["rows"]:
+        raise InputError(f"setpoint table {p} has {max(len(rows) - 1, 0)} data rows, its "
+                         f"sidecar says {meta['rows']}")
     if not rows:
         raise InputError(f"setpoint table {p}: empty file")
     header = [h.strip() for h in rows[0]]
@@ -222,11 +244,24 @@ def read_sidecar(side: Path, robot: RobotParams) -> dict:
         raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
     except RecursionError:
         raise InputError(f"sidecar {side}: nested too deeply") from None
-    where = f"sidecar {side}"
+    return check_sidecar(meta, robot, f"sidecar {side}")
+
+
+def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = True) -> dict:
+    """Check a parsed sidecar (see :func:`read_sidecar`); returns a checked copy.
+
+    ``bound`` requires ``csv_sha256`` (a sidecar on disk must name its table's hash).
+
+    Raises
+    ------
+    InputError
+        One line naming ``where`` and the entry.
+    """
     if not isinstance(meta, dict):
         raise InputError(f"{where}: must be a JSON object {{...}}, got {_shown(meta)}")
     if meta.get("format") != FORMAT:
         raise InputError(f"{where}: format must be {FORMAT!r}, got {_shown(meta.get('format'))}")
+    meta = copy.deepcopy(meta)
     meta["rate_hz"] = _number(meta, "rate_hz", where, 10, 1e5, unit="Hz")
     meta["rows"] = _number(meta, "rows", where, 2, MAX_ROWS, integer=True)
     meta["strides"] = _number(meta, "strides", where, 1, MAX_STRIDES, integer=True)
@@ -235,7 +270,7 @@ def read_sidecar(side: Path, robot: RobotParams) -> dict:
     cpr = 4 * robot.encoder_ppr
     meta["counts_per_rev"] = _number(meta, "counts_per_rev", where, cpr, cpr, integer=True)
     sha = meta.get("csv_sha256")
-    if not (isinstance(sha, str) and len(sha) == 64
+    if (bound or sha is not None) and not (isinstance(sha, str) and len(sha) == 64
             and all(c in "0123456789abcdef" for c in sha)):
         raise InputError(f"{where}: csv_sha256 must be the table's SHA-256 (64 hex digits), "
                          f"got {_shown(sha)}")

@@ -19,6 +19,10 @@ Per control tick (dt = 1 / rate):
    loads the crank through the crank-slider slope (tau = -T du/dc / N), its moment about
    the shoulder loads the sprawl drive. Gearbox losses and the arms' mass are neglected.
 
+The motor model (:func:`gaitopt.model.motor_drive_torque`,
+:func:`gaitopt.model.armature_current`) is the one the optimiser's effort constraints use in
+its steady form (:func:`gaitopt.model.steady_voltage_current`).
+
 With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check that
 the loop reproduces the open-loop model.
 
@@ -45,7 +49,7 @@ from gaitopt.model import stance
 from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
 from gaitopt.core.errors import InputError
 from gaitopt.core.results import Result, Status
-from gaitopt.robotio.export import counts_per_rad
+from gaitopt.robotio.export import SetpointTable, counts_per_rad
 from gaitopt.core.gait import Gait
 from gaitopt.model.params import param_vector
 from gaitopt.core.robot import RobotParams
@@ -116,7 +120,8 @@ def control_tick() -> ca.Function:
     v = {k: ca.SX.sym(k, n) for k, n in (("phi", 3), ("w", 3), ("y", 1), ("engaged", 1),
                                           ("volts", 3), ("ref", 9), ("ideal", 1),
                                           ("motor", 6))}
-    J, kt, ke, R, b, gap = (v["motor"][i] for i in range(6))
+    motor, gap = v["motor"][0:5], v["motor"][5]  # model.MOTOR_NAMES, backlash half-width
+    J = motor[0]
     phi, w, y, dt = v["phi"], v["w"], v["y"], s["dt"]
     to_q = ca.vertcat(1, 1, 1 / s["Ns"])  # motor shaft -> (phi_L, phi_R, theta_m)
     mask0 = ca.diag(ca.vertcat(1, 1, v["engaged"]))  # no sprawl load inside the gap
@@ -124,10 +129,12 @@ def control_tick() -> ca.Function:
     tau0, slope = model.motor_load()(s["x"], s["side"], q0, qd0, ca.DM.zeros(3), s["p"], s["home"],
                                s["N"], s["Ns"])
     tau0, slope = mask0 @ tau0, mask0 @ slope @ ca.diag(to_q) @ mask0
-    eye = ca.DM.eye(3)
-    inertia = J * eye + slope
-    rhs = inertia @ w + dt * (kt * v["volts"] / R - tau0)
-    w_m = ca.solve(inertia + dt * (kt * ke / R + b) * eye, rhs)  # implicit Euler
+    inertia = J * ca.DM.eye(3) + slope
+    # implicit Euler of (J + S) w' = kt i - b w - tau0 (model.motor_drive_torque): the
+    # residual is linear in the new speeds w1
+    w1s = ca.SX.sym("w1", 3)
+    resid = inertia @ (w1s - w) - dt * (model.motor_drive_torque(v["volts"], w1s, motor) - tau0)
+    w_m = ca.solve(ca.jacobian(resid, w1s), -ca.substitute(resid, w1s, ca.DM.zeros(3)))
     ideal = v["ideal"]
     ref = v["ref"]
     phi1 = ca.if_else(ideal, ref[0:3], phi + dt * (w + w_m) / 2)
@@ -141,7 +148,7 @@ def control_tick() -> ca.Function:
     q1, qd1, qdd1 = ca.vertcat(phi1[0], phi1[1], y1), mask1 @ (w1 * to_q), mask1 @ (acc1 * to_q)
     x1, c1, com, _thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
                                              s["hand"], s["p"], s["home"], s["N"], dt)
-    current = ca.if_else(ideal, ca.DM.zeros(3), (v["volts"] - ke * w1) / R)
+    current = ca.if_else(ideal, ca.DM.zeros(3), model.armature_current(v["volts"], w1, motor))
     ins = {**{k: s[k] for k in ("x", "side", "c0", "hand")}, **v,
            **{k: s[k] for k in ("p", "home", "N", "Ns", "dt")}}
     order = ["x", "side", "c0", "hand", "phi", "w", "y", "engaged", "volts", "ref", "ideal",
@@ -228,14 +235,17 @@ class ClosedLoopResult(Result):
                           "arm": "mm", "sprawl": "deg"}}
 
 
-def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = False,
-                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0) -> ClosedLoopResult:
+def run_closed_loop(table_path: str | Path | SetpointTable, robot: RobotParams,
+                    ideal: bool = False, backlash_deg: float = 0.0,
+                    claw_delay_s: float = 0.0) -> ClosedLoopResult:
     """Run the position loop on a setpoint table, closed with the motors and the model.
 
     Parameters
     ----------
-    table_path : str or Path
-        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.robotio.export`.
+    table_path : str, Path or SetpointTable
+        Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.robotio.export`, or
+        the table in memory (:func:`gaitopt.robotio.export.setpoints`): the controller then
+        reads its CSV text and sidecar exactly as it would read the files.
     robot : RobotParams
         Robot description; must be the one the table was made for.
     ideal : bool
@@ -250,11 +260,14 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     InputError
         Bad table or sidecar, or bad options.
     """
-    from gaitopt.controller import PositionLoop, load_table
+    from gaitopt.controller import PositionLoop, load_table, parse_table
 
     if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
         raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
-    table = load_table(table_path, robot)
+    if isinstance(table_path, SetpointTable):
+        table = parse_table(table_path.csv_text(), table_path.meta, robot)
+    else:
+        table = load_table(table_path, robot)
     overlap = float(table.meta.get("claw_overlap_s", 0.0))
     if not (math.isfinite(claw_delay_s) and 0 <= claw_delay_s <= overlap):
         raise InputError(f"claw delay = {claw_delay_s!r} s must be in [0, claw overlap = "
@@ -279,8 +292,7 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     w_tab = np.gradient(phi_tab, dt, axis=1)
     a_tab = np.gradient(w_tab, dt, axis=1)
     ref_tab = np.ascontiguousarray(np.vstack([phi_tab, w_tab, a_tab]).T)  # (n, 9)
-    arg["motor"][:] = (robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
-                       robot.motor_friction, math.radians(backlash_deg))
+    arg["motor"][:] = (*model.motor_vector(robot), math.radians(backlash_deg))
     arg["p"][:], arg["home"][:], arg["N"][:] = p, robot.home_sprawl, robot.N
     arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = robot.Ns, dt, float(ideal)
     arg["volts"][:], arg["ref"][:] = 0.0, 0.0
