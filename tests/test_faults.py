@@ -54,7 +54,8 @@ def _delays(seed: int, total: float) -> np.ndarray:
 
 def test_kill_during_export_leaves_old_new_or_a_refused_pair(tmp_path):
     robot = load_robot()
-    old_args = ["export", "--strides", "1", "--Am", "10", "--Om", "5", "--tp", "1.5"]
+    old_args = ["export", "--strides", "1", "--Am", "10", "--Om", "5", "--tp", "1.5",
+                "--no-hardware-check"]
     new_args = ["export", "--strides", "20"]  # about 8 MB: a long write
     ref = tmp_path / "ref"
     ref.mkdir()

@@ -210,7 +210,7 @@ def test_allowed_ranges_hold_every_exported_table():
     within a count) for gaits across the robot's limits."""
     cpr = 4 * ROBOT.encoder_ppr / (2 * math.pi)
     for gd in ((0, -5, 180, 2.0), (15, 10, 120, 1.5), (20, 15, 200, 4.0), (0, 35, 180, 1.0)):
-        t = setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=2)
+        t = setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=2, check_hardware=False)
         meta = dict(t.meta, csv_sha256="0" * 64)
         for col, (lo, hi, _) in allowed_ranges(meta, ROBOT).items():
             v = t.data[col]
