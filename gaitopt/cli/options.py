@@ -58,7 +58,7 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
 def add_export_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``export`` and ``optimize --export``."""
     g = p.add_argument_group("setpoint table")
-    g.add_argument("--strides", type=int, default=4, metavar="K",
+    g.add_argument("--strides", type=int, default=None, metavar="K",
                    help="gait periods after the ramp, >= 1 (default 4)")
     g.add_argument("--rate", type=float, metavar="HZ",
                    help="controller rate, Hz (default: the robot file's, 1000 Hz)")
@@ -68,20 +68,29 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--force", action="store_true", help="overwrite existing files")
 
 
-def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
-    """Write the setpoint table of ``gait`` to ``path`` (+ .json); returns a summary line."""
-    from gaitopt.robotio.export import setpoints, write_setpoints
+def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
+    """Write the setpoint table of ``gait`` (or of ``schedule``, a
+    :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
+    from gaitopt.robotio.export import schedule_setpoints, setpoints, write_setpoints
     from gaitopt.core.fileio import check_output_path
 
-    check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
-                      force=args.force)
-    table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
-                      claw_overlap=args.claw_overlap)
+    option = {"optimize": "--export", "plan": "--export"}.get(args.command, "-o")
+    check_output_path(path, option, (".csv",), force=args.force)
+    if schedule is not None:
+        if args.strides is not None:
+            raise InputError("--strides does not apply to a schedule (its legs give the "
+                             "strides)")
+        table = schedule_setpoints(schedule, robot, rate=args.rate,
+                                   claw_overlap=args.claw_overlap)
+    else:
+        table = setpoints(gait, robot, strides=4 if args.strides is None else args.strides,
+                          rate=args.rate, claw_overlap=args.claw_overlap)
     out = write_setpoints(table, path, force=args.force)
     ramp = table.meta["ramp"]
     pk = table.meta["peak_motor_speed_rpm"]
+    legs = len(table.meta["schedule"])
     return (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
             f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
-            f"{table.meta['strides']} strides; peak motor speeds arm {pk['arm']:.0f} rpm, "
-            f"sprawl {pk['sprawl']:.0f} rpm")
+            f"{table.meta['strides']} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
+            f"motor speeds arm {pk['arm']:.0f} rpm, sprawl {pk['sprawl']:.0f} rpm")

@@ -14,6 +14,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     from gaitopt.core.gait import Gait
 
     robot = robot_from_args(args)
+    if args.schedule:
+        from gaitopt.core.schedule import load_schedule
+
+        print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)))
+        return EXIT_OK
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     print(export_table(gait, robot, args, args.output))
     return EXIT_OK
@@ -69,6 +74,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "controller rate, claw commands, from rest at the home pose through a "
                         "ramp into the gait; plus a JSON sidecar with the metadata.")
     add_gait_options(ex)
+    ex.add_argument("--schedule", metavar="FILE.toml", help="export a schedule instead of one "
+                    "gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, one table "
+                    "for all of it with transition strides between the legs (the gait options "
+                    "and --strides do not apply)")
     add_export_options(ex)
     ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
                     help="table to write (its sidecar is FILE.json)")

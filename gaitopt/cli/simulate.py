@@ -20,7 +20,11 @@ def register(sub: Any) -> None:
                          description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
                          "left hand attached at the origin and print its climbing velocity.")
     add_gait_options(sim)
-    sim.add_argument("--steps", type=int, default=8, help="stance phases to simulate, >= 1 "
+    sim.add_argument("--schedule", metavar="FILE.toml", help="simulate a schedule instead of "
+                     "one gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, run "
+                     "in sequence with transition strides between them (the gait options and "
+                     "--steps do not apply)")
+    sim.add_argument("--steps", type=int, default=None, help="stance phases to simulate, >= 1 "
                      "(default 8; the steady velocity leaves the first stride out)")
     sim.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
                      help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
@@ -35,7 +39,6 @@ def register(sub: Any) -> None:
     sim.set_defaults(func=cmd_simulate)
 
 
-
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``gaitopt simulate``: forward-simulate one gait."""
     from gaitopt.views.plotting import plot_climb
@@ -46,6 +49,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     csv = check_output_path(args.csv, "--csv", (".csv",)) if args.csv else None
     if not math.isfinite(args.theta_b0):
         raise InputError(f"--theta-b0 = {args.theta_b0} must be a finite angle in (-90, 90) deg")
+    if args.schedule:
+        return _simulate_schedule(args, plot, csv)
+    if args.steps is None:
+        args.steps = 8
     if args.steps < 1:
         raise InputError(f"--steps = {args.steps} must be an integer >= 1")
     robot = robot_from_args(args)
@@ -60,6 +67,38 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if csv is not None:
             write_text_atomic(csv, sim_csv(result))
     print(dumps(sim_dict(result)) if args.json else sim_summary(result))
+    if not result.success:
+        print(f"gaitopt simulate: {result.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _simulate_schedule(args: argparse.Namespace, plot, csv) -> int:
+    """``gaitopt simulate --schedule FILE.toml``: several gaits in sequence."""
+    from gaitopt.core.schedule import load_schedule
+    from gaitopt.plan.schedule import simulate_schedule
+    from gaitopt.views.report import dumps
+    from gaitopt.views.schedule_report import schedule_csv, schedule_summary
+
+    if args.steps is not None:
+        raise InputError("--steps does not apply to --schedule (the legs give the strides)")
+    if args.method != "rk4":
+        raise InputError("--schedule runs the compiled RK4 strides; --method cvodes does not "
+                         "apply")
+    if not -90 < args.theta_b0 < 90:
+        raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")
+    robot = robot_from_args(args)
+    schedule = load_schedule(args.schedule)
+    result = simulate_schedule(schedule, robot, theta_b0=math.radians(args.theta_b0))
+    if result.success:
+        if plot is not None:
+            from gaitopt.views.path_plot import plot_path
+
+            write_atomic(plot, lambda tmp: plot_path(result).savefig(tmp, dpi=130,
+                                                                     format="png"))
+        if csv is not None:
+            write_text_atomic(csv, schedule_csv(result))
+    print(dumps(result.to_dict()) if args.json else schedule_summary(result))
     if not result.success:
         print(f"gaitopt simulate: {result.message}", file=sys.stderr)
         return EXIT_FAILED

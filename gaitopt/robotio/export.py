@@ -16,6 +16,12 @@ The gait proper then runs for ``strides`` periods from gait time s = 0 (left han
 as in the simulation). During the ramp the left hand holds. At each switch the swinging
 hand's claws close when its arm reaches full extension and the other hand's open
 ``claw_overlap`` later, so both hands are never open.
+
+A schedule (several gaits in sequence, :mod:`gaitopt.core.schedule`) is exported the same
+way (:func:`schedule_setpoints`): the ramp leads into its first gait, then its strides follow
+on one gait-time clock, transition strides included (:mod:`gaitopt.model.transition`), so
+the motors stay continuous across every change of gait; a single gait is the schedule of one
+leg.
 """
 
 from __future__ import annotations
@@ -35,7 +41,10 @@ from gaitopt.core.version import __version__
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import atomic_path, check_output_path
 from gaitopt.core.gait import Gait
+from gaitopt.core.schedule import Schedule
 from gaitopt.model.params import param_vector
+from gaitopt.model.transition import (resolve_schedule, schedule_motor_angles, stride_starts,
+                                      switch_times, transition_motor_speeds)
 from gaitopt.core.robot import RobotParams
 
 COLUMNS = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R",
@@ -91,6 +100,8 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
               claw_overlap: float | None = None) -> SetpointTable:
     """Sample the setpoint table of a gait (see the module docstring for its parts).
 
+    The one-gait case of :func:`schedule_setpoints`.
+
     Parameters
     ----------
     gait : Gait
@@ -110,63 +121,75 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     InputError
         Bad arguments, or a gait whose motor speeds exceed the robot's limits.
     """
-    rate = robot.control_rate if rate is None else rate
-    overlap = robot.claw_overlap if claw_overlap is None else claw_overlap
     if isinstance(strides, bool) or not isinstance(strides, (int, np.integer)) or strides < 1:
         raise InputError(f"strides must be an integer >= 1, got {strides!r}")
+    gait.check_geometry(robot)
+    _check_speeds(model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns), robot)  # (15)
+    return schedule_setpoints(Schedule.single(gait, int(strides)), robot, rate, claw_overlap)
+
+
+def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | None = None,
+                       claw_overlap: float | None = None) -> SetpointTable:
+    """Sample the setpoint table of a schedule: one table for all its legs and transitions.
+
+    The ramp leads into the first leg's gait as for a single gait; then every stride of the
+    schedule (:func:`gaitopt.model.transition.schedule_motor_angles`, transition strides
+    included) is played in turn, and the claws switch at every stride's two switches.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        The legs (:mod:`gaitopt.core.schedule`); transitions without a length get the fewest
+        strides within the motor limits.
+    robot, rate, claw_overlap
+        As for :func:`setpoints`; the claw overlap must be shorter than every step.
+
+    Raises
+    ------
+    InputError
+        Bad arguments, or a leg or transition beyond the robot's limits (the leg named).
+    """
+    rate = robot.control_rate if rate is None else rate
+    overlap = robot.claw_overlap if claw_overlap is None else claw_overlap
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and 10 <= rate <= 1e5):
         raise InputError(f"rate = {rate!r} Hz must be a number in [10, 100000] Hz")
-    if not (math.isfinite(overlap) and 0 <= overlap < gait.tp / 2):
-        raise InputError(f"claw overlap = {overlap!r} s must be in [0, tp/2 = {gait.tp / 2:g}) s")
-    gait.check_geometry(robot)
-    peaks = model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns)  # (15)
-    _check_speeds(peaks, robot)
-    dt = 1.0 / rate
-    spin = math.ceil(gait.tp * rate) * dt  # spin-up: one period
-    s0 = -spin / 2
-    target = model.gait_motor_angles(gait, robot, np.array([s0]))[:, 0]
-    limit = np.array([robot.arm_motor_speed_max] * 2 + [robot.sprawl_motor_speed_max])
-    position = max(0.5, float(np.max(1.875 * np.abs(target) / (0.5 * limit))))
-    position = math.ceil(position * rate) * dt
-    t0 = position + spin
-    n = math.ceil((t0 + strides * gait.tp) * rate - 1e-6) + 1  # the last switch is in
-    t = np.arange(n) * dt
-    phi = np.zeros((3, n))
-    a = t < position
-    blend, _ = _quintic(t[a] / position)
-    phi[:, a] = target[:, None] * blend[None, :]
-    b = (t >= position) & (t < t0)
-    x = (t[b] - position) / spin
-    s = np.where(t >= t0, t - t0, 0.0)
-    s[b] = s0 + spin * (x**3 - x**4 / 2)  # s' = 3x^2 - 2x^3: from rest to full speed at s = 0
-    s[a] = s0
-    phi[:, ~a] = model.gait_motor_angles(gait, robot, s[~a])
-    phi += 0.0  # no -0 in the table (the home pose times a negative target)
-    claws = _claws(t, t0, gait.tp, strides, overlap)
+    schedule = resolve_schedule(schedule, robot)
+    switches = switch_times(schedule)
+    shortest = float(np.min(np.diff(np.concatenate([[0.0], switches]))))
+    if not (math.isfinite(overlap) and 0 <= overlap < shortest):
+        raise InputError(f"claw overlap = {overlap!r} s must be in [0, shortest step = "
+                         f"{shortest:g}) s")
+    rows = schedule_rows(schedule, robot, float(rate), overlap)
+    t, phi, n = rows["t"], rows["phi"], len(rows["t"])
     q = np.vstack([phi[0], phi[1], robot.home_sprawl + phi[2] / robot.Ns])
+    gait = schedule.legs[0].gait
     jets = model.drive_jets().map(n)(q, np.zeros((3, n)), np.zeros((3, n)),
                                      param_vector(gait, robot), robot.home_sprawl, robot.N)
     u = np.array(jets[0])
-    cpr = counts_per_rad(robot)
     data = {"t": t, "phi_L": phi[0], "phi_R": phi[1], "phi_S": phi[2],
-            "enc_L": np.round(phi[0] * cpr).astype(np.int64),
-            "enc_R": np.round(phi[1] * cpr).astype(np.int64),
-            "enc_S": np.round(phi[2] * cpr).astype(np.int64),
-            "claw_L": claws[0], "claw_R": claws[1], "u_L": u[0], "u_R": u[1], "theta_m": q[2],
-            "s": np.where(t >= t0, t - t0, s)}
+            "enc_L": rows["enc"][0], "enc_R": rows["enc"][1], "enc_S": rows["enc"][2],
+            "claw_L": rows["claw"][0], "claw_R": rows["claw"][1], "u_L": u[0], "u_R": u[1],
+            "theta_m": q[2], "s": rows["s"]}
+    ramp = rows["ramp"]
+    t0 = ramp["total_s"]
+    peaks = {"arm": 0.0, "sprawl": 0.0}
+    for st in schedule.strides():
+        pk = (transition_motor_speeds(st.start, st.end, robot, st.parts) if st.is_transition
+              else model.peak_motor_speeds(st.start.Am, st.start.tp, robot.N, robot.Ns))
+        peaks = {k: max(peaks[k], float(pk[k])) for k in peaks}
+    starts = stride_starts(schedule.strides())
     meta = {
         "format": "gaitopt setpoint table 1",
         "gaitopt_version": __version__,
         "gait": gait.degrees(),
-        "strides": int(strides),
+        "strides": int(schedule.total_strides),
+        "schedule": schedule.to_dicts(),
         "rate_hz": float(rate),
         "rows": int(n),
         "robot": {"name": robot.name, "file": robot.source, "sha256": robot.sha256},
-        "ramp": {"position_s": position, "spin_up_s": spin, "total_s": t0,
-                 "description": "rest-to-rest quintic from home to the gait pose at gait time "
-                 f"{s0:g} s, then the gait on a clock accelerating smoothly from rest to "
-                 "full speed at gait time 0"},
+        "ramp": ramp,
         "gait_start_s": t0,
+        "stride_start_s": (t0 + starts).tolist(),
         "claw_overlap_s": overlap,
         "counts_per_rev": 4 * robot.encoder_ppr,
         "home": {"phi": [0.0, 0.0, 0.0], "theta_m_deg": math.degrees(robot.home_sprawl),
@@ -183,16 +206,83 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     return SetpointTable(data=data, meta=meta)
 
 
-def _claws(t: np.ndarray, t0: float, tp: float, strides: int, overlap: float) -> np.ndarray:
-    """Claw commands: the swinging hand closes at each switch, the old one opens after."""
-    claws = np.zeros((2, len(t)), dtype=np.int64)
+def schedule_rows(schedule: Schedule, robot: RobotParams, rate: float, overlap: float,
+                  first: int = 0) -> dict[str, Any]:
+    """The controller's columns of a schedule's table from row ``first`` on.
+
+    The gait-time sampling of :func:`schedule_setpoints` (ramp, then the schedule's
+    strides), without the model-side columns: the steering loop splices the rows of a
+    re-planned schedule (the strides already played, then the new ones) into a running
+    table from a stride boundary on, and they equal the full table's rows there.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        A resolved schedule (:func:`gaitopt.model.transition.resolve_schedule`).
+    robot : RobotParams
+        Drive ratios, encoder, home sprawl and speed limits (for the ramp).
+    rate : float
+        Controller rate, Hz.
+    overlap : float
+        Claw overlap, s.
+    first : int
+        First row (tick) to return.
+
+    Returns
+    -------
+    dict
+        ``t`` (s), ``s`` (gait time, s), ``phi`` (3, n) rad, ``enc`` (3, n) counts,
+        ``claw`` (2, n), ``ramp`` (the sidecar's description), ``rows`` (the whole table's
+        row count).
+    """
+    gait = schedule.legs[0].gait
+    dt = 1.0 / rate
+    spin = math.ceil(gait.tp * rate) * dt  # spin-up: one period
+    s0 = -spin / 2
+    target = schedule_motor_angles(schedule, robot, np.array([s0]))[:, 0]
+    limit = np.array([robot.arm_motor_speed_max] * 2 + [robot.sprawl_motor_speed_max])
+    position = max(0.5, float(np.max(1.875 * np.abs(target) / (0.5 * limit))))
+    position = math.ceil(position * rate) * dt
+    t0 = position + spin
+    total = t0 + schedule.duration
+    n = math.ceil(total * rate - 1e-6) + 1  # the last switch is in
+    t = np.arange(first, n) * dt
+    phi = np.zeros((3, len(t)))
+    a = t < position
+    blend, _ = _quintic(t[a] / position)
+    phi[:, a] = target[:, None] * blend[None, :]
+    b = (t >= position) & (t < t0)
+    x = (t[b] - position) / spin
+    s = np.where(t >= t0, t - t0, 0.0)
+    s[b] = s0 + spin * (x**3 - x**4 / 2)  # s' = 3x^2 - 2x^3: from rest to full speed at s = 0
+    s[a] = s0
+    phi[:, ~a] = schedule_motor_angles(schedule, robot, s[~a])
+    phi += 0.0  # no -0 in the table (the home pose times a negative target)
+    cpr = counts_per_rad(robot)
+    ramp = {"position_s": position, "spin_up_s": spin, "total_s": t0,
+            "description": "rest-to-rest quintic from home to the gait pose at gait time "
+            f"{s0:g} s, then the gait on a clock accelerating smoothly from rest to "
+            "full speed at gait time 0"}
+    return {"t": t, "s": np.where(t >= t0, t - t0, s), "phi": phi,
+            "enc": np.round(phi * cpr).astype(np.int64),
+            "claw": _claws(t, t0 + switch_times(schedule), overlap), "ramp": ramp, "rows": n}
+
+
+def _claws(t: np.ndarray, switches: np.ndarray, overlap: float) -> np.ndarray:
+    """Claw commands: the swinging hand closes at each switch, the old one opens after.
+
+    The left hand holds during the ramp and the first step; after k switches (times
+    ``switches``, s) the hand that grabbed at the k-th holds, and the other one stays
+    closed until ``overlap`` after that switch.
+    """
     eps = 1e-9
-    claws[0] = 1  # the left hand holds during the ramp and the first step
-    for k in range(1, 2 * strides + 1):
-        ts = t0 + k * tp / 2
-        new, old = (1, 0) if k % 2 else (0, 1)
-        claws[new][t >= ts - eps] = 1
-        claws[old][t >= ts + overlap - eps] = 0
+    k = np.searchsorted(switches, t + eps, side="right")  # switches passed at each tick
+    holder = k % 2  # 0: the left hand holds, 1: the right one
+    last = np.where(k > 0, switches[np.maximum(k - 1, 0)], -np.inf)
+    other_closed = (k > 0) & (t < last + overlap - eps)
+    claws = np.zeros((2, len(t)), dtype=np.int64)
+    claws[0] = (holder == 0) | other_closed
+    claws[1] = (holder == 1) | other_closed
     return claws
 
 

@@ -1,0 +1,277 @@
+"""Schedules: a climb made of several gaits in sequence (legs), as plain data.
+
+A schedule is a list of **legs**, each a gait (Am, Om, phim, tp) played for a whole number of
+strides. Between two legs with different gaits a **transition** of one or more strides blends
+the first leg's gait into the next one's (:mod:`gaitopt.model.transition`), so every motor's
+angle, speed and acceleration stays continuous; the transition strides are extra strides
+between the legs, not strides of either leg. Two consecutive legs with the same gait need no
+transition. A leg's ``transition_strides`` is the length of the transition into it: left
+out, it is the fewest strides (1..:data:`MAX_TRANSITION_STRIDES`) that keep every motor within
+the robot's speed limits (:func:`gaitopt.model.transition.resolve_schedule` fills it in).
+
+Readable from TOML (angles in deg, tp in s)::
+
+    [[leg]]
+    Am = 0.0        # deg, sprawl swing amplitude
+    Om = -5.0       # deg, sprawl offset
+    phim = 180.0    # deg, phase between sprawl and arm length
+    tp = 0.5        # s, actuation period (one stride)
+    strides = 4     # whole strides of this gait (>= 1)
+
+    [[leg]]
+    Am = 10.6
+    Om = 14.3
+    phim = 180.3
+    tp = 0.86
+    strides = 3
+    transition_strides = 2   # optional: strides of the transition into this leg
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import check_keys, read_toml
+from gaitopt.core.gait import Gait
+
+#: Largest number of strides of one leg (a bound on the work one schedule asks for).
+MAX_STRIDES = 10_000
+#: Longest transition, strides.
+MAX_TRANSITION_STRIDES = 8
+#: Keys of one ``[[leg]]`` table (all required): angles in deg, tp in s.
+LEG_KEYS = ("Am", "Om", "phim", "tp", "strides")
+#: Optional key of a ``[[leg]]`` table.
+LEG_OPTIONAL = ("transition_strides",)
+
+
+def blend(s: Any) -> Any:
+    """The quintic blend b(s) = 10 s^3 - 15 s^4 + 6 s^5 of a transition, s in [0, 1].
+
+    b(0) = 0, b(1) = 1, b' = b'' = 0 at both ends. Works on floats, arrays and CasADi symbols.
+    """
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def blend_integral(s: Any) -> Any:
+    """B(s) = integral of :func:`blend` from 0 to s = s^4 (5/2 - 3 s + s^2); B(1) = 1/2."""
+    return s**4 * (2.5 - 3 * s + s**2)
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One gait played for a whole number of strides.
+
+    Attributes
+    ----------
+    gait : Gait
+        The gait (SI units).
+    strides : int
+        Whole strides of it (1..:data:`MAX_STRIDES`).
+    transition_strides : int or None
+        Strides of the transition from the previous leg into this one
+        (1..:data:`MAX_TRANSITION_STRIDES`); None: the fewest within the motor limits.
+    """
+
+    gait: Gait
+    strides: int
+    transition_strides: int | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, Gait):
+            raise InputError(f"leg gait must be a gaitopt.Gait, got {type(self.gait).__name__}")
+        s = self.strides
+        if isinstance(s, bool) or not isinstance(s, int) or not 1 <= s <= MAX_STRIDES:
+            raise InputError(f"strides = {s!r} must be an integer in 1..{MAX_STRIDES}")
+        m = self.transition_strides
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int)
+                              or not 1 <= m <= MAX_TRANSITION_STRIDES):
+            raise InputError(f"transition_strides = {m!r} must be an integer in "
+                             f"1..{MAX_TRANSITION_STRIDES}")
+
+    def to_dict(self) -> dict[str, float | int | None]:
+        """The leg as a dict: Am, Om, phim in deg, tp in s, strides, transition_strides."""
+        return {**self.gait.degrees(), "strides": self.strides,
+                "transition_strides": self.transition_strides}
+
+
+@dataclass(frozen=True)
+class Stride:
+    """One stride of a schedule.
+
+    An ordinary stride has ``start == end`` (its gait). Stride ``part`` (0-based) of a
+    transition of ``parts`` strides from gait ``start`` to gait ``end`` blends the
+    parameters with b(u), u = (part + sigma) / parts, sigma in [0, 1] its phase.
+    ``leg`` is the index (0-based) of the leg it belongs to (a transition: the leg it leads
+    into).
+    """
+
+    start: Gait
+    end: Gait
+    leg: int
+    part: int = 0
+    parts: int = 1
+
+    @property
+    def is_transition(self) -> bool:
+        """True for a stride of a transition (two different gaits)."""
+        return self.start != self.end
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """(u0, du): the blend argument is u = u0 + du sigma; (0, 0) for an ordinary stride."""
+        if not self.is_transition:
+            return 0.0, 0.0
+        return self.part / self.parts, 1.0 / self.parts
+
+    @property
+    def duration(self) -> float:
+        """Duration of the stride, s: tp, or the integral of tp(sigma) for a transition.
+
+        tp(sigma) = tp_start + b(u) (tp_end - tp_start), so the stride lasts tp_start +
+        (tp_end - tp_start) (B(u1) - B(u0)) / du; a whole transition lasts
+        parts (tp_start + tp_end) / 2.
+        """
+        u0, du = self.window
+        if du == 0:
+            return self.start.tp
+        dB = blend_integral(u0 + du) - blend_integral(u0)
+        return self.start.tp + (self.end.tp - self.start.tp) * dB / du
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A climb of several legs; see the module docstring.
+
+    Attributes
+    ----------
+    legs : tuple of Leg
+        At least one leg.
+    """
+
+    legs: tuple[Leg, ...]
+
+    def __post_init__(self) -> None:
+        legs = tuple(self.legs)
+        if not legs:
+            raise InputError("a schedule needs at least one leg")
+        for i, leg in enumerate(legs):
+            if not isinstance(leg, Leg):
+                raise InputError(f"leg {i + 1} must be a gaitopt Leg, got {type(leg).__name__}")
+        object.__setattr__(self, "legs", legs)
+
+    @classmethod
+    def single(cls, gait: Gait, strides: int) -> "Schedule":
+        """The schedule of one gait for ``strides`` strides."""
+        return cls((Leg(gait, strides),))
+
+    @classmethod
+    def from_dicts(cls, legs: Iterable[Mapping[str, Any]], where: str = "schedule") -> "Schedule":
+        """Build from dicts with :data:`LEG_KEYS` (angles in deg, tp in s).
+
+        Raises
+        ------
+        InputError
+            A missing or unknown key, a value that is not a number, a bad gait or stride
+            count; the message names the leg (1-based) and the key.
+        """
+        out = []
+        for i, d in enumerate(legs, start=1):
+            label = f"{where}: leg {i}"
+            if not isinstance(d, Mapping):
+                raise InputError(f"{label} must be a table of {', '.join(LEG_KEYS)}")
+            check_keys(d, LEG_KEYS + LEG_OPTIONAL, label)
+            missing = [k for k in LEG_KEYS if k not in d]
+            if missing:
+                raise InputError(f"{label}: missing key(s) {', '.join(missing)} "
+                                 "(Am, Om, phim in deg, tp in s, strides)")
+            try:
+                strides = d["strides"]
+                if isinstance(strides, float) and strides.is_integer():
+                    strides = int(strides)
+                m = d.get("transition_strides")
+                if isinstance(m, float) and m.is_integer():
+                    m = int(m)
+                out.append(Leg(Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]),
+                               strides, m))
+            except InputError as exc:
+                raise InputError(f"{label}: {exc}") from None
+        return cls(tuple(out))
+
+    def to_dicts(self) -> list[dict[str, float | int | None]]:
+        """The legs as dicts (Am, Om, phim in deg, tp in s, strides, transition_strides)."""
+        return [leg.to_dict() for leg in self.legs]
+
+    def needs_transition(self, i: int) -> bool:
+        """True when leg ``i`` (0-based) is entered through a transition (its gait differs
+        from the previous leg's)."""
+        return i > 0 and self.legs[i - 1].gait != self.legs[i].gait
+
+    @property
+    def resolved(self) -> bool:
+        """True when every transition has its number of strides."""
+        return all(leg.transition_strides is not None for i, leg in enumerate(self.legs)
+                   if self.needs_transition(i))
+
+    def strides(self) -> list[Stride]:
+        """Every stride in order, transition strides included.
+
+        Raises
+        ------
+        ValueError
+            When a transition's length is not set (resolve the schedule first:
+            :func:`gaitopt.model.transition.resolve_schedule`).
+        """
+        out: list[Stride] = []
+        for i, leg in enumerate(self.legs):
+            if self.needs_transition(i):
+                m = leg.transition_strides
+                if m is None:
+                    raise ValueError(f"leg {i + 1}: the transition's length is not resolved")
+                out.extend(Stride(self.legs[i - 1].gait, leg.gait, i, j, m) for j in range(m))
+            out.extend(Stride(leg.gait, leg.gait, i) for _ in range(leg.strides))
+        return out
+
+    @property
+    def transitions(self) -> int:
+        """Number of transition strides."""
+        return sum(self.legs[i].transition_strides or 0 for i in range(len(self.legs))
+                   if self.needs_transition(i))
+
+    @property
+    def total_strides(self) -> int:
+        """Strides of the whole schedule, transitions included."""
+        return sum(leg.strides for leg in self.legs) + self.transitions
+
+    @property
+    def duration(self) -> float:
+        """Duration of the whole schedule, s (transitions included)."""
+        return math.fsum(s.duration for s in self.strides())
+
+    def then(self, other: "Schedule | Sequence[Leg]") -> "Schedule":
+        """This schedule followed by the legs of ``other``."""
+        legs = other.legs if isinstance(other, Schedule) else tuple(other)
+        return Schedule(self.legs + tuple(legs))
+
+
+def load_schedule(path: str | Path) -> Schedule:
+    """Read and validate a schedule TOML file (``[[leg]]`` tables, see the module docstring).
+
+    Raises
+    ------
+    InputError
+        Missing or invalid file, no leg, an unknown or missing key, a bad value; one line
+        naming the file, the leg and the key.
+    """
+    p = Path(path)
+    data = read_toml(p, "schedule file")
+    check_keys(data, ["leg", "name", "description"], f"schedule file {p}")
+    legs = data.get("leg")
+    if not isinstance(legs, list) or not legs:
+        raise InputError(f"schedule file {p}: needs at least one [[leg]] table with "
+                         f"{', '.join(LEG_KEYS)}")
+    return Schedule.from_dicts(legs, f"schedule file {p}")

@@ -1,0 +1,73 @@
+"""Text, JSON-ready dicts and CSV of a schedule's simulation (several gaits in sequence)."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from gaitopt.plan.schedule import ScheduleResult
+
+from .report import signed_pair
+
+
+def legs_table(legs: list[dict], final_footholds: list | None = None) -> list[str]:
+    """Lines of a table of legs (dicts of :meth:`gaitopt.core.schedule.Leg.to_dict`, deg, s),
+    with the foothold (m) at the end of each leg when ``final_footholds`` is given."""
+    head = (f"{'leg':>3} {'Am (deg)':>9} {'Om (deg)':>9} {'phim (deg)':>10} {'tp (s)':>7} "
+            f"{'strides':>7} {'transition':>10}")
+    if final_footholds is not None:
+        head += f" {'ends at (m)':>18}"
+    lines = [head]
+    for i, leg in enumerate(legs):
+        m = leg.get("transition_strides")
+        row = (f"{i + 1:>3} {leg['Am']:>9.3f} {leg['Om']:>9.3f} {leg['phim']:>10.2f} "
+               f"{leg['tp']:>7.4f} {leg['strides']:>7d} {(str(m) if m else '-'):>10}")
+        if final_footholds is not None:
+            row += f" {signed_pair(final_footholds[i], 3):>18}"
+        lines.append(row)
+    return lines
+
+
+def leg_end_footholds(result: ScheduleResult) -> list[np.ndarray]:
+    """The left foothold (m) at the end of each leg's last stride (NaN for legs not reached)."""
+    out = []
+    for i in range(len(result.schedule.legs)):
+        idx = np.flatnonzero((result.stride_legs == i) & ~result.stride_transition)
+        out.append(result.footholds[2 * (idx[-1] + 1)] if len(idx) else np.full(2, np.nan))
+    return out
+
+
+def schedule_summary(result: ScheduleResult) -> str:
+    """A short human-readable summary: the legs, where each ends, the final foothold and time."""
+    rob = result.robot
+    lines = [f"schedule: {len(result.schedule.legs)} legs, {result.strides} strides "
+             f"({int(result.stride_transition.sum())} of them transition strides); robot "
+             f"{rob.name} (F {rob.F:g} N, C {rob.C:g} N s/m)"]
+    lines += legs_table(result.schedule.to_dicts(), leg_end_footholds(result))
+    if not result.success:
+        lines.append(f"FAILED: {result.message}")
+    lines.append(f"final foothold {signed_pair(result.final_foothold, 3)} m after "
+                 f"{result.time_s:.3f} s")
+    return "\n".join(lines)
+
+
+def schedule_csv(result: ScheduleResult) -> str:
+    """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
+    arms = result.arm_state()
+    per = len(result.t) // max(1, 2 * result.strides)
+    step = np.arange(len(result.t)) // max(per, 1)
+    buf = io.StringIO()
+    buf.write("t_s,stride,leg,transition,hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,"
+              "theta_b_rad,u_L_m,u_R_m,theta_m_rad,foothold_x_m,foothold_y_m\n")
+    for i in range(len(result.t)):
+        k = step[i] // 2
+        fx, fy = result.footholds[step[i]]
+        buf.write(f"{result.t[i]:.6f},{k + 1},{result.stride_legs[k] + 1},"
+                  f"{int(result.stride_transition[k])},{'L' if result.hand[i] > 0 else 'R'},"
+                  f"{result.theta[i]:.9f},{result.theta_dot[i]:.9f},{result.com[i, 0]:.9f},"
+                  f"{result.com[i, 1]:.9f},{result.theta_b[i]:.9f},{arms['uL'][i]:.9f},"
+                  f"{arms['uR'][i]:.9f},{arms['thm'][i]:.9f},{fx:.9f},{fy:.9f}\n")
+    return buf.getvalue()
+
+
