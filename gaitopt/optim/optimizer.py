@@ -114,14 +114,24 @@ class GaitOptimizer:
         return self._seed_cache[key]
 
     # ---------------------------------------------------------------- solve
-    def solve(self, problem: Problem) -> GaitSolution:
+    def solve(self, problem: Problem, warm: GaitSolution | None = None) -> GaitSolution:
         """Solve a gait design problem; never raises for an unreachable target.
+
+        Parameters
+        ----------
+        problem : Problem
+            The target, bounds, weights and solver settings.
+        warm : GaitSolution, optional
+            A solution of a neighbouring problem from this optimiser (e.g. the gait library's
+            nearest heading): the seeding sweep and the multistart are skipped and IPOPT is
+            started once from its gait and periodic orbit. When that start does not
+            converge, the ordinary (cold) solve is made instead.
 
         Raises
         ------
         InputError
-            When the problem's bounds are inconsistent with the robot's limits, or its node
-            count differs from the optimiser's.
+            When the problem's bounds are inconsistent with the robot's limits, its node
+            count differs from the optimiser's, or ``warm`` has no orbit of this node count.
         """
         from gaitopt.core.errors import InputError
 
@@ -130,6 +140,11 @@ class GaitOptimizer:
                              f"this optimiser's {self.nodes}; build a GaitOptimizer for it")
         t0 = time.perf_counter()
         lim = limits(problem, self.robot)
+        if warm is not None:
+            sol = self._solve_warm(problem, warm, lim)
+            if sol is not None:
+                sol.solve_time_s = time.perf_counter() - t0
+                return sol
         psi = problem.heading_deg * DEG
         d, n = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
         grid, vel = self._sweep(lim)
@@ -157,6 +172,36 @@ class GaitOptimizer:
         else:
             self._closest(sol, picked, runs, lim, fastest)
         sol.solve_time_s = time.perf_counter() - t0
+        return sol
+
+    def _solve_warm(self, problem: Problem, warm: GaitSolution,
+                    lim: Limits) -> GaitSolution | None:
+        """One IPOPT start from ``warm``'s gait and orbit; None when it does not converge."""
+        from gaitopt.core.errors import InputError
+
+        XL, XR = (np.asarray(warm.orbit.get(k, np.zeros(0))) for k in ("XL", "XR"))
+        if warm.gait is None or XL.shape != (2, self.nodes) or XR.shape != (2, self.nodes):
+            raise InputError(f"warm start: needs a solution with a gait and a periodic orbit of "
+                             f"{self.nodes} nodes per phase")
+        fastest = problem.speed is None
+        goal = terms.GOALS["fastest" if fastest else "speed"]
+        w = np.array([getattr(warm.gait, name) for name in model.GAIT_NAMES])
+        par = terms.parameter_values(goal, problem, self.robot)
+        out = self._solver(x0=self._stride.join(w, XL, XR), p=par, **self._bounds(lim, goal))
+        st = self._solver.stats()
+        if st["return_status"] not in CONVERGED:
+            return None
+        run = Start(seed=w, converged=True, status=st["return_status"],
+                    iterations=int(st["iter_count"]), objective=float(out["f"]),
+                    z=np.array(out["x"]).ravel(), par=par,
+                    lam_g=np.array(out["lam_g"]).ravel(), lam_x=np.array(out["lam_x"]).ravel())
+        sol = GaitSolution(status=SUCCESS, message="", problem=problem, starts_tried=1,
+                           starts_converged=1, iterations=[run.iterations])
+        self._fill(sol, run, lim)
+        psi = problem.heading_deg * DEG
+        if fastest and sol.velocity @ np.array([math.cos(psi), math.sin(psi)]) < MIN_SPEED:
+            return None  # no progress on the heading from here: let the cold solve decide
+        sol.message = f"{problem.target_text}: {sol.speed:.4g} m/s (warm start)"
         return sol
 
     def _closest(self, sol: GaitSolution, picked: list[np.ndarray], runs: list[Start],
