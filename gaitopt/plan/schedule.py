@@ -21,7 +21,8 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.core.schedule import Schedule, Stride
+from gaitopt.core.gait import Gait
+from gaitopt.core.schedule import Leg, Schedule, Stride
 from gaitopt.model import LEFT, RIGHT, stance
 from gaitopt.model.codegen import NumpyCaller, compiled_library
 from gaitopt.model.kinematics import initial_stance_angle
@@ -42,6 +43,8 @@ class ScheduleResult(Result):
     ----------
     schedule : Schedule
         The simulated schedule, every transition's length resolved.
+    stride_list : list of Stride
+        The strides simulated, in order (transition strides included).
     t : ndarray, shape (n,)
         Sample times, s; each step's grid includes its start (switch times appear twice).
     theta, theta_dot : ndarray, shape (n,)
@@ -68,6 +71,7 @@ class ScheduleResult(Result):
     """
 
     schedule: Schedule
+    stride_list: list
     t: np.ndarray
     theta: np.ndarray
     theta_dot: np.ndarray
@@ -106,7 +110,7 @@ class ScheduleResult(Result):
 
     def arm_state(self) -> dict[str, np.ndarray]:
         """Arm lengths uL, uR (m) and sprawl theta_m (rad) at the samples (eqs. 13, 14)."""
-        strides = self.schedule.strides()
+        strides = self.stride_list
         per = 2 * (SAMPLES + 1)
         out = {k: np.empty(len(self.t)) for k in ("uL", "uR", "thm")}
         sig = np.concatenate([np.linspace(0, 0.5, SAMPLES + 1), np.linspace(0.5, 1, SAMPLES + 1)])
@@ -164,7 +168,7 @@ def initial_state(gait: Any, robot: RobotParams, theta_b0: float = 0.0) -> np.nd
 def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
                       theta_b0: float = 0.0, x0: np.ndarray | None = None,
                       hand0: np.ndarray | tuple[float, float] = (0.0, 0.0),
-                      use_compiled: bool = True) -> ScheduleResult:
+                      after: Gait | None = None, use_compiled: bool = True) -> ScheduleResult:
     """Simulate a schedule stride by stride (transitions included).
 
     Parameters
@@ -181,6 +185,9 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
         continue a climb from its actual state.
     hand0 : pair of float
         The left foothold at the start, m.
+    after : Gait, optional
+        The gait the robot was climbing in before (with ``x0``): the first leg is then
+        entered through a transition from it (when it differs).
     use_compiled : bool
         Compiled C units (cached on disk); False evaluates them in CasADi.
 
@@ -204,8 +211,14 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
     hand = np.asarray(hand0, dtype=float).reshape(-1)
     if hand.shape != (2,) or not np.isfinite(hand).all():
         raise InputError(f"hand0 must be two finite numbers (m), got {hand0!r}")
-    schedule = resolve_schedule(schedule, robot)
-    strides = schedule.strides()
+    if after is not None:  # resolve with the previous gait as a leg of its own, then drop it
+        full = resolve_schedule(Schedule((Leg(after, 1),) + schedule.legs), robot)
+        strides = full.strides()[1:]
+        schedule = Schedule(full.legs[1:])
+        strides = [Stride(st.start, st.end, st.leg - 1, st.part, st.parts) for st in strides]
+    else:
+        schedule = resolve_schedule(schedule, robot)
+        strides = schedule.strides()
     if x0 is None:
         x = initial_state(strides[0].start, robot, float(theta_b0))
     else:
@@ -247,15 +260,11 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
     X = np.hstack(Xs) if Xs else np.zeros((2, 0))
     side = np.tile(np.repeat([LEFT, RIGHT], per), done)
     return ScheduleResult(
-        schedule=schedule, t=np.concatenate(ts) if ts else np.zeros(0), theta=X[0],
-        theta_dot=X[1], hand=side[:n], com=(np.hstack(coms).T if coms else np.zeros((0, 2))),
-        theta_b=np.concatenate(thbs) if thbs else np.zeros(0), footholds=np.array(feet),
+        schedule=schedule, stride_list=strides[:done],
+        t=np.concatenate(ts) if ts else np.zeros(0), theta=X[0], theta_dot=X[1], hand=side[:n],
+        com=(np.hstack(coms).T if coms else np.zeros((0, 2))), theta_b=np.concatenate(thbs) if thbs else np.zeros(0), footholds=np.array(feet),
         stride_times=times[:done + 1], stride_legs=np.array([s.leg for s in strides[:done]], int),
         stride_transition=np.array([s.is_transition for s in strides[:done]], bool),
         final_state=x, status=status, message=message, robot=robot)
 
-
-def stride_list(schedule: Schedule, robot: RobotParams) -> list[Stride]:
-    """The strides of a schedule after resolving its transitions on ``robot``."""
-    return resolve_schedule(schedule, robot).strides()
 
