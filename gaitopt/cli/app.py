@@ -22,7 +22,8 @@ from .options import EXIT_CODES, EXIT_INPUT, Parser
 #: The command modules, in the order of ``gaitopt --help``; each has a
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
 #: (args -> exit status) and raises InputError for bad input.
-COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.robot",
+COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.plan",
+                             "gaitopt.cli.robot",
                              "gaitopt.cli.sweep", "gaitopt.cli.figures")
 
 
