@@ -8,6 +8,7 @@ climbing model.
 """
 
 from .loop import MOTORS, PositionLoop
-from .table import REQUIRED, Table, load_table, table_sha256
+from .table import REQUIRED, Table, load_table, parse_table, splice_table, table_sha256
 
-__all__ = ["MOTORS", "REQUIRED", "PositionLoop", "Table", "load_table", "table_sha256"]
+__all__ = ["MOTORS", "REQUIRED", "PositionLoop", "Table", "load_table", "parse_table",
+           "splice_table", "table_sha256"]

@@ -34,19 +34,26 @@ class PositionLoop:
     """
 
     def __init__(self, table: Table, robot: RobotParams) -> None:
-        self.table = table
+        self.robot = robot
         self.dt = 1.0 / table.rate
         self.rad_per_count = 2 * math.pi / (4 * robot.encoder_ppr)
         self.kp, self.kd, self.ki = robot.kp, robot.kd, robot.ki
         self.vmax = robot.voltage_max
+        self.retarget(table)
+        self._prev = None
+        self._integral = np.zeros(3)
+
+    def retarget(self, table: Table) -> None:
+        """Follow another table from now on (e.g. :func:`~gaitopt.controller.splice_table`'s
+        re-planned one), keeping the loop's state (last reading, integral)."""
+        robot = self.robot
+        self.table = table
         ref = table.enc * self.rad_per_count  # what the target sees: counts
         w_ref = np.gradient(ref, self.dt, axis=1)
         a_ref = np.gradient(w_ref, self.dt, axis=1)
         self.ref, self.w_ref = ref, w_ref
         self.v_ff = (robot.ke * w_ref + robot.motor_resistance / robot.kt
                      * (robot.motor_friction * w_ref + robot.motor_inertia * a_ref))
-        self._prev = None
-        self._integral = np.zeros(3)
 
     def tick(self, k: int, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One tick: measured counts (3,) -> (PWM voltages (3,) V, claw commands (2,))."""

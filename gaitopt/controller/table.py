@@ -60,7 +60,8 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     ------
     InputError
         Missing file or column, a non-numeric or non-finite value (row named), time that is
-        not increasing at the sidecar's rate (row named), a sidecar for another robot file.
+        not increasing at the sidecar's rate (row named), a sidecar for another robot file
+        or for another table (its ``csv_sha256``).
     """
     p = Path(path)
     side = p.with_suffix(".json")
@@ -74,6 +75,27 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
         raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"sidecar {side}: must be a JSON object")
+    table = parse_table(text, meta, robot, p, side)
+    digest = meta.get("csv_sha256")
+    if digest is not None and digest != hashlib.sha256(text.encode()).hexdigest():
+        raise InputError(f"sidecar {side} does not match {p}: the table's SHA-256 differs from "
+                         "the sidecar's csv_sha256 (the table was changed, or the sidecar "
+                         "belongs to another table)")
+    return table
+
+
+def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<memory>",
+                side: str | Path = "<memory sidecar>") -> Table:
+    """Validate a setpoint table given as CSV text and its sidecar dict (what
+    :func:`load_table` reads from the files; ``p`` and ``side`` name them in messages).
+
+    Raises
+    ------
+    InputError
+        As :func:`load_table`.
+    """
     rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise InputError(f"setpoint table {p}: empty file")
@@ -128,3 +150,49 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
 def table_sha256(path: str | Path) -> str:
     """SHA-256 of a table file (the sidecar records it as ``csv_sha256``)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def splice_table(table: Table, segment: Table, tol_rad: float = 1e-6,
+                 tol_speed: float = 0.05) -> Table:
+    """The table with its rows from the segment's first tick on replaced by the segment.
+
+    How a re-planned remainder reaches the running controller: ``segment`` (same rate,
+    starting on one of the table's ticks after its first) holds the new setpoints from that
+    tick to its own end; its first row must equal the table's there within ``tol_rad`` (rad
+    at the motor shafts) and its first step within ``tol_speed`` (rad/s), so that the motors
+    see no jump in angle or speed.
+
+    Returns
+    -------
+    Table
+        The spliced table; its sidecar is the segment's, its columns those both have.
+
+    Raises
+    ------
+    InputError
+        Another rate, a start off the table's ticks or outside (0, end], or a jump.
+    """
+    if abs(segment.rate - table.rate) > 1e-9 * table.rate:
+        raise InputError(f"table segment at {segment.rate:g} Hz does not match the table's "
+                         f"{table.rate:g} Hz")
+    k = int(round(segment.t[0] * table.rate))
+    if not (0 < k < len(table.t)) or abs(table.t[k] - segment.t[0]) > 1e-6 / table.rate:
+        raise InputError(f"table segment starts at t = {segment.t[0]:.6f} s, not on a tick of "
+                         f"the table after its first (0..{table.t[-1]:.3f} s)")
+    jump = float(np.max(np.abs(segment.phi[:, 0] - table.phi[:, k])))
+    if jump > tol_rad:
+        raise InputError(f"table segment at t = {segment.t[0]:.3f} s jumps {jump:.3g} rad at a "
+                         "motor shaft: the motors cannot follow it")
+    if len(segment.t) > 1 and k + 1 < len(table.t):
+        dw = float(np.max(np.abs((segment.phi[:, 1] - segment.phi[:, 0])
+                                 - (table.phi[:, k + 1] - table.phi[:, k])))) * table.rate
+        if dw > tol_speed:
+            raise InputError(f"table segment at t = {segment.t[0]:.3f} s changes a motor's "
+                             f"speed by {dw:.3g} rad/s at once: the motors cannot follow it")
+    cols = {c: np.concatenate([table.columns[c][:k], segment.columns[c]])
+            for c in table.columns if c in segment.columns}
+    return Table(t=np.concatenate([table.t[:k], segment.t]),
+                 phi=np.hstack([table.phi[:, :k], segment.phi]),
+                 enc=np.hstack([table.enc[:, :k], segment.enc]),
+                 claw=np.hstack([table.claw[:, :k], segment.claw]), rate=table.rate,
+                 meta=segment.meta, columns=cols)

@@ -71,7 +71,9 @@ class Leg:
     gait : Gait
         The gait (SI units).
     strides : int
-        Whole strides of it (1..:data:`MAX_STRIDES`).
+        Whole strides of it (1..:data:`MAX_STRIDES`); 0 only for a leg that is just the
+        transition into its gait (how the steering ends the strides already played at a
+        transition's end; a schedule file's legs need at least one).
     transition_strides : int or None
         Strides of the transition from the previous leg into this one
         (1..:data:`MAX_TRANSITION_STRIDES`); None: the fewest within the motor limits.
@@ -85,7 +87,7 @@ class Leg:
         if not isinstance(self.gait, Gait):
             raise InputError(f"leg gait must be a gaitopt.Gait, got {type(self.gait).__name__}")
         s = self.strides
-        if isinstance(s, bool) or not isinstance(s, int) or not 1 <= s <= MAX_STRIDES:
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_STRIDES:
             raise InputError(f"strides = {s!r} must be an integer in 1..{MAX_STRIDES}")
         m = self.transition_strides
         if m is not None and (isinstance(m, bool) or not isinstance(m, int)
@@ -162,6 +164,9 @@ class Schedule:
         for i, leg in enumerate(legs):
             if not isinstance(leg, Leg):
                 raise InputError(f"leg {i + 1} must be a gaitopt Leg, got {type(leg).__name__}")
+            if leg.strides == 0 and (i == 0 or legs[i - 1].gait == leg.gait):
+                raise InputError(f"leg {i + 1}: strides = 0 must be an integer in "
+                                 f"1..{MAX_STRIDES} (0 only after a leg of another gait)")
         object.__setattr__(self, "legs", legs)
 
     @classmethod
@@ -196,6 +201,8 @@ class Schedule:
                 m = d.get("transition_strides")
                 if isinstance(m, float) and m.is_integer():
                     m = int(m)
+                if strides == 0:
+                    raise InputError(f"strides = 0 must be an integer in 1..{MAX_STRIDES}")
                 out.append(Leg(Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]),
                                strides, m))
             except InputError as exc:

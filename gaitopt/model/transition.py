@@ -11,8 +11,10 @@ functions of sigma,
 
     w(sigma) = w_A + b(sigma) (w_B - w_A),   b = 10 s^3 - 15 s^4 + 6 s^5,
 
-for Am, Om and tp (phim the short way round), so b, b', b'' are 0 at sigma = 0 and b = 1,
-b' = b'' = 0 at sigma = 1: the motion starts exactly as gait A's stride and ends exactly as
+for Om, tp and the swing as the complex amplitude z = Am exp(i phim) (eq. 13 is then
+theta_m = Re(z exp(2 pi i sigma)) + Om: blending z rather than Am and phim apart takes phim
+the short way round and has no singularity where Am = 0), so b, b', b'' are 0 at sigma = 0
+and b = 1, b' = b'' = 0 at sigma = 1: the motion starts exactly as gait A's stride and ends exactly as
 gait B's, and every motor angle (eq. 15: arm N (2 pi sigma + Om(sigma) - theta_m_home),
 sprawl Ns (theta_m - theta_m_home)) has continuous speed and acceleration. Time runs as
 t(sigma) = integral of tp(sigma), so the stride lasts (tp_A + tp_B) / 2. With w_A = w_B it is
@@ -46,7 +48,7 @@ from gaitopt.core.schedule import MAX_TRANSITION_STRIDES, Leg, Schedule, Stride,
 
 from .drive import peak_motor_speeds
 from .dynamics import acceleration_from_coefficients
-from .kinematics import LEFT, RIGHT, arm_lengths, body_angle, hand_geometry
+from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
 from .params import GAIT_NAMES, N_PARAM, param_vector, unpack
 from .reset import switch_state
 
@@ -60,18 +62,32 @@ _GAUSS = ((0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15
 
 
 def blended_gait(u: Any, wA: Any, wB: Any, f: Any = _CA) -> dict[str, Any]:
-    """Gait parameters (Am, Om, phim, tp) at blend argument u of a transition from wA to wB.
+    """The blended gait at blend argument u of a transition from wA to wB.
 
-    w = wA + b(u) (wB - wA) (:func:`gaitopt.core.schedule.blend`); ``wA``, ``wB``:
-    (Am rad, Om rad, phim rad, tp s) as sequences; phim is blended the short way round (its
-    difference wrapped into (-pi, pi]). ``f`` supplies cos, sin, atan2 (CasADi's by default;
+    Om and tp: w = wA + b(u) (wB - wA) (:func:`gaitopt.core.schedule.blend`); the swing as
+    the complex amplitude z = Am exp(i phim), blended the same way. ``wA``, ``wB``: (Am rad,
+    Om rad, phim rad, tp s) as sequences; ``f`` supplies cos, sin (CasADi's by default,
     numpy's for arrays).
+
+    Returns
+    -------
+    dict
+        ``zx``, ``zy`` (rad: Am cos phim, Am sin phim), ``Om`` (rad), ``tp`` (s).
     """
     b = blend(u)
-    out = {name: wA[i] + b * (wB[i] - wA[i]) for i, name in enumerate(GAIT_NAMES)}
-    dphi = wB[2] - wA[2]
-    out["phim"] = wA[2] + b * f.atan2(f.sin(dphi), f.cos(dphi))
-    return out
+    za = (wA[0] * f.cos(wA[2]), wA[0] * f.sin(wA[2]))
+    zb = (wB[0] * f.cos(wB[2]), wB[0] * f.sin(wB[2]))
+    return {"zx": za[0] + b * (zb[0] - za[0]), "zy": za[1] + b * (zb[1] - za[1]),
+            "Om": wA[1] + b * (wB[1] - wA[1]), "tp": wA[3] + b * (wB[3] - wA[3])}
+
+
+def phase_sprawl(sigma: Any, q: dict[str, Any], f: Any = _CA) -> Any:
+    """Sprawl angle theta_m (rad) at phase sigma: Re(z exp(2 pi i sigma)) + Om (eq. 13).
+
+    The same as Am cos(2 pi sigma + phim) + Om, with ``q`` from :func:`blended_gait`.
+    """
+    ph = 2 * math.pi * sigma
+    return q["zx"] * f.cos(ph) - q["zy"] * f.sin(ph) + q["Om"]  # (13)
 
 
 def stride_time(sigma: Any, tpA: Any, tpB: Any, u0: Any, du: Any) -> Any:
@@ -116,7 +132,7 @@ def phase_motor_angles(sigma_total: Any, u: Any, wA: Any, wB: Any, home: Any, N:
     is :func:`gaitopt.model.drive.gait_motor_angles` at s = sigma_total tp.
     """
     q = blended_gait(u, wA, wB, f)
-    thm = q["Am"] * f.cos(2 * math.pi * sigma_total + q["phim"]) + q["Om"]  # (13)
+    thm = phase_sprawl(sigma_total, q, f)  # (13)
     arm = N * (2 * math.pi * sigma_total + q["Om"] - home)  # (15)
     return arm, arm, Ns * (thm - home)
 
@@ -144,10 +160,12 @@ def phase_motion() -> ca.Function:
     qA, qB = unpack(pA), unpack(pB)
     w = blended_gait(win[0] + win[1] * sigma, [qA[n] for n in GAIT_NAMES],
                      [qB[n] for n in GAIT_NAMES])
-    q = dict(qA, Am=w["Am"], Om=w["Om"], phim=w["phim"], tp=1)  # phase as time, period 1
-    u_l, u_r, thm = arm_lengths(sigma, q)  # (13), (14) in phase
-    r_l, psi_l = hand_geometry(u_l, thm, q)  # (1), (4)
-    r_r, psi_r = hand_geometry(u_r, thm, q)
+    thm = phase_sprawl(sigma, w)  # (13) in phase
+    c_left = 2 * ca.pi * sigma - (thm - w["Om"])  # (14) left crank, in phase
+    u_l = crank_slider(c_left, qA)
+    u_r = crank_slider(c_left + ca.pi, qA)  # (14) right crank, half a turn later
+    r_l, psi_l = hand_geometry(u_l, thm, qA)  # (1), (4)
+    r_r, psi_r = hand_geometry(u_r, thm, qA)
     tp = w["tp"]
 
     def d(e: ca.SX) -> ca.SX:
@@ -276,14 +294,25 @@ def transition_motor_speeds(gA: Gait, gB: Gait, robot: RobotParams, strides: int
     """Peak motor-shaft speeds (rad/s) over a transition of ``strides`` strides from gA to gB.
 
     The speeds (d phi / dt by AD) are sampled at n phases per stride; returns the largest
-    magnitude of the arm motors (``"arm"``) and of the sprawl motor (``"sprawl"``).
+    magnitude of the arm motors (``"arm"``) and of the sprawl motor (``"sprawl"``). Cached
+    per (gaits, drive, strides, n): the steering asks for the same ones again and again.
     """
+    return dict(_peak_speeds(gA, gB, robot.home_sprawl, robot.N, robot.Ns, int(strides), int(n)))
+
+
+@lru_cache(maxsize=4096)
+def _peak_speeds(gA: Gait, gB: Gait, home: float, N: float, Ns: float, strides: int,
+                 n: int) -> tuple[tuple[str, float], ...]:
     k = n * strides
     sig = np.linspace(0.0, float(strides), k)
-    w = np.abs(np.array(_motor_speed_function().map(k)(
-        sig[None, :], _gait_vector(gA), _gait_vector(gB), strides,
-        [robot.home_sprawl, robot.N, robot.Ns])))
-    return {"arm": float(w[:2].max()), "sprawl": float(w[2].max())}
+    w = np.abs(np.array(_mapped_speeds(k)(sig[None, :], _gait_vector(gA), _gait_vector(gB),
+                                          strides, [home, N, Ns])))
+    return (("arm", float(w[:2].max())), ("sprawl", float(w[2].max())))
+
+
+@lru_cache(maxsize=None)
+def _mapped_speeds(k: int) -> ca.Function:
+    return _motor_speed_function().map(k)
 
 
 _LIMITS = (("arm", "arm_motor_speed_max"), ("sprawl", "sprawl_motor_speed_max"))
@@ -408,7 +437,7 @@ def stride_parameters(stride: Stride, robot: RobotParams) -> tuple[np.ndarray, n
             np.array(stride.window))
 
 
-__all__ = ["blended_gait", "phase_motion", "phase_motor_angles", "phase_of_time",
+__all__ = ["blended_gait", "phase_motion", "phase_motor_angles", "phase_of_time", "phase_sprawl",
            "resolve_schedule", "schedule_motor_angles", "stride_parameters", "stride_starts",
            "stride_time", "switch_times", "transition_length", "transition_motor_speeds",
            "transition_stride"]

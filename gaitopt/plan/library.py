@@ -4,7 +4,7 @@ For every heading of a grid the library holds the fastest gait on that heading
 (:class:`gaitopt.optim.optimizer.GaitOptimizer`, a ``"max"`` speed problem) and, for each
 speed fraction f < 1, the gait at f times that speed with the same period (so that a leg can
 end on its target with a whole number of strides: its stride is f times as long). The
-gaits keep a margin below the robot's motor speed limits (``margin``, default 5 %), so that
+gaits keep a margin below the robot's motor speed limits (``margin``, default 15 %), so that
 transitions between them and the steering loop have headroom.
 
 The library is computed once per robot (every physical value, not only the file's name) and
@@ -48,8 +48,10 @@ from gaitopt.optim.solution import SUCCESS, GaitSolution
 HEADINGS_DEG = tuple(float(h) for h in range(-180, 180, 15))
 #: Default speed fractions of the fastest gait (1 first).
 FRACTIONS = (1.0, 0.8, 0.6, 0.4)
-#: Default margin below the motor speed limits.
-MARGIN = 0.05
+#: Default margin below the motor speed limits: the sprawl motor (Ns = 540) limits the
+#: lateral gaits, and a gait at its limit leaves no room to change the sprawl offset in a
+#: short transition (the steering's corrections).
+MARGIN = 0.15
 FORMAT = "gaitopt gait library 1"
 _DEG = math.pi / 180
 

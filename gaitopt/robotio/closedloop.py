@@ -34,7 +34,7 @@ import time
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -46,6 +46,7 @@ from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
 from gaitopt.core.errors import InputError
 from gaitopt.core.results import Result, Status
 from gaitopt.robotio.export import counts_per_rad
+from gaitopt.robotio.sensors import SensorModel, SwitchReading
 from gaitopt.core.gait import Gait
 from gaitopt.model.params import param_vector
 from gaitopt.core.robot import RobotParams
@@ -172,7 +173,10 @@ class ClosedLoopResult(Result):
     that ends at t[j] (0 at t[0]), ``current`` the armature current at t[j]. The sprawl
     backlash starts centred in its gap (an assumption: the paper does not say where the
     play sits after homing), so the first motion of the sprawl motor up to the half-width
-    moves no arm.
+    moves no arm. ``theta_b`` is the body orientation (rad) and ``attached`` the hand on the
+    wall (+1 left, -1 right) at each instant; ``splice_times`` the table times (s) from
+    which a steering loop replaced the rest of the table; ``table_meta`` the sidecar of the
+    table as it ran (the last splice's).
     """
 
     status: Status
@@ -193,8 +197,18 @@ class ClosedLoopResult(Result):
     velocity_achieved: np.ndarray
     velocity_ideal: np.ndarray
     ideal_com: np.ndarray
+    theta_b: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    attached: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    splice_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    table_meta: dict[str, Any] = field(default_factory=dict, repr=False)
     wall_time_s: float = 0.0
     settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def final_foothold(self) -> np.ndarray:
+        """The last left-hand foothold grabbed (the end of the last whole stride), m."""
+        fh = self.footholds
+        return fh[(len(fh) - 1) - (len(fh) - 1) % 2]
 
     def tracking(self) -> dict[str, dict[str, float]]:
         """RMS and peak tracking errors per motor (motor rad) and at the arm (mm, deg)."""
@@ -223,13 +237,19 @@ class ClosedLoopResult(Result):
                 "peak_voltage_V": float(np.max(np.abs(self.voltage))),
                 "peak_current_A": float(np.max(np.abs(self.current))),
                 "switches": len(self.switch_times), "wall_time_s": self.wall_time_s,
-                "settings": self.settings,
+                "final_foothold_m": self.final_foothold.tolist(),
+                "footholds_m": self.footholds.tolist(),
+                "replans": len(self.splice_times), "settings": self.settings,
                 "units": {"velocity": "m/s", "motor": "rad at the motor shaft",
                           "arm": "mm", "sprawl": "deg"}}
 
 
 def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = False,
-                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0) -> ClosedLoopResult:
+                    backlash_deg: float = 0.0, claw_delay_s: float = 0.0,
+                    plant_robot: RobotParams | None = None,
+                    on_switch: Callable[[SwitchReading], Any] | None = None,
+                    sensors: SensorModel | None = None,
+                    reference: Any = None) -> ClosedLoopResult:
     """Run the position loop on a setpoint table, closed with the motors and the model.
 
     Parameters
@@ -237,20 +257,36 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     table_path : str or Path
         Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.robotio.export`.
     robot : RobotParams
-        Robot description; must be the one the table was made for.
+        The controller's robot file: the one the table was made for (its gains and motor
+        constants drive the feed-forward).
     ideal : bool
         Infinite-bandwidth motors: the achieved motion is the table's.
     backlash_deg : float
         Sprawl backlash half-width, deg (>= 0; the paper observed about 5).
     claw_delay_s : float
         Claw servo delay, s (>= 0, shorter than the claw overlap so a hand always holds).
+    plant_robot : RobotParams, optional
+        The robot that is actually climbing (its body, arms, resistance F and C, drive and
+        motors): the model side of the loop. Default: ``robot``. A different file makes
+        model error testable (the controller and the plan still believe ``robot``).
+    on_switch : callable, optional
+        The outer loop: called at every hand switch with the sensors' :class:`SwitchReading`
+        (what the robot measures, not the model's state); it may return a
+        :class:`gaitopt.controller.Table` segment, spliced into the running table from its
+        first tick on (:func:`gaitopt.controller.splice_table`: continuous at the motors).
+    sensors : SensorModel, optional
+        Noise of those readings (default: :class:`SensorModel`'s).
+    reference : object, optional
+        The open-loop path to compare with (``com`` (n, 2) and ``footholds`` (k, 2), m,
+        e.g. a :class:`gaitopt.plan.schedule.ScheduleResult`); default: the simulation of
+        the table's gait when it has one leg, none for a schedule.
 
     Raises
     ------
     InputError
         Bad table or sidecar, or bad options.
     """
-    from gaitopt.controller import PositionLoop, load_table
+    from gaitopt.controller import PositionLoop, load_table, splice_table
 
     if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
         raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
@@ -264,8 +300,10 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
         gait = Gait.from_degrees(gd["Am"], gd["Om"], gd["phim"], gd["tp"])
     except (KeyError, TypeError):
         raise InputError(f"sidecar of {table_path}: field gait (Am, Om, phim, tp) missing") from None
+    plant_rob = robot if plant_robot is None else plant_robot
+    sensors = SensorModel() if sensors is None else sensors
     wall0 = time.perf_counter()
-    p = np.array(param_vector(gait, robot))
+    p = np.array(param_vector(gait, plant_rob))  # only the physical entries enter the plant
     n, dt = len(table.t), 1.0 / table.rate
     loop = PositionLoop(table, robot)
     # plant: the attached arm's EOM coefficients at the start and after a switch;
@@ -273,21 +311,19 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     plant, control = _callers()
     switch = model.switch_geometry()
     arg, res = control.arg, control.res
-    cpr = counts_per_rad(robot)  # the quadrature encoders
+    cpr = counts_per_rad(plant_rob)  # the quadrature encoders
     delay = int(round(claw_delay_s * table.rate))
-    phi_tab = table.phi
-    w_tab = np.gradient(phi_tab, dt, axis=1)
-    a_tab = np.gradient(w_tab, dt, axis=1)
-    ref_tab = np.ascontiguousarray(np.vstack([phi_tab, w_tab, a_tab]).T)  # (n, 9)
-    arg["motor"][:] = (robot.motor_inertia, robot.kt, robot.ke, robot.motor_resistance,
-                       robot.motor_friction, math.radians(backlash_deg))
-    arg["p"][:], arg["home"][:], arg["N"][:] = p, robot.home_sprawl, robot.N
-    arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = robot.Ns, dt, float(ideal)
+    ref_tab = _ideal_reference(table.phi, dt)
+    arg["motor"][:] = (plant_rob.motor_inertia, plant_rob.kt, plant_rob.ke,
+                       plant_rob.motor_resistance, plant_rob.motor_friction,
+                       math.radians(backlash_deg))
+    arg["p"][:], arg["home"][:], arg["N"][:] = p, plant_rob.home_sprawl, plant_rob.N
+    arg["Ns"][:], arg["dt"][:], arg["ideal"][:] = plant_rob.Ns, dt, float(ideal)
     arg["volts"][:], arg["ref"][:] = 0.0, 0.0
     side, hand = model.LEFT, np.zeros(2)
-    phi = phi_tab[:, 0].copy()
-    y = robot.home_sprawl + phi[2] / robot.Ns  # sprawl output (after backlash)
-    consts = (p, robot.home_sprawl, robot.N, dt)
+    phi = table.phi[:, 0].copy()
+    y = plant_rob.home_sprawl + phi[2] / plant_rob.Ns  # sprawl output (after backlash)
+    consts = (p, plant_rob.home_sprawl, plant_rob.N, dt)
     q = np.array([phi[0], phi[1], y])
     geo0 = dict(zip(PLANT_OUT, plant(np.zeros(2), side, np.zeros(3), q, np.zeros(3),
                                      np.zeros(3), hand, *consts)))
@@ -296,35 +332,40 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
     arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, geo0["c1"].ravel(), side, hand
     arg["phi"][:], arg["w"][:], arg["y"][:], arg["engaged"][:] = phi, 0.0, y, 1.0
     # Records at the table's instants t[j]: the state there; voltage: over the tick ending there.
-    rec_phi, rec_v, rec_i = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    rec_u, rec_thm, rec_com = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2))
+    rec = {"phi": np.zeros((n, 3)), "v": np.zeros((n, 3)), "i": np.zeros((n, 3)),
+           "u": np.zeros((n, 2)), "thm": np.zeros(n), "com": np.zeros((n, 2)),
+           "thb": np.zeros(n), "side": np.zeros(n, dtype=np.int64)}
     r0 = geo0["c1"][0, 0]  # attached hand to COM distance
-    rec_phi[0], rec_u[0], rec_thm[0] = phi, geo0["u"].ravel(), y
-    rec_com[0] = hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
-    footholds, switch_times = [hand.copy()], []
+    rec["phi"][0], rec["u"][0], rec["thm"][0] = phi, geo0["u"].ravel(), y
+    rec["com"][0] = hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
+    rec["side"][0] = side
+    footholds, switch_times, splices = [hand.copy()], [], []
     claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
     prev_claw = claws[0]
     new = 1  # index of the swinging hand (right while the left one holds)
-    status, message = Status.SUCCESS, f"ran {n - 1} ticks at {table.rate:g} Hz"
-    j = 0
-    for k in range(n - 1):  # the tick from t[k] to t[k + 1]
+    status, message = Status.SUCCESS, ""
+    j, k = 0, 0
+    while k < n - 1:  # the tick from t[k] to t[k + 1]
         j = k + 1
         if ideal:
             arg["ref"][:] = ref_tab[j]  # the motors are where the table says at the tick end
         else:  # the controller reads the encoders at t[k] and holds its PWM over the tick
-            arg["volts"][:] = rec_v[j] = loop.tick(k, np.floor(arg["phi"] * cpr))[0]
+            arg["volts"][:] = rec["v"][j] = loop.tick(k, np.floor(arg["phi"] * cpr))[0]
         control()
         x1 = res["x1"]
-        rec_phi[j], rec_i[j], rec_thm[j] = res["phi1"], res["current"], res["y1"][0]
-        rec_u[j], rec_com[j] = res["u"], res["com"]
+        rec["phi"][j], rec["i"][j], rec["thm"][j] = res["phi1"], res["current"], res["y1"][0]
+        rec["u"][j], rec["com"][j], rec["side"][j] = res["u"], res["com"], side
+        g = dict(zip(GEO, res["geo"]))
+        rec["thb"][j] = model.body_angle(side, x1[0], g["psi_L" if side == model.LEFT
+                                                     else "psi_R"], g["theta_m"])  # section 3
         if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
             status, message = Status.FAILED, f"the body motion diverged at t = {table.t[j]:.3f} s"
             break
         arg["x"][:], arg["c0"][:], arg["phi"][:] = x1, res["c1"], res["phi1"]
         arg["w"][:], arg["y"][:], arg["engaged"][:] = res["w1"], res["y1"], res["engaged1"]
         claw = claws[max(j - delay, 0)]  # the servos act after their delay
+        k = j
         if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
-            g = dict(zip(GEO, res["geo"]))
             old, grab = ("L", "R") if side == model.LEFT else ("R", "L")
             xn, hn = switch(side, x1, hand, g["r_" + old], g["rd_" + old], g["r_" + grab],
                             g["psi_L"] + g["psi_R"], g["theta_m"])
@@ -335,28 +376,101 @@ def run_closed_loop(table_path: str | Path, robot: RobotParams, ideal: bool = Fa
             c0 = plant(x, side, arg["c0"], res["q1"], res["qd1"], res["qdd1"], hand,
                        *consts)[PLANT_OUT.index("c1")].ravel()  # coefficients of the new stance
             arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, side, hand
+            if on_switch is not None:
+                psi_new = g["psi_L" if side == model.LEFT else "psi_R"]
+                reading = sensors.read(
+                    len(switch_times), j, float(table.t[j]), int(side),
+                    np.floor(res["phi1"] * cpr), model.body_angle(side, x[0], psi_new,
+                                                                  g["theta_m"]),
+                    g["theta_m"], plant_rob.home_sprawl + res["phi1"][2] / plant_rob.Ns,
+                    samples=max(1, int(overlap * table.rate)))
+                segment = on_switch(reading)
+                if segment is not None:
+                    if segment.t[0] <= table.t[j] + 0.5 * dt:
+                        raise InputError(f"the steering's table segment starts at t = "
+                                         f"{segment.t[0]:.3f} s, not after the switch at "
+                                         f"t = {table.t[j]:.3f} s")
+                    table = splice_table(table, segment)
+                    loop.retarget(table)
+                    n = len(table.t)
+                    claws = np.ascontiguousarray(table.claw.T)
+                    ref_tab = _ideal_reference(table.phi, dt) if ideal else ref_tab
+                    rec = {key: _fit(a, n) for key, a in rec.items()}
+                    splices.append(float(segment.t[0]))
         elif claw[0] == 0 and claw[1] == 0:
             status, message = Status.FAILED, f"both hands open at t = {table.t[j]:.3f} s"
             break
         prev_claw = claw
+    if status == Status.SUCCESS:
+        message = f"ran {n - 1} ticks at {table.rate:g} Hz" + (
+            f"; the steering re-planned {len(splices)} times" if on_switch else "")
     m = j + 1
     fh = np.array(footholds)
-    steps = len(fh) - 1
-    va = (steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == Status.SUCCESS
-          else np.full(2, np.nan))
-    ideal_run = simulate(gait, robot, steps=max(steps, 1))
-    vi = ideal_run.velocity if ideal_run.success else np.full(2, np.nan)
-    cols = table.columns
-    u_ref = np.vstack([cols.get("u_L", np.full(n, np.nan)), cols.get("u_R", np.full(n, np.nan))])
-    thm_ref = cols.get("theta_m", robot.home_sprawl + table.phi[2] / robot.Ns)
+    legs = table.meta.get("schedule") or [None]
+    ideal_run = reference
+    if ideal_run is None and len(legs) == 1:
+        steps = len(fh) - 1
+        ideal_run = simulate(gait, robot, steps=max(steps, 1))
     t0 = float(table.meta.get("gait_start_s", 0.0))
-    ideal_com = ideal_run.com + (fh[0] - ideal_run.footholds[0])
+    va, vi = _velocities(fh, np.array(switch_times), gait, t0, len(legs) == 1, ideal_run,
+                         status)
+    cols = table.columns
+    if "u_L" in cols and "theta_m" in cols:
+        u_ref = np.vstack([cols["u_L"], cols["u_R"]])
+        thm_ref = cols["theta_m"]
+    else:  # a spliced table carries the controller's columns only: the arms from the drive
+        thm_ref = robot.home_sprawl + table.phi[2] / robot.Ns
+        q = np.vstack([table.phi[0, :m], table.phi[1, :m], thm_ref[:m]])
+        u_ref = np.full((2, n), np.nan)
+        u_ref[:, :m] = np.array(model.drive_jets().map(m)(
+            q, np.zeros((3, m)), np.zeros((3, m)), param_vector(gait, robot),
+            robot.home_sprawl, robot.N)[0])
+    ideal_com = (np.zeros((0, 2)) if ideal_run is None
+                 else ideal_run.com + (fh[0] - ideal_run.footholds[0]))
     return ClosedLoopResult(
         status=status, message=message, gait=gait, t=table.t[:m], phi_ref=table.phi[:, :m],
-        phi=rec_phi[:m].T, voltage=rec_v[:m].T, current=rec_i[:m].T,
-        u_ref=u_ref[:, :m], u=rec_u[:m].T, theta_m_ref=thm_ref[:m], theta_m=rec_thm[:m],
-        com=rec_com[:m], footholds=fh, switch_times=np.array(switch_times),
+        phi=rec["phi"][:m].T, voltage=rec["v"][:m].T, current=rec["i"][:m].T,
+        u_ref=u_ref[:, :m], u=rec["u"][:m].T, theta_m_ref=thm_ref[:m], theta_m=rec["thm"][:m],
+        com=rec["com"][:m], footholds=fh, switch_times=np.array(switch_times),
         velocity_achieved=va, velocity_ideal=vi, ideal_com=ideal_com,
-        wall_time_s=time.perf_counter() - wall0,
+        theta_b=rec["thb"][:m], attached=rec["side"][:m], splice_times=np.array(splices),
+        table_meta=table.meta, wall_time_s=time.perf_counter() - wall0,
         settings={"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,
-                  "rate_hz": table.rate, "gait_start_s": t0})
+                  "rate_hz": table.rate, "gait_start_s": t0,
+                  "plant_robot": {"name": plant_rob.name, "file": plant_rob.source,
+                                  "F": plant_rob.F, "C": plant_rob.C},
+                  "steered": on_switch is not None,
+                  "sensors": sensors.to_dict() if on_switch is not None else None})
+
+
+def _ideal_reference(phi: np.ndarray, dt: float) -> np.ndarray:
+    """(n, 9): the table's angles, speeds and accelerations (the ideal motors' motion)."""
+    w = np.gradient(phi, dt, axis=1)
+    return np.ascontiguousarray(np.vstack([phi, w, np.gradient(w, dt, axis=1)]).T)
+
+
+def _fit(a: np.ndarray, n: int) -> np.ndarray:
+    """``a`` cut or zero-padded along its first axis to n rows."""
+    if len(a) >= n:
+        return a[:n]
+    return np.concatenate([a, np.zeros((n - len(a),) + a.shape[1:], dtype=a.dtype)])
+
+
+def _velocities(fh: np.ndarray, switch_times: np.ndarray, gait: Gait, t0: float, single: bool,
+                ideal_run: Any, status: Status) -> tuple[np.ndarray, np.ndarray]:
+    """Achieved and ideal velocity (m/s): steady over whole strides for one gait; for a
+    schedule, the mean over the run (last left foothold minus the first, over its time)."""
+    nan = np.full(2, np.nan)
+    steps = len(fh) - 1
+    if single:
+        va = steady_velocity(fh, gait.tp)[0] if steps >= 2 and status == Status.SUCCESS else nan
+        ok = ideal_run is not None and getattr(ideal_run, "success", True)
+        vi = getattr(ideal_run, "velocity", nan) if ok else nan
+        return va, vi
+    last = steps - steps % 2
+    va = ((fh[last] - fh[0]) / (switch_times[last - 1] - t0)
+          if last >= 2 and status == Status.SUCCESS else nan)
+    vi = nan
+    if ideal_run is not None and hasattr(ideal_run, "stride_times"):
+        vi = (ideal_run.footholds[-1] - ideal_run.footholds[0]) / ideal_run.stride_times[-1]
+    return va, vi
