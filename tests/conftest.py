@@ -18,3 +18,15 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 def pytest_unconfigure(config):  # noqa: D103
     shutil.rmtree(_TMP, ignore_errors=True)
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def gait_library():
+    """A coarse gait library (every 30 deg) of the paper's robot, built once per session
+    into the session's temporary compile cache."""
+    from gaitopt.plan.library import GaitLibrary
+
+    return GaitLibrary(headings_deg=tuple(float(h) for h in range(-180, 180, 30)))

@@ -10,8 +10,7 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
 
-from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_robot_options, export_table,
-                      robot_from_args)
+from .options import EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_robot_options, robot_from_args
 
 
 def register(sub: Any) -> None:
@@ -100,7 +99,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
             title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
     exported = None
     if args.export and plan.success and plan.schedule is not None:
-        exported = export_table(None, robot, args, args.export, schedule=plan.schedule)
+        from gaitopt.plan.steer import plan_table
+        from gaitopt.robotio.export import write_setpoints
+
+        table = plan_table(plan, robot, library, rate=args.rate, claw_overlap=args.claw_overlap)
+        out = write_setpoints(table, args.export, force=args.force)
+        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} "
+                    f"rows at {table.meta['rate_hz']:g} Hz, {table.meta['strides']} strides in "
+                    f"{len(table.meta['schedule'])} legs (the sidecar carries the plan for "
+                    "'gaitopt controller --steer')")
     if args.json:
         d = plan.to_dict()
         d["export"] = exported

@@ -5,6 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+import math
+
+import numpy as np
+
+from gaitopt.core.errors import InputError
+from gaitopt.core.robot import load_robot
+
 from .options import (EXIT_FAILED, EXIT_OK, add_export_options, add_gait_options,
                       add_robot_options, export_table, robot_from_args)
 
@@ -32,13 +39,41 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
     plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
     robot = robot_from_args(args)
+    plant = load_robot(args.plant_robot) if args.plant_robot else None
+    steering, reference = None, None
+    if args.steer or args.imu_noise_deg is not None:
+        if not args.steer:
+            raise InputError("--imu-noise-deg applies to --steer only")
+        if args.ideal:
+            raise InputError("--steer needs the motors' achieved motion: drop --ideal")
+    if args.steer:
+        from gaitopt.controller import load_table
+        from gaitopt.plan.schedule import simulate_schedule
+        from gaitopt.plan.steer import steering_for
+
+        meta = load_table(args.table, robot).meta  # validates the table and its sidecar
+        steering = steering_for(meta, robot)
+        reference = simulate_schedule(steering.schedule, robot)
+    sensors = None
+    if args.steer:
+        from gaitopt.robotio.sensors import SensorModel
+
+        sensors = SensorModel(**({} if args.imu_noise_deg is None
+                                 else {"imu_sigma_deg": args.imu_noise_deg}))
     res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
-                          claw_delay_s=args.claw_delay)
+                          claw_delay_s=args.claw_delay, plant_robot=plant, on_switch=steering,
+                          sensors=sensors, reference=reference)
     if plot is not None and len(res.t) > 1:
         from gaitopt.views.plotting import plot_closed_loop
 
         write_atomic(plot, lambda tmp: plot_closed_loop(res).savefig(tmp, dpi=120, format="png"))
     d = res.to_dict()
+    if steering is not None:
+        d["steering"] = steering.summary()
+    plan_info = res.table_meta.get("plan")
+    if plan_info:
+        d["goal_m"] = plan_info["goal_m"]
+        d["goal_miss_m"] = math.hypot(*(np.array(d["final_foothold_m"]) - plan_info["goal_m"]))
     if args.json:
         print(dumps(d))
     else:
@@ -60,6 +95,15 @@ def cmd_controller(args: argparse.Namespace) -> int:
               f"{tr['sprawl']['peak_deg']:.3f} deg")
         print(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current {d['peak_current_A']:.2f} A;"
               f" {d['switches']} hand switches; wall time {d['wall_time_s']:.2f} s")
+        line = f"final foothold {signed_pair(d['final_foothold_m'], 3)} m"
+        plan = res.table_meta.get("plan")
+        if plan:
+            miss = math.hypot(*(np.array(d["final_foothold_m"]) - plan["goal_m"]))
+            line += f", {miss:.3f} m from the plan's goal {signed_pair(plan['goal_m'], 3)} m"
+        if steering is not None:
+            line += (f"; steered: {d['replans']} re-plans, median "
+                     f"{1e3 * float(np.median(steering.log.replan_times_s)):.1f} ms each")
+        print(line)
     if not res.success:
         print(f"gaitopt controller: {res.message}", file=sys.stderr)
         return EXIT_FAILED
@@ -97,6 +141,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "default 0)")
     co.add_argument("--claw-delay", type=float, default=0.0, metavar="S",
                     help="claw servo delay, s, >= 0 and <= the claw overlap (default 0)")
+    co.add_argument("--plant-robot", metavar="FILE", help="run the plant (the climbing body, "
+                    "resistance, drive and motors) with another robot file than the "
+                    "controller's --robot: model error (default: the same)")
+    co.add_argument("--steer", action="store_true", help="stride-level steering for a plan's "
+                    "table (gaitopt plan --export): after each stride estimate where the hand "
+                    "grabbed (IMU body orientation, encoders, sprawl output sensor, through the "
+                    "arm kinematics), compare with the plan and re-plan the rest with the gait "
+                    "library, splicing the new setpoints in at the next stride")
+    co.add_argument("--imu-noise-deg", type=float, metavar="DEG", help="IMU orientation noise "
+                    "per sample for --steer, deg (default 0.5; the estimate averages it over "
+                    "the double support)")
     add_robot_options(co)
     co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "

@@ -56,6 +56,12 @@ C_SCALE, C_TURN_DEG = 4.0, 35.0
 #: Slowest speed fraction the steering uses (slower gaits swing little, and backlash eats a
 #: small swing: their response to model error is the least like the faster gaits').
 STEER_FRACTION_MIN = 0.6
+#: The final approach starts this many (fastest) strides from the goal.
+FINAL_STRIDES = 4.0
+#: The final gait's stride, in tolerances (the stop then misses by about half of it).
+FINAL_STRIDE_TOL = 1.4
+#: Longest transition of a correction, strides.
+MAX_TURN_STRIDES = 2
 #: Largest turn of one re-plan, deg (the correction c is a local fit).
 MAX_TURN_DEG = 30.0
 #: Smallest change of heading (deg) or speed fraction worth a new gait.
@@ -141,6 +147,8 @@ class Steering:
         self.target = self.leg_targets[0] if self.leg_targets else len(self.targets) - 1
         self._goal_leg: tuple[float, float, int] | None = None
         self._h_now = 90.0
+        self._final: tuple[Gait, np.ndarray] | None = None
+        self._final_fitted = False
         self.log = SteeringLog()
 
     @staticmethod
@@ -174,6 +182,10 @@ class Steering:
         self.stride_pos.append(self.hand.copy())
         self.log.stride_estimates.append(self.hand.copy())
         if k < len(self.pred):
+            done = self.strides[k - 1]
+            if (self._final is not None and not self._final_fitted
+                    and not done.is_transition and done.start == self._final[0]):
+                self.num, self.den, self._final_fitted = 0j, 0.0, True  # fit on it alone
             zp = complex(*(self.pred[k] - self.pred[k - 1]))
             zm = complex(*(self.stride_pos[k] - self.stride_pos[k - 1]))
             self.num = FORGET * self.num + zp.conjugate() * zm
@@ -182,6 +194,18 @@ class Steering:
         segment = self._replan(k)
         self.log.replan_times_s.append(time.perf_counter() - t_start)
         return segment
+
+    def summary(self) -> dict[str, Any]:
+        """What the steering did: re-plans and their times (ms), the last estimate (m), the
+        correction (scale, rotation deg)."""
+        c = self.correction
+        times = np.array(self.log.replan_times_s) * 1e3
+        return {"replans": len(self.log.splices), "strides_planned": len(self.strides),
+                "replan_ms_median": float(np.median(times)) if len(times) else None,
+                "replan_ms_max": float(np.max(times)) if len(times) else None,
+                "estimated_final_foothold_m": self.stride_pos[-1].tolist(),
+                "correction": {"scale": abs(c), "rotation_deg": math.degrees(np.angle(c))},
+                "sensors": "IMU body orientation + arm encoders + sprawl output sensor"}
 
     # ------------------------------------------------------------------ re-plan
     def _replan(self, k: int) -> Table | None:
@@ -204,7 +228,11 @@ class Steering:
             return None
         self._h_now = math.degrees(math.atan2(step[1], step[0]))
         self._goal_leg = None
-        legs = self._legs_to_targets(nxt, c, cur, k)
+        if self.target == len(self.targets) - 1 and (
+                self._final is not None or self._near_goal(nxt, c)):
+            legs = self._final_approach(nxt, c, cur)
+        else:
+            legs = self._legs_to_targets(nxt, c, cur, k)
         prefix = self._prefix(k + 1)
         try:
             legs, cont = self._refine(legs, nxt, c, cur, k)
@@ -214,6 +242,58 @@ class Steering:
         if new == self.schedule:
             return None
         return self._adopt(new, k, len(prefix), cont)
+
+    def _near_goal(self, nxt: np.ndarray, c: complex) -> bool:
+        """True when the goal is within FINAL_STRIDES fastest strides of the robot."""
+        v = self.targets[-1] - nxt
+        vm = complex(*v) / c
+        got = self.lib.interpolate(math.degrees(math.atan2(vm.imag, vm.real)), 1.0)
+        if got is None:
+            return False
+        return bool(np.hypot(*v) <= FINAL_STRIDES * abs(c) * float(np.hypot(*got[1])))
+
+    def _final_approach(self, nxt: np.ndarray, c: complex, cur: Gait) -> list[Leg]:
+        """The last strides: one short gait, held, and the stride count that stops nearest.
+
+        On entering, the heading to the goal (in the model's frame) and a speed fraction
+        that makes the robot's stride about FINAL_STRIDE_TOL times the tolerance (so that
+        stopping on the nearest stride end misses by at most about half of it) give the final
+        gait; from then on it is kept (c is then fitted on it alone) unless the goal drifts
+        off its line by more than the tolerance, and each re-plan only picks the number of
+        strides whose predicted end is nearest to the goal.
+        """
+        goal = self.targets[-1]
+        v = goal - nxt
+        if self._final is None or self._off_line(nxt, c):
+            vm = complex(*v) / c
+            h = math.degrees(math.atan2(vm.imag, vm.real))
+            fast = self.lib.interpolate(h, 1.0)
+            if fast is None:
+                return []
+            L = float(np.hypot(*fast[1]))
+            f = float(np.clip(FINAL_STRIDE_TOL * self.tol / max(abs(c) * L, 1e-6),
+                              min(self.lib.fractions), 1.0))
+            got = self.lib.interpolate(h, f)
+            if got is None:
+                return []
+            self._final = (self._one_stride_turn(cur, self._keep(cur, got[0])), got[1])
+            self._final_fitted = False
+        gait, stride_m = self._final
+        step = _vec(c * complex(*stride_m))  # the robot's stride on the final gait
+        along = float(np.dot(v, step) / max(float(np.dot(step, step)), 1e-12))
+        n = max(0, int(round(along)))
+        if n == 0 or np.hypot(*v) <= self.tol / 2:
+            return []
+        return [Leg(gait, n)]
+
+    def _off_line(self, nxt: np.ndarray, c: complex) -> bool:
+        """True when the goal is more than the tolerance off the final gait's line."""
+        _, stride_m = self._final
+        step = _vec(c * complex(*stride_m))
+        v = self.targets[-1] - nxt
+        u = step / max(float(np.hypot(*step)), 1e-12)
+        return bool(abs(float(np.cross(u, v))) > self.tol / 2 and float(np.dot(u, v)) > 0) or \
+            bool(float(np.dot(u, v)) < -self.tol)
 
     def _advance(self, path: np.ndarray) -> None:
         """On to the next target once the path (estimated, then the committed stride's
@@ -373,15 +453,17 @@ class Steering:
         return out
 
     def _one_stride_turn(self, current: Gait, new: Gait) -> Gait:
-        """``new``, or the gait part of the way to it that one transition stride can reach
-        within the motor limits (in (Am cos phim, Am sin phim, Om, tp), as the library)."""
+        """``new``, or the gait part of the way to it that a short transition (at most
+        MAX_TURN_STRIDES strides) can reach within the motor limits (in (Am cos phim,
+        Am sin phim, Om, tp), as the library)."""
         from gaitopt.model.transition import transition_length
 
         if new == current:
             return new
         for lam in (1.0, 0.6, 0.35, 0.2):
             g = _between(current, new, lam)
-            if transition_length(current, g, self.robot) == 1:
+            m = transition_length(current, g, self.robot)
+            if m is not None and m <= MAX_TURN_STRIDES:
                 return g
         return current
 
