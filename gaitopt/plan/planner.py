@@ -212,7 +212,8 @@ class _Planner:
             pts = run.footholds[0::2]
             dist, k, _ = polyline_distance(pts, target)
             seg = pts[min(k + 1, len(pts) - 1)] - pts[k]
-            cross = float(np.cross(seg / max(np.hypot(*seg), 1e-12), target - pts[k]))
+            u, w = seg / max(float(np.hypot(*seg)), 1e-12), target - pts[k]
+            cross = float(u[0] * w[1] - u[1] * w[0])
             n_leg = max(1, k + 1 - int(run.stride_transition.sum()))
             if best is None or dist < best[0]:
                 best = (dist, g, n_leg)

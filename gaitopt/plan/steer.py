@@ -292,7 +292,8 @@ class Steering:
         step = _vec(c * complex(*stride_m))
         v = self.targets[-1] - nxt
         u = step / max(float(np.hypot(*step)), 1e-12)
-        return bool(abs(float(np.cross(u, v))) > self.tol / 2 and float(np.dot(u, v)) > 0) or \
+        return bool(abs(float(u[0] * v[1] - u[1] * v[0])) > self.tol / 2
+                    and float(np.dot(u, v)) > 0) or \
             bool(float(np.dot(u, v)) < -self.tol)
 
     def _advance(self, path: np.ndarray) -> None:
