@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -113,6 +114,67 @@ def frame_states(result: SimResult, times: np.ndarray) -> dict[str, np.ndarray]:
     return {"t": times, "step": step, "attached": attached, "com": com, "theta_b": thb, **arms}
 
 
+@dataclass
+class Track:
+    """A climb sampled at many instants (e.g. a closed-loop run's ticks), for animation.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Times, s (increasing).
+    com : ndarray, shape (n, 2)
+        COM, m.
+    theta_b, thm : ndarray, shape (n,)
+        Body orientation and sprawl, rad.
+    uL, uR : ndarray, shape (n,)
+        Arm lengths, m.
+    attached : ndarray of int, shape (n,)
+        Attached hand (+1 left, -1 right).
+    footholds : ndarray, shape (k, 2)
+        Footholds, m.
+    robot : RobotParams
+        For the body's drawing geometry.
+    title : str
+        Title above the frames.
+    """
+
+    t: np.ndarray
+    com: np.ndarray
+    theta_b: np.ndarray
+    uL: np.ndarray
+    uR: np.ndarray
+    thm: np.ndarray
+    attached: np.ndarray
+    footholds: np.ndarray
+    robot: Any
+    title: str = ""
+
+    def frames(self, fps: float) -> dict[str, np.ndarray]:
+        """The states at ``fps`` frames per second from t[0] to t[-1] (linear between
+        samples; the attached hand of the sample before)."""
+        if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 60):
+            raise InputError(f"fps must be a number in 1..60 frames/s, got {fps!r}")
+        times = self.t[0] + np.arange(int(math.floor((self.t[-1] - self.t[0]) * fps + 1e-9))
+                                      + 1) / fps
+        idx = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 1)
+        side = self.attached[idx]
+        step = np.concatenate([[0], np.cumsum(np.diff(self.attached) != 0)])[idx]
+        out = {"t": times, "step": step, "attached": side,
+               "com": np.column_stack([np.interp(times, self.t, self.com[:, i]) for i in (0, 1)])}
+        for k in ("theta_b", "uL", "uR", "thm"):
+            out[k] = np.interp(times, self.t, getattr(self, k))
+        return out
+
+
+def closed_loop_track(res: Any, robot: Any, title: str | None = None) -> Track:
+    """The :class:`Track` of a closed-loop run (:class:`gaitopt.robotio.closedloop.
+    ClosedLoopResult`): its achieved motion at the table's ticks."""
+    steer = " (steered)" if res.settings.get("steered") else ""
+    return Track(t=res.t, com=res.com, theta_b=res.theta_b, uL=res.u[0], uR=res.u[1],
+                 thm=res.theta_m, attached=res.attached, footholds=res.footholds, robot=robot,
+                 title=title or f"closed loop{steer}: {len(res.footholds) - 1} steps\n")
+
+
 class ClimbAnimation:
     """A climb drawn frame by frame on a :class:`matplotlib.figure.Figure` (Agg canvas).
 
@@ -121,25 +183,43 @@ class ClimbAnimation:
 
     Parameters
     ----------
-    result : SimResult
-        A successful simulation.
+    result : SimResult or Track
+        A successful simulation, or a sampled climb (:func:`closed_loop_track`).
     fps : float
         Frames per simulated second, 1..60.
+    decorate : callable, optional
+        ``decorate(ax)`` draws fixed things under the climb (a plan, a goal, obstacles).
     """
 
-    def __init__(self, result: SimResult, fps: float = 20) -> None:
-        if not result.success:
-            raise InputError(f"cannot animate a failed simulation: {result.message}")
-        self.result = result
+    def __init__(self, result: SimResult | Track, fps: float = 20,
+                 decorate: Callable[[Any], None] | None = None) -> None:
         self.fps = fps
-        self.times = frame_times(result, fps)
-        self.states = frame_states(result, self.times)
-        rob = result.robot
+        self.decorate = decorate
+        if isinstance(result, Track):
+            self.result = None
+            self.states = result.frames(fps)
+            self.times = self.states["t"]
+            self.footholds, self.trace_t, self.trace_com = result.footholds, result.t, result.com
+            self.title_text = result.title
+            rob = result.robot
+        else:
+            if not result.success:
+                raise InputError(f"cannot animate a failed simulation: {result.message}")
+            self.result = result
+            self.times = frame_times(result, fps)
+            self.states = frame_states(result, self.times)
+            self.footholds, self.trace_t, self.trace_com = result.footholds, result.t, result.com
+            gd = result.gait.degrees()
+            self.title_text = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, "
+                               f"tp {gd['tp']:g} s, {result.steps} steps\n"
+                               f"v = {signed_pair(result.velocity)} m/s, heading "
+                               f"{result.heading_deg:.0f}°\n")
+            rob = result.robot
         self.poses = [model.body_pose(rob, self.states["com"][i], self.states["theta_b"][i],
                                 self.states["uL"][i], self.states["uR"][i],
                                 self.states["thm"][i]) for i in range(len(self.times))]
         pts = np.vstack([np.vstack([p["corners"], p["hands"]]) for p in self.poses]
-                        + [result.com, result.footholds])
+                        + [self.trace_com, self.footholds])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         pad = 0.04 * (hi - lo).max() + 0.02
         self.limits = np.array([lo - pad, hi + pad])  # rows: (xmin, ymin), (xmax, ymax), m
@@ -156,14 +236,18 @@ class ClimbAnimation:
         self.fig.set_layout_engine("none")
 
     def _setup(self) -> None:
-        ax, res = self.ax, self.result
+        ax = self.ax
         ax.set_xlim(*self.limits[:, 0])
         ax.set_ylim(*self.limits[:, 1])
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("x, across the wall (m)")
         ax.set_ylabel("y, up the wall (m)")
         ax.grid(True, lw=0.4, alpha=0.5)
-        fh = res.footholds
+        if self.decorate is not None:
+            self.decorate(ax)
+            ax.set_xlim(*self.limits[:, 0])
+            ax.set_ylim(*self.limits[:, 1])
+        fh = self.footholds
         ax.plot(fh[:, 0], fh[:, 1], "x", color="0.6", ms=5, zorder=1)
         self.body = Polygon(self.poses[0]["corners"], closed=True, facecolor="0.85",
                             edgecolor="0.3", zorder=2)
@@ -173,10 +257,7 @@ class ClimbAnimation:
                       for c in (LEFT_COLOR, RIGHT_COLOR)]
         self.trace, = ax.plot([], [], color="k", lw=1.2, zorder=4)
         self.com_dot, = ax.plot([], [], "+", color="k", ms=10, mew=1.5, zorder=6)
-        gd = res.gait.degrees()
-        self.title = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, "
-                      f"tp {gd['tp']:g} s, {res.steps} steps\n"
-                      f"v = {signed_pair(res.velocity)} m/s, heading {res.heading_deg:.0f}°\n")
+        self.title = self.title_text
         self.label = ax.set_title(self.title, fontsize=10)
         self.fig.legend(handles=[
             Line2D([], [], color="0.3", lw=2.5, marker="o", ms=7,
@@ -214,9 +295,9 @@ class ClimbAnimation:
 
     def _trace(self, i: int) -> np.ndarray:
         """COM samples of the simulation up to frame i's time, ending at the frame's COM."""
-        res, t = self.result, self.times[i]
-        keep = res.t <= t + 1e-12
-        return np.vstack([res.com[keep], self.states["com"][i]])
+        t = self.times[i]
+        keep = self.trace_t <= t + 1e-12
+        return np.vstack([self.trace_com[keep], self.states["com"][i]])
 
     def save(self, path: str | Path, progress: Callable[[int, int], None] | None = None) -> Path:
         """Write the animation to ``path`` (.gif with Pillow, .mp4 with ffmpeg), atomically.
@@ -243,20 +324,23 @@ class ClimbAnimation:
         return out
 
 
-def write_animation(result: SimResult, path: str | Path, fps: float = 20,
-                    show_progress: bool | None = None) -> Path:
+def write_animation(result: SimResult | Track, path: str | Path, fps: float = 20,
+                    show_progress: bool | None = None,
+                    decorate: Callable[[Any], None] | None = None) -> Path:
     """Animate ``result`` and write it to ``path`` (.gif, or .mp4 with ffmpeg), atomically.
 
     Parameters
     ----------
-    result : SimResult
-        A successful simulation.
+    result : SimResult or Track
+        A successful simulation, or a sampled climb (:func:`closed_loop_track`).
     path : str or Path
         Output file ending in .gif or .mp4; its folder must exist.
     fps : float
         Frames per simulated second, 1..60 (the file plays in real time).
     show_progress : bool, optional
         Progress bar on stderr; default: when stderr is a terminal.
+    decorate : callable, optional
+        ``decorate(ax)``: fixed things drawn under the climb.
 
     Returns
     -------
@@ -269,6 +353,6 @@ def write_animation(result: SimResult, path: str | Path, fps: float = 20,
     """
     out = check_output_path(path, "output", SUFFIXES)
     require_ffmpeg(out, "output")
-    anim = ClimbAnimation(result, fps)
+    anim = ClimbAnimation(result, fps, decorate=decorate)
     with Progress(len(anim), "animate", enabled=show_progress) as bar:
         return anim.save(out, progress=lambda i, n: bar.update(1))
