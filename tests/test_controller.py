@@ -25,7 +25,9 @@ def tables(tmp_path_factory):
     paths = {}
     for name, gd in PAPER_GAITS.items():
         paths[name] = folder / f"{name}.csv"
-        write_setpoints(setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=4), paths[name])
+        # the paper's gaits, some beyond the assumed claw limit (Om +5 deg, Fig. 10 at tp 2 s)
+        write_setpoints(setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=4,
+                                  check_hardware=False), paths[name])
     return paths
 
 

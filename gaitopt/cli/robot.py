@@ -74,11 +74,16 @@ def cmd_controller(args: argparse.Namespace) -> int:
     if plan_info:
         d["goal_m"] = plan_info["goal_m"]
         d["goal_miss_m"] = math.hypot(*(np.array(d["final_foothold_m"]) - plan_info["goal_m"]))
+    d["outside_validated"] = res.gait.outside_validated(robot)
+    d["extrapolated"] = bool(d["outside_validated"])
     if args.json:
         print(dumps(d))
     else:
         from gaitopt.views.report import signed_pair
 
+        if d["extrapolated"]:
+            print("extrapolated: " + "; ".join(d["outside_validated"])
+                  + " (robot file [validated])")
         vi, va = d["velocity_ideal"], d["velocity_achieved"]
         print(f"status: {res.status}: {res.message}")
         print(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "

@@ -35,17 +35,15 @@ from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
+from gaitopt.optim.active import active_constraints
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
+from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
+from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 from gaitopt.simulation import simulate, steady_velocity
 
-MIN_SPEED = 1e-4  # m/s: a "fastest" orbit slower than this on its heading stands still
-CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-IPOPT_OPTIONS = {"expand": True, "print_time": False, "ipopt.print_level": 0,
-                 "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
-                 "ipopt.max_iter": 150, "ipopt.hessian_approximation": "limited-memory"}
 
 __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "Limits",
            "limits", "optimize"]
@@ -76,6 +74,7 @@ class GaitOptimizer:
         self.nodes = nodes_per_phase
         self.progress = progress
         self._seed_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._robust: dict[int, object] = {}
         t0 = time.perf_counter()
         self._build()
         self.build_time_s = time.perf_counter() - t0
@@ -85,13 +84,16 @@ class GaitOptimizer:
         tr = stride(self.nodes)
         self._stride = tr
         par = terms.symbols(phys=tr.phys)
-        ctx = terms.Context(gait=tr.gait, velocity=tr.velocity, defects=tr.defects, par=par,
-                            robot=self.robot)
+        ctx = terms.Context.of(tr, par, self.robot)
         g, self._rows = terms.constraints(ctx)
         nlp = {"x": tr.z, "f": terms.objective(ctx), "g": g, "p": par["all"]}
         self._solver = ca.nlpsol("gait_nlp", "ipopt", nlp, IPOPT_OPTIONS)
         self._g = ca.Function("g", [tr.z, par["all"]], [g]).expand()
         self._v = ca.Function("v", [tr.z, par["all"]], [tr.velocity]).expand()
+        eff, grab = ctx.effort(), ctx.grabs()
+        self._effort = ca.Function("effort", [tr.z, par["all"]], [eff["V"], eff["i"]]).expand()
+        self._grabs = ca.Function("grabs", [tr.z, par["all"]],
+                                  [grab["v"], grab["rise"], grab["speed"]]).expand()
 
     def _bounds(self, lim: Limits, goal: terms.Goal | None) -> dict[str, np.ndarray]:
         """Variable and constraint bounds; ``goal`` says which targets are enforced."""
@@ -104,12 +106,24 @@ class GaitOptimizer:
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     # ---------------------------------------------------------------- seeds
-    def _sweep(self, lim: Limits) -> tuple[np.ndarray, np.ndarray]:
-        """Coarse grid of gaits within the limits and their steady velocities (cached)."""
-        key = (lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl)
+    def robust_nlp(self, n_scenarios: int):
+        """The multi-model NLP for ``n_scenarios`` (built on first use, then reused)."""
+        from gaitopt.optim.robust import RobustNLP
+
+        if n_scenarios not in self._robust:
+            self._robust[n_scenarios] = RobustNLP(self.robot, self.nodes, n_scenarios)
+        return self._robust[n_scenarios]
+
+    def seed_sweep(self, lim: Limits,
+                   robot: RobotParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The seeding sweep: a coarse grid of gaits within the limits (rows Am, Om, phim rad,
+        tp s) and the steady velocity (m/s) of each on ``robot`` (default: the optimiser's),
+        cached per limits and physical parameters."""
+        rob = self.robot if robot is None else robot
+        key = (lim.Am, lim.Om, lim.phim, lim.tp, lim.sprawl, tuple(model.phys_vector(rob)))
         if key not in self._seed_cache:
             grid = seeds.seed_grid(lim, self.robot)
-            self._seed_cache[key] = (grid, seeds.sweep_velocities(grid, self.robot, self.nodes,
+            self._seed_cache[key] = (grid, seeds.sweep_velocities(grid, rob, self.nodes,
                                                                   self.progress))
         return self._seed_cache[key]
 
@@ -138,6 +152,10 @@ class GaitOptimizer:
         if problem.nodes_per_phase != self.nodes:
             raise InputError(f"solver.nodes_per_phase = {problem.nodes_per_phase} differs from "
                              f"this optimiser's {self.nodes}; build a GaitOptimizer for it")
+        if problem.robust:
+            from gaitopt.optim.robust import solve_robust
+
+            return solve_robust(self, problem)
         t0 = time.perf_counter()
         lim = limits(problem, self.robot)
         if warm is not None:
@@ -147,7 +165,7 @@ class GaitOptimizer:
                 return sol
         psi = problem.heading_deg * DEG
         d, n = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
-        grid, vel = self._sweep(lim)
+        grid, vel = self.seed_sweep(lim)
         fastest = problem.speed is None
         if fastest:  # maximise v.d on the heading (v.n = 0)
             goal, score = terms.GOALS["fastest"], vel @ d - 2 * np.abs(vel @ n)
@@ -156,9 +174,10 @@ class GaitOptimizer:
         picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), problem.starts)
         runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
                                 self._bounds(lim, goal), "start")
-        sol = GaitSolution(status=FAILED, message="", problem=problem, starts_tried=len(picked),
+        sol = GaitSolution(status=FAILED, message="", problem=problem, robot=self.robot,
+                           starts_tried=len(picked),
                            starts_converged=sum(r.converged for r in runs),
-                           iterations=[r.iterations for r in runs])
+                           iterations=[r.iterations for r in runs], starts=runs)
         good = [r for r in runs if r.converged]
         if good:
             self._fill(sol, min(good, key=lambda r: r.objective), lim)
@@ -187,16 +206,19 @@ class GaitOptimizer:
         goal = terms.GOALS["fastest" if fastest else "speed"]
         w = np.array([getattr(warm.gait, name) for name in model.GAIT_NAMES])
         par = terms.parameter_values(goal, problem, self.robot)
-        out = self._solver(x0=self._stride.join(w, XL, XR), p=par, **self._bounds(lim, goal))
+        bounds = self._bounds(lim, goal)
+        out = self._solver(x0=self._stride.join(w, XL, XR), p=par, **bounds)
         st = self._solver.stats()
         if st["return_status"] not in CONVERGED:
             return None
         run = Start(seed=w, converged=True, status=st["return_status"],
                     iterations=int(st["iter_count"]), objective=float(out["f"]),
                     z=np.array(out["x"]).ravel(), par=par,
-                    lam_g=np.array(out["lam_g"]).ravel(), lam_x=np.array(out["lam_x"]).ravel())
-        sol = GaitSolution(status=SUCCESS, message="", problem=problem, starts_tried=1,
-                           starts_converged=1, iterations=[run.iterations])
+                    lam_g=np.array(out["lam_g"]).ravel(), lam_x=np.array(out["lam_x"]).ravel(),
+                    bounds=bounds)
+        sol = GaitSolution(status=SUCCESS, message="", problem=problem, robot=self.robot,
+                           starts_tried=1, starts_converged=1, iterations=[run.iterations],
+                           starts=[run])
         self._fill(sol, run, lim)
         psi = problem.heading_deg * DEG
         if fastest and sol.velocity @ np.array([math.cos(psi), math.sin(psi)]) < MIN_SPEED:
@@ -245,7 +267,7 @@ class GaitOptimizer:
                               status=st["return_status"], iterations=int(st["iter_count"]),
                               objective=float(out["f"]), z=np.array(out["x"]).ravel(),
                               par=par, lam_g=np.array(out["lam_g"]).ravel(),
-                              lam_x=np.array(out["lam_x"]).ravel()))
+                              lam_x=np.array(out["lam_x"]).ravel(), bounds=bounds))
         if self.progress:
             self.progress(len(picked), len(picked), f"IPOPT {label}s done")
         return runs
@@ -276,6 +298,19 @@ class GaitOptimizer:
         rob = self.robot
         peaks = model.peak_motor_speeds(sol.gait.Am, sol.gait.tp, rob.N, rob.Ns)
         sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
+        V, i = (np.abs(np.array(a)) for a in self._effort(run.z, run.par))
+        sol.peak_voltage_V = dict(zip(MOTORS, V.max(axis=1).tolist()))
+        sol.peak_current_A = dict(zip(MOTORS, i.max(axis=1).tolist()))
+        v, rise, speed = (np.array(a) for a in self._grabs(run.z, run.par))
+        tp = sol.gait.tp
+        sol.grabs = [{"hand": hand, "t_s": t, "rise_speed": float(rise.ravel()[k]),
+                      "speed": float(speed.ravel()[k]), "velocity": v[:, k].tolist()}
+                     for k, (hand, t) in enumerate((("R", tp / 2), ("L", tp)))]
+        sol.outside_validated = sol.gait.outside_validated(rob)
+        b = run.bounds
+        sol.active_constraints = active_constraints(
+            g, run.lam_g, b["lbg"], b["ubg"], self._rows, terms.BLOCKS, run.z, run.lam_x,
+            b["lbx"], b["ubx"], lim, rob)
 
 
 def optimize(problem: Problem, robot: RobotParams | None = None,

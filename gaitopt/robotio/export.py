@@ -46,6 +46,7 @@ from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (resolve_schedule, schedule_motor_angles, stride_starts,
                                       switch_times, transition_motor_speeds)
 from gaitopt.core.robot import RobotParams
+from gaitopt.robotio.feasibility import check_gait
 
 COLUMNS = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R",
            "u_L", "u_R", "theta_m", "s")
@@ -97,7 +98,7 @@ def _quintic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | None = None,
-              claw_overlap: float | None = None) -> SetpointTable:
+              claw_overlap: float | None = None, check_hardware: bool = True) -> SetpointTable:
     """Sample the setpoint table of a gait (see the module docstring for its parts).
 
     The one-gait case of :func:`schedule_setpoints`.
@@ -115,21 +116,29 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     claw_overlap : float, optional
         Time both claws are closed at each switch, s (default: the robot file's); must be
         shorter than a step (tp / 2).
+    check_hardware : bool
+        Refuse a gait that violates the robot's hardware limits (motor voltage and current
+        along the orbit, claw engagement, claw closing time:
+        :func:`gaitopt.robotio.feasibility.check_gait`); False exports it anyway (e.g. to
+        study the paper's gaits against assumed limits). The motor speed limits always apply.
 
     Raises
     ------
     InputError
-        Bad arguments, or a gait whose motor speeds exceed the robot's limits.
+        Bad arguments, or a gait whose motor speeds (or, with ``check_hardware``, effort or
+        claw engagement) exceed the robot's limits; the message names the limits.
     """
     if isinstance(strides, bool) or not isinstance(strides, (int, np.integer)) or strides < 1:
         raise InputError(f"strides must be an integer >= 1, got {strides!r}")
     gait.check_geometry(robot)
     _check_speeds(model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns), robot)  # (15)
-    return schedule_setpoints(Schedule.single(gait, int(strides)), robot, rate, claw_overlap)
+    return schedule_setpoints(Schedule.single(gait, int(strides)), robot, rate, claw_overlap,
+                              check_hardware)
 
 
 def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | None = None,
-                       claw_overlap: float | None = None) -> SetpointTable:
+                       claw_overlap: float | None = None,
+                       check_hardware: bool = True) -> SetpointTable:
     """Sample the setpoint table of a schedule: one table for all its legs and transitions.
 
     The ramp leads into the first leg's gait as for a single gait; then every stride of the
@@ -141,8 +150,10 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
     schedule : Schedule
         The legs (:mod:`gaitopt.core.schedule`); transitions without a length get the fewest
         strides within the motor limits.
-    robot, rate, claw_overlap
-        As for :func:`setpoints`; the claw overlap must be shorter than every step.
+    robot, rate, claw_overlap, check_hardware
+        As for :func:`setpoints`; the claw overlap must be shorter than every step; the
+        hardware check applies to every leg's gait (the transitions are checked against the
+        motor speed limits).
 
     Raises
     ------
@@ -159,6 +170,19 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
     if not (math.isfinite(overlap) and 0 <= overlap < shortest):
         raise InputError(f"claw overlap = {overlap!r} s must be in [0, shortest step = "
                          f"{shortest:g}) s")
+    checks = []
+    if check_hardware:
+        for i, leg in enumerate(schedule.legs):
+            check = check_gait(leg.gait, robot.replace(claw_overlap=overlap))
+            if check.violations:
+                which = f"leg {i + 1}: " if len(schedule.legs) > 1 else ""
+                raise InputError(f"{which}the gait exceeds the robot's hardware limits: "
+                                 + "; ".join(check.violations)
+                                 + " (export anyway with check_hardware=False / "
+                                 "--no-hardware-check)")
+            checks.append(check.to_dict())
+    outside = [f"leg {i + 1}: {w}" if len(schedule.legs) > 1 else w
+               for i, leg in enumerate(schedule.legs) for w in leg.gait.outside_validated(robot)]
     rows = schedule_rows(schedule, robot, float(rate), overlap)
     t, phi, n = rows["t"], rows["phi"], len(rows["t"])
     q = np.vstack([phi[0], phi[1], robot.home_sprawl + phi[2] / robot.Ns])
@@ -197,6 +221,9 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
         "peak_motor_speed_rpm": {k: v * 60 / (2 * math.pi) for k, v in peaks.items()},
         "motor_speed_limit_rpm": {"arm": robot.arm_motor_speed_max * 60 / (2 * math.pi),
                                   "sprawl": robot.sprawl_motor_speed_max * 60 / (2 * math.pi)},
+        "hardware_check": (None if not checks else checks[0] if len(checks) == 1 else checks),
+        "extrapolated": bool(outside),
+        "outside_validated": outside,
         "columns": {c: COLUMN_MEANING[c] for c in COLUMNS},
         "units": {"t": "s", "phi_L": "rad", "phi_R": "rad", "phi_S": "rad", "enc_L": "counts",
                   "enc_R": "counts", "enc_S": "counts", "claw_L": "1 closed / 0 open",
