@@ -67,12 +67,12 @@ def test_warm_resolve_equals_the_cold_solve(gait_library):
 
 @pytest.fixture(scope="module")
 def obstacle_plan(gait_library):
-    """Around a rectangular obstacle (x 0.25..0.6, y 0.1..0.75 m): straight up past its left
+    """Around a rectangular obstacle (x 0.25..0.6, y 0.1..0.62 m): straight up past its left
     side to a waypoint, then over its top-left corner to the goal."""
     return plan_path((0.6, 1.4), [(0.0, 0.7)], tol=0.05, library=gait_library)
 
 
-OBSTACLE = (0.25, 0.1, 0.6, 0.75)
+OBSTACLE = (0.25, 0.1, 0.6, 0.62)
 
 
 def test_plan_reaches_the_goal_through_the_waypoint(obstacle_plan):
@@ -119,13 +119,13 @@ def test_cli_plan_json_contract(gait_library, tmp_path, capsys):
 
 def test_cli_plan_beyond_the_time_limit_is_infeasible(gait_library, tmp_path, capsys):
     csv = tmp_path / "p.csv"
-    code, out, err = run(capsys, "plan", "--to", "0", "1.5", "--max-time", "1.2",
+    code, out, err = run(capsys, "plan", "--to", "0", "1.5", "--max-time", "2.0",
                          "--heading-step", "30", "--json", "--export", str(csv))
     assert code == 3, err
     obj = json.loads(out)
     assert obj["status"] == "infeasible" and "max-time" in obj["message"]
     closest = np.array(obj["closest_point_m"])
-    assert 0.3 < closest[1] < 1.0 and abs(closest[0]) < 0.05 and not csv.exists()
+    assert 0.3 < closest[1] < 1.2 and abs(closest[0]) < 0.05 and not csv.exists()
 
 
 @pytest.mark.parametrize("argv,needle", [

@@ -20,22 +20,22 @@ from gaitopt.simulation import simulate
 from cli_run import run
 
 ROBOT = load_robot()
-A = Gait.from_degrees(0, -5, 180, 0.5)
-B = Gait.from_degrees(9.7, 4.7, 181.7, 0.83)
+A = Gait.from_degrees(0, -5, 180, 0.7)
+B = Gait.from_degrees(8, 7, 181, 0.86)
 
 TOML = """
 [[leg]]
 Am = 0.0
 Om = -5.0
 phim = 180.0
-tp = 0.5
+tp = 0.7
 strides = 3
 
 [[leg]]
-Am = 9.7
-Om = 4.7
-phim = 181.7
-tp = 0.83
+Am = 8.0
+Om = 7.0
+phim = 181.0
+tp = 0.86
 strides = 2
 """
 
@@ -55,9 +55,9 @@ def test_schedule_file_reads_legs_in_deg(schedule_file):
 
 @pytest.mark.parametrize("edit,needle", [
     (("strides = 2", "strides = 0"), "leg 2: strides = 0"),
-    (("tp = 0.83", "tp = nan"), "leg 2: tp must be a finite number"),
-    (("Om = 4.7", "Om = 4.7\nspeed = 1"), "unknown key 'speed'"),
-    (("phim = 181.7\n", ""), "missing key(s) phim"),
+    (("tp = 0.86", "tp = nan"), "leg 2: tp must be a finite number"),
+    (("Om = 7.0", "Om = 7.0\nspeed = 1"), "unknown key 'speed'"),
+    (("phim = 181.0\n", ""), "missing key(s) phim"),
 ])
 def test_bad_schedule_file_is_one_line(tmp_path, edit, needle):
     p = tmp_path / "bad.toml"
@@ -148,7 +148,7 @@ def test_ideal_closed_loop_on_a_schedule_follows_its_simulation(schedule_file, t
 def test_export_refuses_a_transition_beyond_the_motors_naming_the_leg(schedule_file, tmp_path,
                                                                         capsys):
     fast = tmp_path / "fast.toml"
-    fast.write_text(TOML.replace("Om = 4.7", "Om = 25.0").replace("strides = 2", "strides = 2\n"
+    fast.write_text(TOML.replace("Om = 7.0", "Om = 25.0").replace("strides = 2", "strides = 2\n"
                                                                   "transition_strides = 1"))
     out = tmp_path / "x.csv"
     code, stdout, err = run(capsys, "export", "--schedule", str(fast), "-o", str(out))
