@@ -7,8 +7,9 @@ end on its target with a whole number of strides: its stride is f times as long)
 gaits keep a margin below the robot's motor speed limits (``margin``, default 15 %), so that
 transitions between them and the steering loop have headroom.
 
-The library is computed once per robot (every physical value, not only the file's name) and
-per settings (base problem, grid, fractions, margin), and cached as JSON under the compile
+The library is computed once per robot (every physical value, not only the file's name), per
+settings (base problem, grid, fractions, margin) and per version of the model's and the
+optimiser's code, and cached as JSON under the compile
 cache folder (:func:`gaitopt.model.codegen.cache_dir`)/``library``, keyed by the hash of all
 of them; writes are atomic and a damaged or foreign cache file is recomputed, never a crash.
 
@@ -29,6 +30,7 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
@@ -139,14 +141,28 @@ def library_robot(robot: RobotParams, margin: float) -> RobotParams:
                          sprawl_motor_speed_max=robot.sprawl_motor_speed_max * (1 - margin))
 
 
+@lru_cache(maxsize=None)
+def code_identity() -> str:
+    """SHA-256 of the model's and the optimiser's source files: a library computed by other
+    equations or another NLP is not reused."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for folder in ("model", "optim"):
+        for f in sorted((root / folder).glob("*.py")):
+            h.update(f.name.encode() + f.read_bytes())
+    return h.hexdigest()
+
+
 def library_key(robot: RobotParams, problem: Problem, headings: tuple[float, ...],
                 fractions: tuple[float, ...], margin: float) -> str:
-    """Hash of everything a library depends on (robot values, problem, grid, version)."""
+    """Hash of everything a library depends on (robot values, problem, grid, the model's and
+    optimiser's code, version)."""
     rob = {f.name: getattr(robot, f.name) for f in dataclasses.fields(robot)
            if f.name not in ("source", "sha256", "name")}
     prob = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)
             if f.name not in ("heading_deg", "speed", "name", "description")}
-    text = json.dumps({"format": FORMAT, "version": __version__, "robot": rob, "problem": prob,
+    text = json.dumps({"format": FORMAT, "version": __version__, "code": code_identity(),
+                       "robot": rob, "problem": prob,
                        "headings": headings, "fractions": fractions, "margin": margin},
                       sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
