@@ -4,7 +4,6 @@ validated range as constraints; what limits a gait; the closed loop as the final
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np

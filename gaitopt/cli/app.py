@@ -22,8 +22,9 @@ from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
 #: The command modules, in the order of ``gaitopt --help``; each has a
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
 #: (args -> exit status) and raises InputError for bad input.
-COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.robot",
-                             "gaitopt.cli.sweep", "gaitopt.cli.figures", "gaitopt.cli.fit")
+COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.plan",
+                             "gaitopt.cli.robot", "gaitopt.cli.sweep", "gaitopt.cli.figures",
+                             "gaitopt.cli.fit")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -79,9 +79,10 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
 def add_export_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``export`` and ``optimize --export``."""
     g = p.add_argument_group("setpoint table")
-    g.add_argument("--strides", type=int, default=4, metavar="K",
-                   help=f"gait periods after the ramp, 1..{MAX_STRIDES} (default 4); the table "
-                   f"has at most {MAX_ROWS} rows ((ramp + strides x tp) x rate)")
+    g.add_argument("--strides", type=int, default=None, metavar="K",
+                   help=f"gait periods after the ramp, 1..{MAX_STRIDES} (default 4; a schedule's "
+                   f"legs give their own); the table has at most {MAX_ROWS} rows ((ramp + "
+                   "strides x tp) x rate)")
     g.add_argument("--rate", type=float, metavar="HZ",
                    help="controller rate, Hz, 10..100000 (default: the robot file's, 1000 Hz)")
     g.add_argument("--claw-overlap", type=float, metavar="S",
@@ -95,13 +96,14 @@ def add_export_options(p: argparse.ArgumentParser) -> None:
                    "its sidecar and, for optimize, --plot)")
 
 
-def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
-    """Write the setpoint table of ``gait`` to ``path`` (+ .json); returns a summary line."""
-    from gaitopt.robotio.export import setpoints, write_setpoints
+def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
+    """Write the setpoint table of ``gait`` (or of ``schedule``, a
+    :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
+    from gaitopt.robotio.export import schedule_setpoints, setpoints, write_setpoints
 
-    check_output_path(path, "--export" if args.command == "optimize" else "-o", (".csv",),
-                      force=args.force)
-    if not 1 <= args.strides <= MAX_STRIDES:
+    option = {"optimize": "--export", "plan": "--export"}.get(args.command, "-o")
+    check_output_path(path, option, (".csv",), force=args.force)
+    if args.strides is not None and not 1 <= args.strides <= MAX_STRIDES:
         raise InputError(f"--strides = {fmt(args.strides)} must be an integer in 1..{MAX_STRIDES}")
     if args.rate is not None and not (math.isfinite(args.rate) and 10 <= args.rate <= 1e5):
         raise InputError(f"--rate = {fmt(args.rate)} Hz must be a number in [10, 100000] Hz")
@@ -109,19 +111,28 @@ def export_table(gait, robot, args: argparse.Namespace, path: str) -> str:
                                               and args.claw_overlap >= 0):
         raise InputError(f"--claw-overlap = {fmt(args.claw_overlap)} s must be a finite "
                          "number >= 0 s (and below tp/2)")
-    table = setpoints(gait, robot, strides=args.strides, rate=args.rate,
-                      claw_overlap=args.claw_overlap,
-                      check_hardware=not args.no_hardware_check)
+    hardware = not getattr(args, "no_hardware_check", False)
+    if schedule is not None:
+        if args.strides is not None:
+            raise InputError("--strides does not apply to a schedule (its legs give the "
+                             "strides)")
+        table = schedule_setpoints(schedule, robot, rate=args.rate,
+                                   claw_overlap=args.claw_overlap, check_hardware=hardware)
+    else:
+        table = setpoints(gait, robot, strides=4 if args.strides is None else args.strides,
+                          rate=args.rate, claw_overlap=args.claw_overlap,
+                          check_hardware=hardware)
     out = write_setpoints(table, path, force=args.force)
     ramp = table.meta["ramp"]
     pk = table.meta["peak_motor_speed_rpm"]
+    legs = len(table.meta["schedule"])
     line = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
             f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
-            f"{table.meta['strides']} strides; peak motor speeds arm {pk['arm']:.0f} rpm, "
-            f"sprawl {pk['sprawl']:.0f} rpm")
+            f"{table.meta['strides']} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
+            f"motor speeds arm {pk['arm']:.0f} rpm, sprawl {pk['sprawl']:.0f} rpm")
     hw = table.meta.get("hardware_check")
-    if hw:
+    if isinstance(hw, dict):
         V, i = hw["peak_voltage_V"], hw["peak_current_A"]
         line += (f"; peak voltage {max(V.values()):.1f} V, current {max(i.values()):.2f} A")
     if table.meta.get("extrapolated"):

@@ -20,6 +20,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.robot import RobotParams
+from gaitopt.core.schedule import Schedule
 
 REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
 #: The sidecar's ``format`` entry this reader understands.
@@ -300,6 +301,16 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
     if not robot.tp_min - 1e-9 <= gait["tp"] <= robot.tp_max + 1e-9:
         raise InputError(f"{gw}: tp = {gait['tp']:.6g} s is outside limits.tp_min..tp_max = "
                          f"{robot.tp_min:.6g}..{robot.tp_max:.6g} s of {robot.source}")
+    if meta.get("schedule") is not None:  # a table of several legs (gaitopt export --schedule)
+        legs = meta["schedule"]
+        if not isinstance(legs, list) or not legs:
+            raise InputError(f"{where}: schedule must be a list of legs [{{...}}, ...], got "
+                             f"{_shown(legs)}")
+        schedule = Schedule.from_dicts(legs, f"{where}: schedule")
+        if any(leg.transition_strides is None
+               for i, leg in enumerate(schedule.legs) if schedule.needs_transition(i)):
+            raise InputError(f"{where}: schedule: every transition needs its "
+                             "transition_strides (as export writes them)")
     return meta
 
 
@@ -326,10 +337,24 @@ def allowed_ranges(meta: dict, robot: RobotParams) -> dict[str, tuple[float, flo
     home = robot.home_sprawl
     w = 2 * math.pi / tp
     s_end = (meta["rows"] - 1) / meta["rate_hz"] - meta["gait_start_s"]
-    arm = [0.0, robot.N * (-w * meta["ramp"]["spin_up_s"] / 2 + om - home),
-           robot.N * (w * s_end + om - home)]
-    spr = (robot.Ns * (min(om - am, home) - home), robot.Ns * (max(om + am, home) - home))
-    arm_why = "home, the ramp and the strides of the sidecar's gait (N omega t, eq. 15)"
+    start = robot.N * (-w * meta["ramp"]["spin_up_s"] / 2 + om - home)
+    if meta.get("schedule") and len(meta["schedule"]) > 1:
+        # Several legs: the crank turns one revolution per stride (phase 2 pi sigma, eq. 15)
+        # and the offset and swing blend between the legs' (convex combinations), so the
+        # sprawl stays within the widest offset +- the largest swing.
+        schedule = Schedule.from_dicts(meta["schedule"], "sidecar schedule")
+        oms = [leg.gait.Om for leg in schedule.legs]
+        ams = [leg.gait.Am for leg in schedule.legs]
+        n_strides = len(schedule.strides())
+        tick = 2 * math.pi / meta["rate_hz"] / min(leg.gait.tp for leg in schedule.legs)
+        arm = [0.0, start, robot.N * (2 * math.pi * n_strides + tick + max(oms) - home),
+               robot.N * (min(oms) - home)]
+        lo, hi = min(oms) - max(ams), max(oms) + max(ams)
+    else:
+        arm = [0.0, start, robot.N * (w * s_end + om - home)]
+        lo, hi = om - am, om + am
+    spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
+    arm_why = "home, the ramp and the strides of the sidecar's gait or schedule (eq. 15)"
     spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
     return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
             "phi_S": (*spr, spr_why)}
@@ -382,3 +407,49 @@ def check_ranges(cols: dict[str, np.ndarray], meta: dict, robot: RobotParams, wh
 def table_sha256(path: str | Path) -> str:
     """SHA-256 of a table file (the sidecar records it as ``csv_sha256``)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def splice_table(table: Table, segment: Table, tol_rad: float = 1e-6,
+                 tol_speed: float = 0.05) -> Table:
+    """The table with its rows from the segment's first tick on replaced by the segment.
+
+    How a re-planned remainder reaches the running controller: ``segment`` (same rate,
+    starting on one of the table's ticks after its first) holds the new setpoints from that
+    tick to its own end; its first row must equal the table's there within ``tol_rad`` (rad
+    at the motor shafts) and its first step within ``tol_speed`` (rad/s), so that the motors
+    see no jump in angle or speed.
+
+    Returns
+    -------
+    Table
+        The spliced table; its sidecar is the segment's, its columns those both have.
+
+    Raises
+    ------
+    InputError
+        Another rate, a start off the table's ticks or outside (0, end], or a jump.
+    """
+    if abs(segment.rate - table.rate) > 1e-9 * table.rate:
+        raise InputError(f"table segment at {segment.rate:g} Hz does not match the table's "
+                         f"{table.rate:g} Hz")
+    k = int(round(segment.t[0] * table.rate))
+    if not (0 < k < len(table.t)) or abs(table.t[k] - segment.t[0]) > 1e-6 / table.rate:
+        raise InputError(f"table segment starts at t = {segment.t[0]:.6f} s, not on a tick of "
+                         f"the table after its first (0..{table.t[-1]:.3f} s)")
+    jump = float(np.max(np.abs(segment.phi[:, 0] - table.phi[:, k])))
+    if jump > tol_rad:
+        raise InputError(f"table segment at t = {segment.t[0]:.3f} s jumps {jump:.3g} rad at a "
+                         "motor shaft: the motors cannot follow it")
+    if len(segment.t) > 1 and k + 1 < len(table.t):
+        dw = float(np.max(np.abs((segment.phi[:, 1] - segment.phi[:, 0])
+                                 - (table.phi[:, k + 1] - table.phi[:, k])))) * table.rate
+        if dw > tol_speed:
+            raise InputError(f"table segment at t = {segment.t[0]:.3f} s changes a motor's "
+                             f"speed by {dw:.3g} rad/s at once: the motors cannot follow it")
+    cols = {c: np.concatenate([table.columns[c][:k], segment.columns[c]])
+            for c in table.columns if c in segment.columns}
+    return Table(t=np.concatenate([table.t[:k], segment.t]),
+                 phi=np.hstack([table.phi[:, :k], segment.phi]),
+                 enc=np.hstack([table.enc[:, :k], segment.enc]),
+                 claw=np.hstack([table.claw[:, :k], segment.claw]), rate=table.rate,
+                 meta=segment.meta, columns=cols)
