@@ -63,7 +63,7 @@ def register(sub: Any) -> None:
                     "the residuals over time as a PNG")
     oo.add_argument("-o", "--output", metavar="FITTED.toml", help="write the calibrated robot "
                     "file (only when the fit succeeds)")
-    oo.add_argument("--force", action="store_true", help="overwrite an existing -o robot file")
+    oo.add_argument("--force", action="store_true", help="overwrite existing files (the -o robot file, --plot)")
     fp.set_defaults(func=cmd_fit)
 
 
@@ -115,7 +115,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     from gaitopt.views.report import dumps
 
     params = parse_params(args.params)
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
+            if args.plot else None)
     out = check_output_path(args.output, "-o", (".toml",), force=args.force) \
         if args.output else None
     for name in ("starts", "max_iter"):

@@ -77,7 +77,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gaitopt.plan.planner import check_point, plan_path
     from gaitopt.views.report import dumps
 
-    plot = check_output_path(args.plot, "--plot", (".png",)) if args.plot else None
+    plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
+            if args.plot else None)
     if args.export:
         check_output_path(args.export, "--export", (".csv",), force=args.force)
     goal = check_point("--to", args.to)
