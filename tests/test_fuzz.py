@@ -54,6 +54,9 @@ def _no_ipopt(monkeypatch):
         raise ReachedSolver
 
     monkeypatch.setattr(optimizer, "optimize", stand_in)
+    from gaitopt.plan import library  # the planner's gait library is not built either
+
+    monkeypatch.setattr(library, "GaitLibrary", stand_in)
 
 
 # ------------------------------------------------------------------ the properties
@@ -445,3 +448,47 @@ def test_fuzz_fit(recording, data, opts):
     existing = {"fitted.toml": b"old"} if data.draw(st.integers(0, 3)) == 0 else {}
     with folder_with({"climb.csv": b"\n".join(lines), **existing}) as d:
         cli(["fit", str(d / "climb.csv"), *gait, *opts, "-o", str(d / "fitted.toml")], d)
+
+
+SCHEDULE_TEXT = """[[leg]]
+Am = 0.0
+Om = -5.0
+phim = 180.0
+tp = 1.0
+strides = 2
+
+[[leg]]
+Am = 10.0
+Om = 5.0
+phim = 180.0
+tp = 1.5
+strides = 1
+transition_strides = 2
+"""
+
+
+@given(data=mutated_text(SCHEDULE_TEXT), cmd=st.sampled_from(["simulate", "export"]))
+@settings(max_examples=40 * SCALE)
+def test_fuzz_schedule_file(data, cmd):
+    with folder_with({"s.toml": data}) as d:
+        argv = [cmd, "--schedule", str(d / "s.toml")]
+        if cmd == "export":
+            argv += ["-o", str(d / "t.csv"), "--no-hardware-check"]
+        cli(argv, d)
+
+
+@given(opts=options({"--to": st.tuples(numbers, numbers).map(" ".join),
+                     "--tol": numbers, "--max-time": numbers, "--heading-step": numbers,
+                     "--rate": numbers, "--claw-overlap": numbers}),
+       via=st.lists(numbers, max_size=5))
+@settings(max_examples=60 * SCALE)
+def test_fuzz_plan(opts, via):
+    with folder_with() as d:
+        argv = ["plan"]
+        for a in opts:  # "--to X Y" was drawn as one string
+            argv += a.split(" ") if a.count(" ") == 1 and not a.startswith("-") else [a]
+        if via:
+            argv += ["--via", *via]
+        if "--to" not in argv:
+            argv += ["--to", "0", "1"]
+        cli(argv, d)

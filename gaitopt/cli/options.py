@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
+from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt
@@ -31,8 +33,18 @@ EXIT_CODES: dict[int, str] = {
 }
 
 
+#: What a negative number looks like on the command line, scientific notation included
+#: (argparse's own test takes "-1e-3" for an option and "--to -1e-3 2" would fail).
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
 class Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line and exit status 2."""
+    """ArgumentParser whose errors are one line and exit status 2, and which reads negative
+    numbers in scientific notation as values."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")

@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.fileio import check_output_path, fmt, write_atomic
 
 from .options import EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_robot_options, robot_from_args
 
@@ -64,7 +64,7 @@ def waypoints(raw: list[list[float]] | None) -> list[tuple[float, float]]:
 def library_headings(step: float) -> tuple[float, ...]:
     """The library's heading grid for ``--heading-step`` (deg)."""
     if not (math.isfinite(step) and 5 <= step <= 90 and abs(360 / step - round(360 / step)) < 1e-9):
-        raise InputError(f"--heading-step = {step!r} deg must divide 360 and lie in 5..90 deg")
+        raise InputError(f"--heading-step = {fmt(step)} deg must divide 360 and lie in 5..90 deg")
     n = int(round(360 / step))
     return tuple(-180.0 + i * step for i in range(n))
 
@@ -84,9 +84,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     goal = check_point("--to", args.to)
     via = [check_point(f"--via point {i + 1}", w) for i, w in enumerate(waypoints(args.via))]
     if not (math.isfinite(args.tol) and 0.001 <= args.tol <= 1.0):
-        raise InputError(f"--tol = {args.tol} m must be in [0.001, 1] m")
+        raise InputError(f"--tol = {fmt(args.tol)} m must be in [0.001, 1] m")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
-        raise InputError(f"--max-time = {args.max_time} s must be a finite number > 0 s")
+        raise InputError(f"--max-time = {fmt(args.max_time)} s must be a finite number > 0 s")
     headings = library_headings(args.heading_step)
     robot = robot_from_args(args)
     library = GaitLibrary(robot, headings_deg=headings, progress=terminal_progress)

@@ -94,7 +94,7 @@ def _simulate_schedule(args: argparse.Namespace, plot, csv) -> int:
         raise InputError("--schedule runs the compiled RK4 strides; --method cvodes does not "
                          "apply")
     if not -90 < args.theta_b0 < 90:
-        raise InputError(f"--theta-b0 = {args.theta_b0} deg must be in (-90, 90) deg")
+        raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} deg must be in (-90, 90) deg")
     robot = robot_from_args(args)
     schedule = load_schedule(args.schedule)
     result = simulate_schedule(schedule, robot, theta_b0=math.radians(args.theta_b0))

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, read_toml
+from gaitopt.core.fileio import check_keys, fmt, read_toml
 from gaitopt.core.gait import Gait
 
 #: Largest number of strides of one leg (a bound on the work one schedule asks for).
@@ -88,11 +88,11 @@ class Leg:
             raise InputError(f"leg gait must be a gaitopt.Gait, got {type(self.gait).__name__}")
         s = self.strides
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_STRIDES:
-            raise InputError(f"strides = {s!r} must be an integer in 1..{MAX_STRIDES}")
+            raise InputError(f"strides = {fmt(s)} must be an integer in 1..{MAX_STRIDES}")
         m = self.transition_strides
         if m is not None and (isinstance(m, bool) or not isinstance(m, int)
                               or not 1 <= m <= MAX_TRANSITION_STRIDES):
-            raise InputError(f"transition_strides = {m!r} must be an integer in "
+            raise InputError(f"transition_strides = {fmt(m)} must be an integer in "
                              f"1..{MAX_TRANSITION_STRIDES}")
 
     def to_dict(self) -> dict[str, float | int | None]:

@@ -33,6 +33,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import fmt
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
@@ -136,9 +137,9 @@ def check_point(name: str, p: Sequence[float]) -> np.ndarray:
     except (TypeError, ValueError):
         raise InputError(f"{name} must be two numbers x y (m), got {p!r}") from None
     if v.shape != (2,) or not np.isfinite(v).all():
-        raise InputError(f"{name} = {p!r} must be two finite numbers x y (m)")
+        raise InputError(f"{name} = ({', '.join(fmt(x) for x in np.ravel(p))}) must be two finite numbers x y (m)")
     if np.hypot(*v) > MAX_DISTANCE:
-        raise InputError(f"{name} = ({v[0]:g}, {v[1]:g}) m is {np.hypot(*v):.3g} m from the "
+        raise InputError(f"{name} = ({fmt(v[0])}, {fmt(v[1])}) m is {np.hypot(*v):.3g} m from the "
                          f"start: farther than {MAX_DISTANCE:g} m, not a climb on one wall")
     return v
 
@@ -377,10 +378,10 @@ def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: f
     wps = np.array([check_point(f"waypoint {i + 1}", w) for i, w in enumerate(via)]
                    ).reshape(-1, 2)
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0.001 <= tol <= 1.0):
-        raise InputError(f"tol = {tol!r} m must be a number in [0.001, 1] m")
+        raise InputError(f"tol = {fmt(tol)} m must be a number in [0.001, 1] m")
     if max_time is not None and not (isinstance(max_time, (int, float))
                                      and math.isfinite(max_time) and max_time > 0):
-        raise InputError(f"max_time = {max_time!r} s must be a finite number > 0 s")
+        raise InputError(f"max_time = {fmt(max_time)} s must be a finite number > 0 s")
     if library is None:
         library = GaitLibrary(robot)
     robot = library.robot if robot is None else robot
