@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, read_toml
+from gaitopt.core.fileio import check_keys, fmt, read_toml
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 
@@ -30,6 +30,8 @@ COLUMNS = ("t", "x", "y")
 #: Fewest samples per stride of the gait (below this a video cannot show a step).
 MIN_SAMPLES_PER_STRIDE = 8
 #: Keys of a ``[[run]]`` table of a runs file (angles deg, times s, lengths m).
+#: Most stance phases a recording may span from the gait's start (bounds the work).
+MAX_GAIT_STEPS = 10_000
 RUN_KEYS = ("file", "Am", "Om", "phim", "tp", "theta_b0", "time_offset_s", "origin_m")
 _TOL = 1e-9
 
@@ -206,6 +208,12 @@ def check_run(run: Run, robot: RobotParams, where: str) -> None:
             raise InputError(f"{where}: time offset {run.time_offset:g} s leaves "
                              f"{rec.t[-1] - run.time_offset:.4g} s of gait in {rec.path}, less "
                              f"than two strides (2 tp = {2 * g.tp:g} s)")
+        steps = (rec.t[-1] - run.time_offset) / (g.tp / 2)
+        if steps > MAX_GAIT_STEPS:
+            raise InputError(f"{where}: time offset {fmt(run.time_offset)} s puts the gait's "
+                             f"start {fmt(steps)} steps before the end of {rec.path}; at most "
+                             f"{MAX_GAIT_STEPS} (the offset is the recording time of the "
+                             "gait's t = 0)")
     if run.origin is not None and not all(math.isfinite(v) for v in run.origin):
         raise InputError(f"{where}: origin must be two finite numbers (m)")
 
