@@ -89,3 +89,4 @@ myst_substitutions = _robot_values()
 # ``python -m gaitopt.cli`` runs the command when imported: autosummary walks the package by
 # importing every module, so it gets a stand-in (and is left out of the API pages).
 autosummary_mock_imports = ["gaitopt.cli.__main__"]
+smartquotes = False  # the CLI reference and code are copied as typed: no curly quotes

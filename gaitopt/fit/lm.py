@@ -1,6 +1,6 @@
 """A bounded Levenberg-Marquardt solver for small nonlinear least-squares problems.
 
-Minimises 1/2 |r(z)|^2 over a box lo <= z <= hi with the exact Jacobian J(z) supplied by
+Minimises 1/2 norm(r(z))^2 over a box lo <= z <= hi with the exact Jacobian J(z) supplied by
 the caller (here: CasADi's forward sensitivities through the simulation). Each iteration
 solves the damped Gauss-Newton system (J^T J + lambda D^2) dz = -J^T r in the variables
 scaled by D = the running maximum of J's column norms (Moré's scaling), with the variables
@@ -31,7 +31,7 @@ class LMResult:
     r, J : ndarray
         Residuals and Jacobian at z.
     cost : float
-        1/2 |r|^2.
+        1/2 norm(r)^2.
     converged : bool
         A convergence test was met.
     message : str
@@ -55,7 +55,7 @@ class LMResult:
 def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                         max_iter: int = 100, ftol: float = 1e-10, xtol: float = 1e-10,
                         gtol: float = 1e-8) -> LMResult | None:
-    """Minimise 1/2 |fun(z)[0]|^2 on [lo, hi] from z0.
+    """Minimise 1/2 norm(fun(z)[0])^2 on [lo, hi] from z0.
 
     Parameters
     ----------

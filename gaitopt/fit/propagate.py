@@ -34,7 +34,7 @@ class VelocityPrediction:
     covariance : ndarray, shape (2, 2)
         Its covariance from the fit's parameter uncertainty, (m/s)^2.
     speed, speed_se : float
-        |v| and its standard error, m/s.
+        norm(v) and its standard error, m/s.
     heading_deg, heading_se_deg : float
         atan2(vy, vx) and its standard error, deg.
     """

@@ -131,7 +131,7 @@ class FitResult(Result):
 
     @property
     def relative_stderr(self) -> dict[str, float]:
-        """Standard error over |value| of each parameter (inf for a zero value)."""
+        """Standard error over abs(value) of each parameter (inf for a zero value)."""
         return {k: (self.stderr[k] / abs(v) if v != 0 else math.inf)
                 for k, v in self.params.items()}
 

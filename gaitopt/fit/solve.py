@@ -16,7 +16,7 @@ The cost is multi-modal in the time offset (every step looks alike), so each run
 is first scanned on a fine grid at the starting parameters (the origin solved in closed
 form at each grid point), seeded also from the first large motion in the data; the best
 few local minima are refined with the parameters held, and full fits start from them. The
-uncertainty is sigma^2 (J^T J)^-1 at the optimum, sigma^2 = |r|^2 / (m - n).
+uncertainty is sigma^2 (J^T J)^-1 at the optimum, sigma^2 = norm(r)^2 / (m - n).
 """
 
 from __future__ import annotations

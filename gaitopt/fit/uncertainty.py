@@ -1,7 +1,7 @@
 """Uncertainty of a least-squares fit: covariance, correlations, identifiability.
 
 At the optimum the covariance of the unknowns is sigma^2 (J^T J)^-1 with sigma^2 =
-|r|^2 / (m - n) (m residuals, n unknowns), computed in the variables scaled by J's column
+norm(r)^2 / (m - n) (m residuals, n unknowns), computed in the variables scaled by J's column
 norms. Directions the data do not determine at all (a zero eigenvalue of the scaled J^T J,
 as for m fitted together with F and C, which enter only as F/m and C/m) get an infinite
 variance. A parameter whose relative standard error exceeds
@@ -32,7 +32,7 @@ def covariance(J: np.ndarray, r: np.ndarray, cost: float) -> np.ndarray:
     r : ndarray, shape (m,)
         Residuals at the optimum.
     cost : float
-        1/2 |r|^2.
+        1/2 norm(r)^2.
     """
     n = J.shape[1]
     dof = max(len(r) - n, 1)

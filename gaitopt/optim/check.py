@@ -45,9 +45,9 @@ class ClosedLoopCheck(Result):
     velocity_orbit, velocity_achieved : ndarray, shape (2,)
         The orbit's velocity and the closed loop's steady velocity, m/s.
     velocity_error : float
-        |achieved - orbit| / |orbit|.
+        norm(achieved - orbit) / norm(orbit).
     peak_voltage_V, peak_current_A : dict
-        Per motor, peak |voltage| and |current| of the closed loop after the first strides,
+        Per motor, peak abs(voltage) and abs(current) of the closed loop after the first strides,
         on the moving average over :data:`SMOOTH_S` (comparable with the orbit's).
     peak_voltage_raw_V, peak_current_raw_A : dict
         The same without the moving average (whole run).

@@ -8,14 +8,14 @@ all of them. The NLP carries one periodic orbit per scenario, all driven by the 
 physical parameters), and
 
 * maximises the worst-case speed along the heading, t <= v_k . d for every scenario k;
-* keeps every scenario's heading within the tolerance: |v_k . n| <= tan(tol) v_k . d;
+* keeps every scenario's heading within the tolerance: abs(v_k . n) <= tan(tol) v_k . d;
 * applies the gait's bounds once and the hardware limits (motor effort, claws) to every
   scenario's orbit.
 
 Stability is checked, not constrained: a smooth constraint on the Floquet multipliers (the
-Schur conditions on the 2 x 2 stride Jacobian, |det J| < 1, |tr J| < 1 + det J) would put
+Schur conditions on the 2 x 2 stride Jacobian, abs(det J) < 1, abs(tr J) < 1 + det J) would put
 the Jacobian of the whole RK4 chain into the constraints and second derivatives into every
-iteration, for orbits that in this strongly damped model come out with |lambda| of about 0.4
+iteration, for orbits that in this strongly damped model come out with abs(lambda) of about 0.4
 (notebook 03). So each converged start's orbits are checked by their multipliers, best first,
 and the first start that is stable in every scenario is the answer; if none is, the answer
 says so (``failed``). When no gait meets the tolerance, the same NLP minimises the tolerance

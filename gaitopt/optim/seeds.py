@@ -19,7 +19,7 @@ from gaitopt import model
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.optim.limits import DEG, Limits
-from gaitopt.optim.shooting import Stride, steps_per_phase
+from gaitopt.optim.shooting import Transcription, steps_per_phase
 from gaitopt.simulation import simulate
 
 #: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.
@@ -122,7 +122,7 @@ def pick(grid: np.ndarray, score: np.ndarray, k: int) -> list[np.ndarray]:
     return chosen
 
 
-def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Stride) -> np.ndarray | None:
+def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Transcription) -> np.ndarray | None:
     """Decision vector from a forward simulation: the node states of its last stride.
 
     Returns None when the simulation fails.

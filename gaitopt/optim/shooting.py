@@ -27,7 +27,7 @@ def steps_per_phase() -> int:
 
 
 @dataclass(frozen=True)
-class Stride:
+class Transcription:
     """Symbolic stride of the transcription (CasADi MX expressions).
 
     Attributes
@@ -97,7 +97,7 @@ def _substeps(nodes: int) -> int:
     return steps // nodes
 
 
-def stride(nodes: int, w: ca.MX | None = None, tag: str = "") -> Stride:
+def stride(nodes: int, w: ca.MX | None = None, tag: str = "") -> Transcription:
     """Build the multiple-shooting transcription of one stride with ``nodes`` per phase.
 
     ``w`` is the gait symbol to use (shared by several strides in a robust NLP: one orbit
@@ -137,7 +137,7 @@ def stride(nodes: int, w: ca.MX | None = None, tag: str = "") -> Stride:
         sides += [side] * (nodes * substeps + 1)
     velocity = (feet[0] + feet[1]) / tp  # two foothold displacements per stride
     z = ca.vertcat(w, ca.vec(XL), ca.vec(XR))
-    return Stride(z=z, w=w, XL=XL, XR=XR, gait=gait, defects=ca.vertcat(*defects),
+    return Transcription(z=z, w=w, XL=XL, XR=XR, gait=gait, defects=ca.vertcat(*defects),
                   velocity=velocity, phys=phys, nodes=nodes, points=ca.horzcat(*points),
                   point_times=ca.horzcat(*times), point_sides=ca.DM(sides).T,
                   switch_states=ca.horzcat(*switch_states),

@@ -119,7 +119,7 @@ class Context:
         The NLP parameters by name (:data:`PARAMS`).
     robot : RobotParams
         The robot of the build (drive ratios and limits are constants of the NLP).
-    stride : Stride, optional
+    stride : Transcription, optional
         The transcription (dense orbit samples and the grabs), for the hardware blocks.
     """
 
@@ -133,7 +133,7 @@ class Context:
 
     @classmethod
     def of(cls, tr: Any, par: dict[str, Any], robot: RobotParams) -> "Context":
-        """The context of a transcription (:class:`gaitopt.optim.shooting.Stride`)."""
+        """The context of a transcription (:class:`gaitopt.optim.shooting.Transcription`)."""
         return cls(gait=tr.gait, velocity=tr.velocity, defects=tr.defects, par=par,
                    robot=robot, stride=tr)
 

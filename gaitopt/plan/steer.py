@@ -50,7 +50,7 @@ from .schedule import SAMPLES, ScheduleResult, simulate_schedule
 
 #: Forgetting factor of the correction estimate (per ordinary stride).
 FORGET = 0.7
-#: Bounds of the correction: |c| in [1/C_SCALE, C_SCALE], arg c within +-C_TURN_DEG (a fit
+#: Bounds of the correction: abs(c) in [1/C_SCALE, C_SCALE], arg c within +-C_TURN_DEG (a fit
 #: beyond them says more about the fit than about the robot).
 C_SCALE, C_TURN_DEG = 4.0, 35.0
 #: Slowest speed fraction the steering uses (slower gaits swing little, and backlash eats a

@@ -67,7 +67,7 @@ class GaitCheck(Result):
     message : str
         What was checked, or why the check failed.
     peak_voltage_V, peak_current_A : dict
-        Peak |voltage| (V) and |current| (A) per motor (``L``, ``R``, ``S``) on the steady
+        Peak abs(voltage) (V) and abs(current) (A) per motor (``L``, ``R``, ``S``) on the steady
         stride, at every RK4 step.
     grabs : list of dict
         The claw engagement at the two grabs of the steady stride (:func:`grab_table`).

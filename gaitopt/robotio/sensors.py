@@ -11,13 +11,13 @@ the arm lengths and the sprawl, rotated into the wall's frame by the body orient
   ``imu_bias_deg``;
 * an **absolute angle sensor on the sprawl output** (a magnetic encoder on an arm's worm
   wheel) gives theta_m after the gearing's backlash: white noise ``sprawl_sigma_deg`` per
-  sample.
+  sample. The sprawl motor's encoder would not do: it is blind to the +-5 deg backlash of
+  the drive, which moves the hands by centimetres (``use_motor_sprawl=True`` shows the
+  difference).
 
 While both claws hold (the claw overlap) the hand-to-hand vector is fixed on the wall, so the
 robot averages its estimate over those ``samples`` control ticks: the white noise shrinks
 by sqrt(samples), the bias does not.
-  The sprawl motor's encoder would not do: it is blind to the +-5 deg backlash of the drive,
-  which moves the hands by centimetres (``use_motor_sprawl=True`` shows the difference).
 
 The values are assumptions of a plausible size (a MEMS IMU with a complementary filter, a
 12-bit magnetic encoder); replace them with your sensors' datasheets.
