@@ -182,7 +182,8 @@ def _initial_guess(nlp: RobustNLP, gait: np.ndarray, robots: list[RobotParams],
     return np.concatenate([gait, [min(along), tan_tol], *parts])
 
 
-ROBUST_STARTS = 2  # at most this many robust starts (each costs about K nominal ones)
+ROBUST_STARTS = 2  # at most this many robust starts (each costs about K nominal ones); the
+# next is tried only when a start is not converged and stable in every scenario
 ROBUST_MAX_ITER = 60  # a robust start that needs more has started in the wrong basin
 CLOSEST_MAX_ITER = 300  # the smallest-tolerance problem, from starts that failed
 EXCESS_WEIGHT = 10.0  # seed score: m/s of speed per m/s across the heading beyond the tolerance
@@ -240,10 +241,13 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
     sol = RobustSolution(status=Status.FAILED, message="", problem=problem, robot=robot,
                          heading_tol_deg=problem.heading_tol_deg)
 
-    def run(par: np.ndarray, bounds: dict, label: str,
-            solver: ca.Function = nlp.solver) -> list[Start]:
+    def run(par: np.ndarray, bounds: dict, label: str, solver: ca.Function = nlp.solver,
+            enough: Any = None) -> list[Start]:
+        """The starts in turn, until ``enough(start)`` says the latest one is the answer."""
         out = []
         for i, w in enumerate(picked):
+            if out and enough is not None and enough(out[-1]):
+                break
             if opt.progress:
                 opt.progress(i, len(picked), f"robust IPOPT {label} {i + 1}/{len(picked)}")
             z0 = _initial_guess(nlp, w, robots, d, tan_tol)
@@ -259,8 +263,17 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
                              lam_x=np.array(res["lam_x"]).ravel(), bounds=bounds))
         return out
 
+    def stable_everywhere(r: Start) -> bool:
+        """A converged start whose orbit is stable and moving in every scenario: the seeds
+        come best first (the nominal multistart explored the landscape), so the next start
+        is tried only when this one is not the answer."""
+        if not r.converged:
+            return False
+        _fill(sol, nlp, r, lim, robots, problem)
+        return all(s.stable for s in sol.scenarios) and sol.worst_speed >= MIN_SPEED
+
     par = np.concatenate([d, n, [1.0, 0.0], phys])
-    runs = run(par, nlp.bounds(lim, tan_tol), "start")
+    runs = run(par, nlp.bounds(lim, tan_tol), "start", enough=stable_everywhere)
     sol.starts_tried, sol.iterations = len(runs), [r.iterations for r in runs]
     sol.starts_converged = sum(r.converged for r in runs)
     good = sorted((r for r in runs if r.converged), key=lambda r: r.objective)
