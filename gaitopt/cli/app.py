@@ -17,6 +17,7 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.version import __version__
 
+from . import EXIT_INTERRUPTED
 from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
 
 #: The command modules, in the order of ``gaitopt --help``; each has a
@@ -74,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into a reader that quit early (e.g. `| head`)
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush stays quiet

@@ -36,7 +36,7 @@ class PositionLoop:
     def __init__(self, table: Table, robot: RobotParams) -> None:
         self.robot = robot
         self.dt = 1.0 / table.rate
-        self.rad_per_count = 2 * math.pi / (4 * robot.encoder_ppr)
+        self.rad_per_count = 2 * math.pi / robot.counts_per_rev
         self.kp, self.kd, self.ki = robot.kp, robot.kd, robot.ki
         self.vmax = robot.voltage_max
         self.retarget(table)

@@ -268,7 +268,7 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
     meta["strides"] = _number(meta, "strides", where, 1, MAX_STRIDES, integer=True)
     meta["gait_start_s"] = _number(meta, "gait_start_s", where, 0, MAX_ROWS / 10, unit="s")
     meta["claw_overlap_s"] = _number(meta, "claw_overlap_s", where, 0, 1e3, unit="s")
-    cpr = 4 * robot.encoder_ppr
+    cpr = robot.counts_per_rev
     meta["counts_per_rev"] = _number(meta, "counts_per_rev", where, cpr, cpr, integer=True)
     sha = meta.get("csv_sha256")
     if (bound or sha is not None) and not (isinstance(sha, str) and len(sha) == 64
@@ -382,7 +382,7 @@ def check_ranges(cols: dict[str, np.ndarray], meta: dict, robot: RobotParams, wh
         bad = (cols[col] < lo - tol) | (cols[col] > hi + tol)
         if bad.any():
             fail(col, int(np.argmax(bad)), f"rad is outside {lo:.6g}..{hi:.6g} rad ({why})")
-    cpr = 4 * robot.encoder_ppr / (2 * math.pi)
+    cpr = robot.counts_per_rad
     for m in "LRS":
         enc, phi = cols[f"enc_{m}"], cols[f"phi_{m}"]
         bad = (enc != np.round(enc)) | (np.abs(enc - phi * cpr) > 0.5 + 1e-6)

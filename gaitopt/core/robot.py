@@ -147,6 +147,16 @@ class RobotParams:
         return dataclasses.replace(self, **changes)
 
     @property
+    def counts_per_rev(self) -> float:
+        """Quadrature encoder counts per motor-shaft turn: 4 edges per encoder pulse."""
+        return 4 * self.encoder_ppr
+
+    @property
+    def counts_per_rad(self) -> float:
+        """Quadrature encoder counts per motor-shaft radian."""
+        return self.counts_per_rev / (2 * math.pi)
+
+    @property
     def sprawl_geometry_limits(self) -> tuple[float, float]:
         """Open interval of sprawl angles (rad) for which the arm triangle is not degenerate.
 

@@ -30,7 +30,7 @@ Readable from TOML (angles in deg, tp in s)::
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -259,10 +259,6 @@ class Schedule:
         """Duration of the whole schedule, s (transitions included)."""
         return math.fsum(s.duration for s in self.strides())
 
-    def then(self, other: "Schedule | Sequence[Leg]") -> "Schedule":
-        """This schedule followed by the legs of ``other``."""
-        legs = other.legs if isinstance(other, Schedule) else tuple(other)
-        return Schedule(self.legs + tuple(legs))
 
 
 def load_schedule(path: str | Path) -> Schedule:

@@ -29,9 +29,9 @@ from gaitopt.core.robot import RobotParams
 COLUMNS = ("t", "x", "y")
 #: Fewest samples per stride of the gait (below this a video cannot show a step).
 MIN_SAMPLES_PER_STRIDE = 8
-#: Keys of a ``[[run]]`` table of a runs file (angles deg, times s, lengths m).
 #: Most stance phases a recording may span from the gait's start (bounds the work).
 MAX_GAIT_STEPS = 10_000
+#: Keys of a ``[[run]]`` table of a runs file (angles deg, times s, lengths m).
 RUN_KEYS = ("file", "Am", "Om", "phim", "tp", "theta_b0", "time_offset_s", "origin_m")
 _TOL = 1e-9
 

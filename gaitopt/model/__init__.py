@@ -15,7 +15,7 @@ This package's namespace collects the equations, so ``from gaitopt import model`
 
 from .claw import grab_velocity, grabs
 from .drive import (CRANK_HOME, MOTOR_NAMES, armature_current, attached, drive_jets,
-                    gait_motor_angles, motor_angles, motor_drive_torque, motor_effort,
+                    motor_angles, motor_drive_torque, motor_effort,
                     motor_load, motor_vector, peak_motor_speeds, steady_voltage_current)
 from .dynamics import (acceleration_from_coefficients, resistance_force, stance_acceleration,
                        stance_coefficients, stance_ode)
@@ -31,7 +31,7 @@ __all__ = ["grab_velocity", "grabs", "CRANK_HOME", "MOTOR_NAMES", "armature_curr
            "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",
            "PARAM_NAMES", "PHYS", "PHYS_NAMES", "RIGHT", "acceleration_from_coefficients",
            "arm_direction", "arm_lengths", "attached", "body_angle", "body_pose",
-           "crank_slider", "drive_jets", "gait_motor_angles", "hand_geometry",
+           "crank_slider", "drive_jets", "hand_geometry",
            "initial_stance_angle", "kinematics", "motor_load", "param_columns", "param_vector",
            "peak_motor_speeds", "phys_vector", "pose", "reset_map", "resistance_force",
            "shoulder", "side_terms", "sprawl", "stance_acceleration", "stance_angle",

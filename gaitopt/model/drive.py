@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .dynamics import acceleration_from_coefficients, resistance_force
-from .kinematics import LEFT, RIGHT, arm_direction, body_angle, crank_slider, hand_geometry
+from .kinematics import (LEFT, RIGHT, arm_direction, body_angle, crank_slider,
+                         hand_geometry, sprawl)
 from .params import N_PARAM, unpack
 
 #: Crank angle of each arm at the home pose (rad): left at full extension, right retracted.
@@ -40,27 +41,15 @@ def peak_motor_speeds(Am: Any, tp: Any, N: float, Ns: float) -> dict[str, Any]:
     return {"arm": N * w, "sprawl": Ns * Am * w}
 
 
-def motor_angles(s: Any, Am: Any, Om: Any, phim: Any, tp: Any, home: Any, N: Any,
-                 cos: Callable[[Any], Any] = ca.cos) -> tuple[Any, Any]:
+def motor_angles(s: Any, q: dict[str, Any], home: Any, N: Any) -> tuple[Any, Any]:
     """Arm motor-shaft angle (rad) and sprawl angle theta_m (rad) at gait time s (s).
 
     phi_L = phi_R = N (omega s + Om - theta_m_home) (eq. 15 with the home constant; the right
-    crank's home is half a turn from the left's) and theta_m = Am cos(omega s + phim) + Om
-    (eq. 13). ``cos`` is ``ca.cos`` for symbols, ``np.cos`` for arrays.
+    crank's home is half a turn from the left's) and theta_m of eq. (13)
+    (:func:`gaitopt.model.kinematics.sprawl`); ``q`` the unpacked parameter vector.
     """
-    w = 2 * math.pi / tp
-    thm = Am * cos(w * s + phim) + Om  # (13)
-    return N * (w * s + Om - home), thm  # (15)
-
-
-def gait_motor_angles(gait: Any, robot: Any, s: np.ndarray) -> np.ndarray:
-    """Motor-shaft angles (phi_L, phi_R, phi_S) in rad at gait times s (s), shape (3, n).
-
-    :func:`motor_angles` with the sprawl motor at phi_S = Ns (theta_m(s) - theta_m_home).
-    """
-    arm, thm = motor_angles(np.asarray(s, float), gait.Am, gait.Om, gait.phim, gait.tp,
-                            robot.home_sprawl, robot.N, cos=np.cos)
-    return np.vstack([arm, arm, robot.Ns * (thm - robot.home_sprawl)])
+    w = 2 * math.pi / q["tp"]
+    return N * (w * s + q["Om"] - home), sprawl(s, q)  # (15), (13)
 
 
 @lru_cache(maxsize=None)
@@ -232,7 +221,7 @@ def motor_effort(side: int | None = None) -> ca.Function:
     p, drive, m = ca.SX.sym("p", N_PARAM), ca.SX.sym("drive", 3), ca.SX.sym("motor", 5)
     home, n_arm, n_spr = drive[0], drive[1], drive[2]
     q = unpack(p)
-    arm, thm = motor_angles(t, q["Am"], q["Om"], q["phim"], q["tp"], home, n_arm)
+    arm, thm = motor_angles(t, q, home, n_arm)
     qv = ca.vertcat(arm, arm, thm)
     qd = ca.jacobian(qv, t)
     qdd = ca.jacobian(qd, t)

@@ -129,7 +129,7 @@ def phase_motor_angles(sigma_total: Any, u: Any, wA: Any, wB: Any, home: Any, N:
     turning), ``u`` the blend argument there (:func:`blended_gait`). Eq. (15) with the home
     constant: phi_L = phi_R = N (2 pi sigma_total + Om - theta_m_home), phi_S = Ns (theta_m -
     theta_m_home) with theta_m of eq. (13) in phase; for an ordinary stride (wA = wB) this
-    is :func:`gaitopt.model.drive.gait_motor_angles` at s = sigma_total tp.
+    is :func:`gaitopt.model.drive.motor_angles` at s = sigma_total tp.
     """
     q = blended_gait(u, wA, wB, f)
     thm = phase_sprawl(sigma_total, q, f)  # (13)

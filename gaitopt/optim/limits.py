@@ -15,7 +15,7 @@ from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams
-from gaitopt.optim.shooting import steps_per_phase
+from gaitopt.model.stance import STEPS_PER_PHASE
 
 DEG = math.pi / 180
 RPM = 60 / (2 * math.pi)  # rpm per rad/s
@@ -23,7 +23,7 @@ RPM = 60 / (2 * math.pi)  # rpm per rad/s
 
 def check_nodes(nodes: int) -> None:
     """Raise InputError unless ``nodes`` (per phase) divides the RK4 steps per phase."""
-    steps = steps_per_phase()
+    steps = STEPS_PER_PHASE
     if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 1 or steps % nodes:
         divisors = [d for d in range(1, steps + 1) if steps % d == 0]
         raise InputError(f"solver.nodes_per_phase = {nodes!r} must divide {steps} (the RK4 "
@@ -46,8 +46,6 @@ class Limits:
     hardware : bool
         The hardware limits are enforced: motor voltage and current along the orbit, the
         claws' engagement at each grab (and the claw closing time, in the tp bound).
-    voltage_max, current_max : float
-        Largest motor voltage (``voltage_margin`` x supply, V) and current (A) planned for.
     grab_rise_max : float
         Largest upward speed of the grabbing hand at a switch, m/s.
     by : dict of str
@@ -64,8 +62,6 @@ class Limits:
     arm_speed_max: float
     sprawl_speed_max: float
     hardware: bool = True
-    voltage_max: float = math.inf
-    current_max: float = math.inf
     grab_rise_max: float = math.inf
     by: dict[str, str] = field(default_factory=dict, compare=False)
 
@@ -137,6 +133,4 @@ def limits(problem: Problem, robot: RobotParams) -> Limits:
                   tp=bounds["tp"], sprawl=(spr_lo, spr_hi),
                   arm_speed_max=robot.arm_motor_speed_max,
                   sprawl_speed_max=robot.sprawl_motor_speed_max, hardware=hw,
-                  voltage_max=robot.voltage_margin * robot.voltage_max if hw else math.inf,
-                  current_max=robot.current_max if hw else math.inf,
                   grab_rise_max=robot.grab_rise_speed_max if hw else math.inf, by=by)

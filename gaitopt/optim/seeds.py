@@ -19,7 +19,8 @@ from gaitopt import model
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.optim.limits import DEG, Limits
-from gaitopt.optim.shooting import Transcription, steps_per_phase
+from gaitopt.model.stance import STEPS_PER_PHASE
+from gaitopt.optim.shooting import Transcription
 from gaitopt.simulation import simulate
 
 #: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.
@@ -85,7 +86,7 @@ def simulate_on_grid(gait: np.ndarray, robot: RobotParams, nodes: int,
                      steps: int = SEED_STEPS):
     """Forward simulation sampled at the transcription's node times (SimResult)."""
     return simulate(Gait(*gait), robot, steps=steps, samples=nodes,
-                    substeps=steps_per_phase() // nodes)
+                    substeps=STEPS_PER_PHASE // nodes)
 
 
 def sweep_velocities(grid: np.ndarray, robot: RobotParams, nodes: int,

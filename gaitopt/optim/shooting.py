@@ -5,7 +5,7 @@ M shooting nodes of each stance phase, XL (left, t = j tp/(2M)) and XR (right, t
 j tp/(2M)), j = 0..M-1. Constraints: continuity inside each phase (the same RK4 as the
 simulation), the reset map between the phases (eqs. 9-12) and periodicity across the stride
 (the state after the right-to-left switch at t = tp equals XL[0], in the left hand's frame).
-Each node interval uses :func:`steps_per_phase` / M RK4 steps, the stance integrator's own
+Each node interval uses :data:`gaitopt.model.stance.STEPS_PER_PHASE` / M RK4 steps, the stance integrator's own
 setting, so the periodic orbit found here is a periodic orbit of the default simulation.
 """
 
@@ -19,11 +19,6 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.model import stance
-
-
-def steps_per_phase() -> int:
-    """RK4 steps per stance phase of the default simulation (:mod:`gaitopt.model.stance`)."""
-    return stance.DEFAULT_SAMPLES * stance.DEFAULT_SUBSTEPS
 
 
 @dataclass(frozen=True)
@@ -91,7 +86,7 @@ class Transcription:
 
 
 def _substeps(nodes: int) -> int:
-    steps = steps_per_phase()
+    steps = stance.STEPS_PER_PHASE
     if steps % nodes:
         raise ValueError(f"nodes = {nodes} must divide the {steps} RK4 steps per phase")
     return steps // nodes

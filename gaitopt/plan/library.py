@@ -315,21 +315,6 @@ class GaitLibrary:
                                   *e.stride]
         return {"vals": vals}
 
-    def entry(self, heading_deg: float, fraction: float = 1.0) -> Entry:
-        """The grid entry nearest to (heading, fraction)."""
-        i = self._nearest_heading(heading_deg)
-        j = int(np.argmin(np.abs(np.array(self.fractions) - fraction)))
-        return self.entries[(self.headings[i], self.fractions[j])]
-
-    def _nearest_heading(self, heading_deg: float) -> int:
-        d = np.abs((np.array(self.headings) - heading_deg + 180) % 360 - 180)
-        return int(np.argmin(d))
-
-    def feasible(self, heading_deg: float) -> bool:
-        """True when both grid headings around ``heading_deg`` have a fastest gait."""
-        i0, i1, _ = self._bracket(heading_deg)
-        return bool(np.isfinite(self._table["vals"][[i0, i1], 0, 0]).all())
-
     def _bracket(self, heading_deg: float) -> tuple[int, int, float]:
         hs = np.array(self.headings)
         h = (heading_deg + 180) % 360 - 180
@@ -438,8 +423,3 @@ def _entry(h: float, f: float, sol: GaitSolution) -> Entry:
         return Entry(h, f, str(sol.status))
     return Entry(h, f, SUCCESS, sol.gait, np.asarray(sol.velocity, float),
                  {k: np.asarray(v, float) for k, v in sol.orbit.items()})
-
-
-def default_path() -> Path:
-    """Folder of the cached libraries."""
-    return cache_dir() / "library"

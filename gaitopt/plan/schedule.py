@@ -102,12 +102,6 @@ class ScheduleResult(Result):
         """Number of strides simulated (transitions included)."""
         return len(self.stride_legs)
 
-    def closest_approach(self, point: np.ndarray) -> tuple[float, int]:
-        """Smallest distance (m) from the COM path to ``point`` and the sample index there."""
-        d = np.hypot(*(self.com - np.asarray(point, float)).T)
-        i = int(np.argmin(d))
-        return float(d[i]), i
-
     def arm_state(self) -> dict[str, np.ndarray]:
         """Arm lengths uL, uR (m) and sprawl theta_m (rad) at the samples (eqs. 13, 14)."""
         strides = self.stride_list

@@ -76,7 +76,7 @@ def hand_vector(robot: RobotParams, counts: np.ndarray, theta_b: float,
     the home calibration; phi from the encoder counts), the crank-slider u(c), the shoulders
     and arm directions in the body frame (section 3), rotated by the body orientation.
     """
-    rad = np.asarray(counts, float) * 2 * math.pi / (4 * robot.encoder_ppr)
+    rad = np.asarray(counts, float) * 2 * math.pi / robot.counts_per_rev
     q = {"ln": robot.ln, "l1": robot.l1, "l2": robot.l2}
     pts = []
     for i, side in enumerate((LEFT, RIGHT)):
@@ -98,7 +98,6 @@ class SteeringLog:
     corrections: list[complex] = field(default_factory=list)
     replan_times_s: list[float] = field(default_factory=list)
     splices: list[float] = field(default_factory=list)
-    targets: list[int] = field(default_factory=list)
 
 
 class Steering:
@@ -490,7 +489,6 @@ class Steering:
                          strides=new.total_strides,
                          stride_start_s=(self.t0 + starts).tolist())
         self.log.splices.append(float(rows["t"][0]))
-        self.log.targets.append(self.target)
         cols = {"t": rows["t"], "phi_L": rows["phi"][0], "phi_R": rows["phi"][1],
                 "phi_S": rows["phi"][2], "enc_L": rows["enc"][0].astype(float),
                 "enc_R": rows["enc"][1].astype(float), "enc_S": rows["enc"][2].astype(float),

@@ -42,7 +42,7 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import atomic_path, check_output_path, fmt
 from gaitopt.core.gait import Gait
 from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
-from gaitopt.core.schedule import Schedule
+from gaitopt.core.schedule import Schedule, blend
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (resolve_schedule, schedule_motor_angles, stride_starts,
                                       switch_times, transition_motor_speeds)
@@ -89,13 +89,8 @@ class SetpointTable:
 
 
 def counts_per_rad(robot: RobotParams) -> float:
-    """Quadrature encoder counts per motor-shaft radian (4 edges per pulse)."""
-    return 4 * robot.encoder_ppr / (2 * math.pi)
-
-
-def _quintic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rest-to-rest blend 10x^3 - 15x^4 + 6x^5 on [0, 1] and its derivative."""
-    return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
+    """Quadrature encoder counts per motor-shaft radian (:attr:`RobotParams.counts_per_rad`)."""
+    return robot.counts_per_rad
 
 
 def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | None = None,
@@ -233,7 +228,7 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
         "gait_start_s": t0,
         "stride_start_s": (t0 + starts).tolist(),
         "claw_overlap_s": overlap,
-        "counts_per_rev": 4 * robot.encoder_ppr,
+        "counts_per_rev": robot.counts_per_rev,
         "home": {"phi": [0.0, 0.0, 0.0], "theta_m_deg": math.degrees(robot.home_sprawl),
                  "crank_L_deg": 0.0, "crank_R_deg": 180.0},
         "peak_motor_speed_rpm": {k: v * 60 / (2 * math.pi) for k, v in peaks.items()},
@@ -298,8 +293,7 @@ def schedule_rows(schedule: Schedule, robot: RobotParams, rate: float, overlap: 
     t = np.arange(first, n) * dt
     phi = np.zeros((3, len(t)))
     a = t < position
-    blend, _ = _quintic(t[a] / position)
-    phi[:, a] = target[:, None] * blend[None, :]
+    phi[:, a] = target[:, None] * blend(t[a] / position)[None, :]  # rest to rest
     b = (t >= position) & (t < t0)
     x = (t[b] - position) / spin
     s = np.where(t >= t0, t - t0, 0.0)
