@@ -173,11 +173,11 @@ def _initial_guess(nlp: RobustNLP, gait: np.ndarray, robots: list[RobotParams],
                    d: np.ndarray, tan_tol: float) -> np.ndarray | None:
     parts, along = [], []
     for rob in robots:
-        z0 = seeds.initial_guess(gait, rob, nlp.strides[0])
+        res = seeds.simulate_on_grid(gait, rob, nlp.nodes)
+        z0 = seeds.guess_from(res, gait, nlp.strides[0])
         if z0 is None:
             return None
         parts.append(z0[model.N_GAIT:])
-        res = seeds.simulate_on_grid(gait, rob, nlp.nodes)
         along.append(float(res.velocity @ d))
     return np.concatenate([gait, [min(along), tan_tol], *parts])
 
@@ -263,14 +263,21 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
                              lam_x=np.array(res["lam_x"]).ravel(), bounds=bounds))
         return out
 
-    def stable_everywhere(r: Start) -> bool:
-        """A converged start whose orbit is stable and moving in every scenario: the seeds
-        come best first (the nominal multistart explored the landscape), so the next start
-        is tried only when this one is not the answer."""
-        if not r.converged:
-            return False
-        _fill(sol, nlp, r, lim, robots, problem)
+    filled: list[Start] = []  # the start ``sol`` was last filled from
+
+    def answers(r: Start) -> bool:
+        """Fill ``sol`` from ``r`` (once) and say whether its orbit is stable and moving in
+        every scenario."""
+        if not filled or filled[-1] is not r:
+            _fill(sol, nlp, r, lim, robots, problem)
+            filled.append(r)
         return all(s.stable for s in sol.scenarios) and sol.worst_speed >= MIN_SPEED
+
+    def stable_everywhere(r: Start) -> bool:
+        """A converged start that :func:`answers`: the seeds come best first (the nominal
+        multistart explored the landscape), so the next start is tried only when this one
+        is not the answer."""
+        return r.converged and answers(r)
 
     par = np.concatenate([d, n, [1.0, 0.0], phys])
     runs = run(par, nlp.bounds(lim, tan_tol), "start", enough=stable_everywhere)
@@ -278,8 +285,7 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
     sol.starts_converged = sum(r.converged for r in runs)
     good = sorted((r for r in runs if r.converged), key=lambda r: r.objective)
     for r in good:  # best first; the first stable in every scenario is the answer
-        _fill(sol, nlp, r, lim, robots, problem)
-        if all(s.stable for s in sol.scenarios) and sol.worst_speed >= MIN_SPEED:
+        if answers(r):
             sol.status = Status.SUCCESS
             sol.message = (f"{problem.target_text}, robust over {len(robots)} scenarios: worst "
                            f"case {sol.worst_speed:.4g} m/s within {problem.heading_tol_deg:g} deg")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -21,11 +21,13 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.optim.limits import DEG, Limits
 from gaitopt.model.stance import STEPS_PER_PHASE
 from gaitopt.optim.shooting import Transcription
-from gaitopt.simulation import simulate
+from gaitopt.model.params import param_columns
+from gaitopt.simulation import simulate, simulate_batch
 
 #: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.
 SEED_SCALE = {"Am": 10 * DEG, "Om": 10 * DEG, "phim": 60 * DEG, "tp": 0.3}
 SEED_STEPS = 8  # steps of each seeding simulation
+SWEEP_CHUNK = 256  # gaits per batch call of the seeding sweep (the progress bar moves between)
 
 
 @dataclass
@@ -93,12 +95,13 @@ def sweep_velocities(grid: np.ndarray, robot: RobotParams, nodes: int,
                      progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
     """Steady velocity (m/s) of each grid gait, NaN where the simulation failed; (n, 2)."""
     vel = np.full((len(grid), 2), np.nan)
-    for i, w in enumerate(grid):
-        res = simulate_on_grid(w, robot, nodes)
-        if res.success:
-            vel[i] = res.velocity
-        if progress and i % 32 == 0:
-            progress(i, len(grid), "seeding sweep")
+    for i0 in range(0, len(grid), SWEEP_CHUNK):  # the batch core, a chunk at a time
+        block = np.asarray(grid[i0:i0 + SWEEP_CHUNK], float)
+        if progress:
+            progress(i0, len(grid), "seeding sweep")
+        vel[i0:i0 + len(block)] = simulate_batch(
+            param_columns(block.T, robot), 0.0, steps=SEED_STEPS, robot=robot, samples=nodes,
+            substeps=STEPS_PER_PHASE // nodes).velocity
     return vel
 
 
@@ -128,8 +131,12 @@ def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Transcription) -> np
 
     Returns None when the simulation fails.
     """
+    return guess_from(simulate_on_grid(gait, robot, tr.nodes), gait, tr)
+
+
+def guess_from(res: Any, gait: np.ndarray, tr: Transcription) -> np.ndarray | None:
+    """The decision vector of :func:`initial_guess` from its simulation ``res`` (SimResult)."""
     m = tr.nodes
-    res = simulate_on_grid(gait, robot, m)
     if not res.success:
         return None
     X = np.vstack([res.theta, res.theta_dot])
