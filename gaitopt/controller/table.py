@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import Schedule
 
@@ -292,15 +293,10 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
     gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
     gait["phim"] = _number(gait, "phim", gw, -1e6, 1e6, unit="deg")
     gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
-    lo, hi = gait["Om"] - gait["Am"], gait["Om"] + gait["Am"]
-    smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
-    if lo < smin - 1e-6 or hi > smax + 1e-6:
-        raise InputError(f"{gw}: sprawl range Om-Am..Om+Am = {lo:.6g}..{hi:.6g} deg is outside "
-                         f"limits.sprawl_min_deg..sprawl_max_deg = {smin:.6g}..{smax:.6g} deg "
-                         f"of {robot.source}")
-    if not robot.tp_min - 1e-9 <= gait["tp"] <= robot.tp_max + 1e-9:
-        raise InputError(f"{gw}: tp = {gait['tp']:.6g} s is outside limits.tp_min..tp_max = "
-                         f"{robot.tp_min:.6g}..{robot.tp_max:.6g} s of {robot.source}")
+    try:
+        Gait.from_degrees(gait["Am"], gait["Om"], gait["phim"], gait["tp"]).check_limits(robot)
+    except InputError as exc:
+        raise InputError(f"{gw}: {exc}") from None
     if meta.get("schedule") is not None:  # a table of several legs (gaitopt export --schedule)
         legs = meta["schedule"]
         if not isinstance(legs, list) or not legs:

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import fmt
 from gaitopt.core.robot import RobotParams
 
 _DEG = math.pi / 180
@@ -83,6 +84,30 @@ class Gait:
             raise InputError(f"tp = {self.tp:.6g} s is outside the model's range "
                              f"[{TP_MIN:g}, {TP_MAX:g}] s (a step shorter than a claw takes to "
                              "engage, or longer than the fixed-step integrator resolves)")
+
+    def check_limits(self, robot: RobotParams) -> None:
+        """Raise InputError when the gait is outside the robot file's ``[limits]``.
+
+        The sprawl sweeps Om - Am .. Om + Am (eq. 13), which must lie in [sprawl_min_deg,
+        sprawl_max_deg]; tp must lie in [tp_min, tp_max]. A tolerance of 1e-6 deg and 1e-9 s
+        lets an optimised gait that sits on a limit through. The message names the limit
+        (``limits.sprawl_min_deg`` ...) and the robot file.
+        """
+        lo, hi = math.degrees(self.Om - self.Am), math.degrees(self.Om + self.Am)
+        smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
+        src, out = robot.source, "outside the robot's limits"
+        if lo < smin - 1e-6:
+            raise InputError(f"the gait's sprawl reaches Om - Am = {fmt(lo)} deg, {out}: below "
+                             f"limits.sprawl_min_deg = {fmt(smin)} deg of {src}")
+        if hi > smax + 1e-6:
+            raise InputError(f"the gait's sprawl reaches Om + Am = {fmt(hi)} deg, {out}: above "
+                             f"limits.sprawl_max_deg = {fmt(smax)} deg of {src}")
+        if self.tp < robot.tp_min - 1e-9:
+            raise InputError(f"tp = {fmt(self.tp)} s is {out}: below limits.tp_min = "
+                             f"{fmt(robot.tp_min)} s of {src}")
+        if self.tp > robot.tp_max + 1e-9:
+            raise InputError(f"tp = {fmt(self.tp)} s is {out}: above limits.tp_max = "
+                             f"{fmt(robot.tp_max)} s of {src}")
 
     def check_geometry(self, robot: RobotParams) -> None:
         """Raise InputError when the sprawl swing makes the arm geometry degenerate.

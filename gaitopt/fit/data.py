@@ -176,16 +176,8 @@ def check_run(run: Run, robot: RobotParams, where: str) -> None:
         Naming ``where`` (the run), and the file and row for the data's length.
     """
     g, rec = run.gait, run.recording
-    lo, hi = g.Om - g.Am, g.Om + g.Am
-    if lo < robot.sprawl_min - _TOL or hi > robot.sprawl_max + _TOL:
-        raise InputError(f"{where}: sprawl range Om-Am..Om+Am = {math.degrees(lo):.4g}.."
-                         f"{math.degrees(hi):.4g} deg is outside the robot's "
-                         f"[{math.degrees(robot.sprawl_min):.4g}, "
-                         f"{math.degrees(robot.sprawl_max):.4g}] deg ({robot.name})")
-    if not robot.tp_min - _TOL <= g.tp <= robot.tp_max + _TOL:
-        raise InputError(f"{where}: tp = {g.tp:g} s is outside the robot's "
-                         f"[{robot.tp_min:g}, {robot.tp_max:g}] s ({robot.name})")
     try:
+        g.check_limits(robot)
         g.check_geometry(robot)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None

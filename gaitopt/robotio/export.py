@@ -330,32 +330,8 @@ def _claws(t: np.ndarray, switches: np.ndarray, overlap: float) -> np.ndarray:
 
 
 def check_limits(gait: Gait, robot: RobotParams) -> None:
-    """Refuse a gait outside the robot file's ``[limits]``: sprawl range and period.
-
-    The sprawl sweeps Om - Am .. Om + Am (eq. 13), which must lie in [sprawl_min_deg,
-    sprawl_max_deg]; tp must lie in [tp_min, tp_max] (a tolerance of 1e-6 deg and 1e-9 s
-    lets an optimised gait that sits on a limit through).
-
-    Raises
-    ------
-    InputError
-        Naming the limit (``limits.sprawl_min_deg`` ...) and the robot file.
-    """
-    lo, hi = math.degrees(gait.Om - gait.Am), math.degrees(gait.Om + gait.Am)
-    lim = {k: math.degrees(getattr(robot, k)) for k in ("sprawl_min", "sprawl_max")}
-    src = robot.source
-    if lo < lim["sprawl_min"] - 1e-6:
-        raise InputError(f"the gait's sprawl reaches Om - Am = {fmt(lo)} deg, below "
-                         f"limits.sprawl_min_deg = {fmt(lim['sprawl_min'])} deg of {src}")
-    if hi > lim["sprawl_max"] + 1e-6:
-        raise InputError(f"the gait's sprawl reaches Om + Am = {fmt(hi)} deg, above "
-                         f"limits.sprawl_max_deg = {fmt(lim['sprawl_max'])} deg of {src}")
-    if gait.tp < robot.tp_min - 1e-9:
-        raise InputError(f"tp = {fmt(gait.tp)} s is below limits.tp_min = {fmt(robot.tp_min)} s "
-                         f"of {src}")
-    if gait.tp > robot.tp_max + 1e-9:
-        raise InputError(f"tp = {fmt(gait.tp)} s is above limits.tp_max = {fmt(robot.tp_max)} s "
-                         f"of {src}")
+    """Refuse a gait outside the robot file's ``[limits]`` (:meth:`Gait.check_limits`)."""
+    gait.check_limits(robot)
 
 
 def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:
