@@ -76,22 +76,22 @@ def parse_values(text: str, name: str) -> np.ndarray:
     """
     if not isinstance(text, str):
         raise InputError(f"{name} must be given as text 'v1,v2,...' or 'start:stop:step', "
-                         f"got {_short(text)}")
+                         f"got {fmt(text)}")
     unit = unit_of(name)
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise InputError(f"{name} = {_short(text)} must be a range 'start:stop:step' ({unit})")
+            raise InputError(f"{name} = {fmt(text)} must be a range 'start:stop:step' ({unit})")
         start, stop, step = (_finite(s, name) for s in parts)
         if step == 0:
-            raise InputError(f"{name} = {_short(text)}: the step must be non-zero ({unit})")
+            raise InputError(f"{name} = {fmt(text)}: the step must be non-zero ({unit})")
         span = (stop - start) / step
         if span < Decimal("-1e-9"):
-            raise InputError(f"{name} = {_short(text)}: the step's sign must point from start to "
+            raise InputError(f"{name} = {fmt(text)}: the step's sign must point from start to "
                              f"stop ({unit})")
         count = int((span + Decimal("1e-9")).to_integral_value(rounding="ROUND_FLOOR")) + 1
         if count > MAX_POINTS:
-            raise InputError(f"{name} = {_short(text)} gives {fmt(count)} values; at most "
+            raise InputError(f"{name} = {fmt(text)} gives {fmt(count)} values; at most "
                              f"{MAX_POINTS}")
         vals = [start + i * step for i in range(count)]
         if abs(vals[-1] - stop) <= abs(step) * Decimal("1e-9"):
@@ -99,16 +99,8 @@ def parse_values(text: str, name: str) -> np.ndarray:
         return np.array([float(v) for v in vals])
     items = text.split(",")
     if any(not s.strip() for s in items):
-        raise InputError(f"{name} = {_short(text)}: empty value in the list 'v1,v2,...' ({unit})")
+        raise InputError(f"{name} = {fmt(text)}: empty value in the list 'v1,v2,...' ({unit})")
     return np.array([float(_finite(s, name)) for s in items])
-
-
-def _short(v: object) -> str:
-    """A value for a message: numbers to 6 digits, anything else cut to 40 characters."""
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    text = repr(v)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _values_from(obj: object, name: str) -> np.ndarray:
@@ -129,16 +121,16 @@ def _values_from(obj: object, name: str) -> np.ndarray:
             items = list(obj)  # type: ignore[call-overload]
         except TypeError:
             raise InputError(f"{name} must be numbers ({unit_of(name)}), got "
-                             f"{_short(obj)}") from None
+                             f"{fmt(obj)}") from None
     if len(items) > MAX_POINTS:
         raise InputError(f"{name}: {len(items)} values; at most {MAX_POINTS}")
     for v in items:
         if isinstance(v, (list, tuple, dict, np.ndarray)):
             raise InputError(f"{name} must be a flat list of numbers ({unit_of(name)}), got "
-                             f"a nested list {_short(obj)}")
+                             f"a nested list {fmt(obj)}")
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer,
                                                                 np.floating)):
-            raise InputError(f"{name} must be numbers ({unit_of(name)}), got {_short(v)}")
+            raise InputError(f"{name} must be numbers ({unit_of(name)}), got {fmt(v)}")
     arr = np.array(items, dtype=float)
     if arr.size == 0:
         raise InputError(f"{name}: no values given ({unit_of(name)})")
