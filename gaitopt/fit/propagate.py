@@ -78,8 +78,7 @@ def predicted_velocity(result: FitResult, gait: Gait, steps: int = 8,
     if tr is None:
         raise InputError("the simulation of this gait diverged on the calibrated robot")
     v, _ = steady_velocity(tr.footholds, gait.tp)
-    n = steps - steps % 2
-    J = (tr.dfootholds[n] - tr.dfootholds[2]) / ((n - 2) * gait.tp / 2)  # d v / d params (SI)
+    J, _ = steady_velocity(tr.dfootholds, gait.tp)  # linear in the footholds: d v / d params
     J = J * np.array([s.factor for s in specs])  # per file unit
     se = np.array([result.stderr[k] for k in names])
     cov_p = np.asarray(result.correlation) * np.outer(se, se)
