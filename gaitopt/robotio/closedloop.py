@@ -101,7 +101,7 @@ def control_tick() -> ca.Function:
     """One control tick: motors (with the body's load), sprawl backlash, then the body.
 
     ``tick(x[2], side, c0[3], hand[2], phi[3], w[3], y, engaged, volts[3], ref[9], ideal,
-    motor[6], p, home, N, Ns, dt) -> (x1[2], c1[3], com[2], geo[7], u[2], phi1[3], w1[3],
+    motor[6], p, home, N, Ns, dt) -> (x1[2], c1[3], com[2], thb, geo[7], u[2], phi1[3], w1[3],
     y1, engaged1, current[3], q1[3], qd1[3], qdd1[3])``. State at the tick start: body
     stance state x, EOM coefficients c0, attached hand position (m) and side; motor shaft
     angles phi (rad) and speeds w (rad/s); sprawl output y (rad) and whether the backlash
@@ -147,14 +147,15 @@ def control_tick() -> ca.Function:
     engaged1 = ca.logic_or(push, pull)
     mask1 = ca.diag(ca.vertcat(1, 1, engaged1))
     q1, qd1, qdd1 = ca.vertcat(phi1[0], phi1[1], y1), mask1 @ (w1 * to_q), mask1 @ (acc1 * to_q)
-    x1, c1, com, _thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
+    x1, c1, com, thb, geo, u = plant_tick()(s["x"], s["side"], s["c0"], q1, qd1, qdd1,
                                              s["hand"], s["p"], s["home"], s["N"], dt)
     current = ca.if_else(ideal, ca.DM.zeros(3), model.armature_current(v["volts"], w1, motor))
     ins = {**{k: s[k] for k in ("x", "side", "c0", "hand")}, **v,
            **{k: s[k] for k in ("p", "home", "N", "Ns", "dt")}}
     order = ["x", "side", "c0", "hand", "phi", "w", "y", "engaged", "volts", "ref", "ideal",
              "motor", "p", "home", "N", "Ns", "dt"]
-    outs = {"x1": x1, "c1": c1, "com": com, "geo": geo, "u": u, "phi1": phi1, "w1": w1,
+    outs = {"x1": x1, "c1": c1, "com": com, "thb": thb, "geo": geo, "u": u, "phi1": phi1,
+            "w1": w1,
             "y1": y1, "engaged1": engaged1, "current": current, "q1": q1, "qd1": qd1,
             "qdd1": qdd1}
     return ca.Function("control_tick", [ins[k] for k in order], list(outs.values()), order,
@@ -365,9 +366,7 @@ def run_closed_loop(table_path: str | Path | SetpointTable, robot: RobotParams,
         x1 = res["x1"]
         rec["phi"][j], rec["i"][j], rec["thm"][j] = res["phi1"], res["current"], res["y1"][0]
         rec["u"][j], rec["com"][j], rec["side"][j] = res["u"], res["com"], side
-        g = dict(zip(GEO, res["geo"]))
-        rec["thb"][j] = model.body_angle(side, x1[0], g["psi_L" if side == model.LEFT
-                                                     else "psi_R"], g["theta_m"])  # section 3
+        rec["thb"][j] = res["thb"][0]  # section 3, in the compiled tick
         if not (math.isfinite(x1[0]) and math.isfinite(x1[1])):
             status, message = Status.FAILED, f"the body motion diverged at t = {table.t[j]:.3f} s"
             break
@@ -376,6 +375,7 @@ def run_closed_loop(table_path: str | Path | SetpointTable, robot: RobotParams,
         claw = claws[max(j - delay, 0)]  # the servos act after their delay
         k = j
         if claw[new] == 1 and prev_claw[new] == 0:  # it grips: switch hands (eqs. 9-12)
+            g = dict(zip(GEO, res["geo"]))
             old, grab = ("L", "R") if side == model.LEFT else ("R", "L")
             xn, hn = switch(side, x1, hand, g["r_" + old], g["rd_" + old], g["r_" + grab],
                             g["psi_L"] + g["psi_R"], g["theta_m"])
