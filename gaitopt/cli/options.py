@@ -88,24 +88,44 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
     return robot.replace(**changes) if changes else robot
 
 
-def add_export_options(p: argparse.ArgumentParser) -> None:
-    """Options shared by ``export`` and ``optimize --export``."""
-    g = p.add_argument_group("setpoint table")
-    g.add_argument("--strides", type=int, default=None, metavar="K",
-                   help=f"gait periods after the ramp, 1..{MAX_STRIDES} (default 4; a schedule's "
-                   f"legs give their own); the table has at most {MAX_ROWS} rows ((ramp + "
-                   "strides x tp) x rate)")
+def add_export_options(p: argparse.ArgumentParser, gait: bool = True,
+                       title: str = "setpoint table") -> None:
+    """Options shared by ``export``, ``optimize --export`` and ``plan --export``.
+
+    ``gait`` False leaves out the options of a single gait's table (``--strides``,
+    ``--no-hardware-check``), for tables that are made otherwise (a plan's).
+    """
+    g = p.add_argument_group(title)
+    if gait:
+        g.add_argument("--strides", type=int, default=None, metavar="K",
+                       help=f"gait periods after the ramp, 1..{MAX_STRIDES} (default 4; a "
+                       f"schedule's legs give their own); the table has at most {MAX_ROWS} "
+                       "rows ((ramp + strides x tp) x rate)")
     g.add_argument("--rate", type=float, metavar="HZ",
                    help="controller rate, Hz, 10..100000 (default: the robot file's, 1000 Hz)")
     g.add_argument("--claw-overlap", type=float, metavar="S",
                    help="time both claws are closed at each switch, s (default: the robot "
                    "file's, 0.05 s)")
-    g.add_argument("--no-hardware-check", action="store_true",
-                   help="export even if the gait exceeds the robot's hardware limits (motor "
-                   "voltage and current, claw engagement, claw closing time: assumed values "
-                   "of the robot file); the motor speed limits always apply")
+    if gait:
+        g.add_argument("--no-hardware-check", action="store_true",
+                       help="export even if the gait exceeds the robot's hardware limits "
+                       "(motor voltage and current, claw engagement, claw closing time: "
+                       "assumed values of the robot file); the motor speed limits always apply")
     g.add_argument("--force", action="store_true", help="overwrite existing files (the table, "
-                   "its sidecar and, for optimize, --plot)")
+                   "its sidecar and --plot)")
+
+
+def check_export_args(args: argparse.Namespace) -> None:
+    """Check the table options of :func:`add_export_options` (InputError naming the flag)."""
+    strides = getattr(args, "strides", None)
+    if strides is not None and not 1 <= strides <= MAX_STRIDES:
+        raise InputError(f"--strides = {fmt(strides)} must be an integer in 1..{MAX_STRIDES}")
+    if args.rate is not None and not (math.isfinite(args.rate) and 10 <= args.rate <= 1e5):
+        raise InputError(f"--rate = {fmt(args.rate)} Hz must be a number in [10, 100000] Hz")
+    if args.claw_overlap is not None and not (math.isfinite(args.claw_overlap)
+                                              and args.claw_overlap >= 0):
+        raise InputError(f"--claw-overlap = {fmt(args.claw_overlap)} s must be a finite "
+                         "number >= 0 s (and below tp/2)")
 
 
 def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
@@ -113,16 +133,9 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
     :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
     from gaitopt.robotio.export import schedule_setpoints, setpoints, write_setpoints
 
-    option = {"optimize": "--export", "plan": "--export"}.get(args.command, "-o")
+    option = {"optimize": "--export"}.get(args.command, "-o")
     check_output_path(path, option, (".csv",), force=args.force)
-    if args.strides is not None and not 1 <= args.strides <= MAX_STRIDES:
-        raise InputError(f"--strides = {fmt(args.strides)} must be an integer in 1..{MAX_STRIDES}")
-    if args.rate is not None and not (math.isfinite(args.rate) and 10 <= args.rate <= 1e5):
-        raise InputError(f"--rate = {fmt(args.rate)} Hz must be a number in [10, 100000] Hz")
-    if args.claw_overlap is not None and not (math.isfinite(args.claw_overlap)
-                                              and args.claw_overlap >= 0):
-        raise InputError(f"--claw-overlap = {fmt(args.claw_overlap)} s must be a finite "
-                         "number >= 0 s (and below tp/2)")
+    check_export_args(args)
     hardware = not getattr(args, "no_hardware_check", False)
     if schedule is not None:
         if args.strides is not None:

@@ -10,7 +10,8 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt, write_atomic
 
-from .options import EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_robot_options, robot_from_args
+from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_export_options,
+                      add_robot_options, check_export_args, robot_from_args)
 
 
 def register(sub: Any) -> None:
@@ -43,14 +44,8 @@ def register(sub: Any) -> None:
                      "its footholds, waypoints and goal, as a PNG")
     out.add_argument("--export", metavar="FILE.csv", help="write the plan's setpoint table "
                      "(one table, transitions included, and FILE.json); only on success")
-    ex = p.add_argument_group("setpoint table (with --export)")
-    ex.add_argument("--rate", type=float, metavar="HZ",
-                    help="controller rate, Hz (default: the robot file's, 1000 Hz)")
-    ex.add_argument("--claw-overlap", type=float, metavar="S",
-                    help="time both claws are closed at each switch, s (default: the robot "
-                    "file's, 0.05 s)")
-    ex.add_argument("--force", action="store_true", help="overwrite existing files")
-    p.set_defaults(func=cmd_plan, strides=None)
+    add_export_options(p, gait=False, title="setpoint table (with --export)")
+    p.set_defaults(func=cmd_plan)
 
 
 def waypoints(raw: list[list[float]] | None) -> list[tuple[float, float]]:
@@ -81,6 +76,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             if args.plot else None)
     if args.export:
         check_output_path(args.export, "--export", (".csv",), force=args.force)
+        check_export_args(args)
     goal = check_point("--to", args.to)
     via = [check_point(f"--via point {i + 1}", w) for i, w in enumerate(waypoints(args.via))]
     if not (math.isfinite(args.tol) and 0.001 <= args.tol <= 1.0):
