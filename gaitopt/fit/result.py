@@ -129,6 +129,12 @@ class FitResult(Result):
     iterations: int = 0
     starts: int = 0
 
+    def correlation_pairs(self) -> list[tuple[str, str, float]]:
+        """Every pair of fitted parameters with their correlation, in the order of ``params``."""
+        names = list(self.params)
+        return [(a, names[j], float(self.correlation[i, j]))
+                for i, a in enumerate(names) for j in range(i + 1, len(names))]
+
     @property
     def relative_stderr(self) -> dict[str, float]:
         """Standard error over abs(value) of each parameter (inf for a zero value)."""

@@ -64,12 +64,8 @@ def robot_toml(result: FitResult, date: _dt.datetime | None = None) -> str:
     for k, v in result.params.items():
         u = result.units[k]
         lines.append(f"#   {k} = {v:.6g} +- {result.stderr[k]:.3g} {u} (standard error)")
-    names = list(result.params)
-    for i, a in enumerate(names):
-        for j in range(i + 1, len(names)):
-            c = float(result.correlation[i, j])
-            lines.append(f"#   correlation {a}-{names[j]}: "
-                         f"{c:+.3f}" if math.isfinite(c) else f"#   correlation {a}-{names[j]}: n/a")
+    for a, b, c in result.correlation_pairs():
+        lines.append(f"#   correlation {a}-{b}: " + (f"{c:+.3f}" if math.isfinite(c) else "n/a"))
     for r in result.runs:
         lines.append(f"# data: {r.file} (sha256 {r.sha256}), {r.samples} samples, time offset "
                      f"{r.time_offset_s:.4f} s, origin ({r.origin_m[0]:.4f}, {r.origin_m[1]:.4f}) m, "

@@ -21,12 +21,8 @@ def fit_summary(result: FitResult) -> str:
             rtxt = f"{100 * r:6.1f}%" if math.isfinite(r) else "    n/a"
             setxt = f"{se:12.4g}" if math.isfinite(se) else f"{'inf' if se > 0 else 'n/a':>12}"
             lines.append(f"{k:>10} {v:12.5g} {setxt} {rtxt}  {result.units[k]}")
-        names = list(result.params)
-        for i, a in enumerate(names):
-            for j in range(i + 1, len(names)):
-                c = float(result.correlation[i, j])
-                lines.append(f"correlation {a}-{names[j]}: "
-                             + (f"{c:+.3f}" if math.isfinite(c) else "n/a"))
+        for a, b, c in result.correlation_pairs():
+            lines.append(f"correlation {a}-{b}: " + (f"{c:+.3f}" if math.isfinite(c) else "n/a"))
     if math.isfinite(result.rms_residual_m):
         lines.append(f"RMS residual: {1000 * result.rms_residual_m:.3f} mm "
                      f"({'x only' if result.method == 'lateral' else 'x and y'}); "
