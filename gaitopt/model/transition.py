@@ -346,15 +346,17 @@ def resolve_schedule(schedule: Schedule, robot: RobotParams) -> Schedule:
         Naming the leg (1-based) and the limit.
     """
     legs = list(schedule.legs)
+    # the leg is named when there are several: a one-gait schedule reads as that gait's export
     for i, leg in enumerate(legs):
+        which = f"leg {i + 1}: " if len(legs) > 1 else ""
         try:
             leg.gait.check_geometry(robot)
         except InputError as exc:
-            raise InputError(f"leg {i + 1}: {exc}") from None
+            raise InputError(f"{which}{exc}") from None
         peaks = peak_motor_speeds(leg.gait.Am, leg.gait.tp, robot.N, robot.Ns)
         over = _over_limits(peaks, robot)
         if over:
-            raise InputError(f"leg {i + 1}: the gait {over}")
+            raise InputError(f"{which}the gait {over}")
         if not schedule.needs_transition(i):
             continue
         prev = legs[i - 1].gait

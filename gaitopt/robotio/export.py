@@ -130,9 +130,6 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     if (isinstance(strides, bool) or not isinstance(strides, (int, np.integer))
             or not 1 <= strides <= MAX_STRIDES):
         raise InputError(f"strides must be an integer in 1..{MAX_STRIDES}, got {fmt(strides)}")
-    gait.check_geometry(robot)
-    _check_speeds(model.peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns), robot)  # (15)
-    check_limits(gait, robot)
     return schedule_setpoints(Schedule.single(gait, int(strides)), robot, rate, claw_overlap,
                               check_hardware)
 
@@ -171,12 +168,12 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
             and 10 <= rate <= 1e5):
         raise InputError(f"{rate_name} = {fmt(rate)} Hz must be a number in [10, 100000] Hz")
     many = len(schedule.legs) > 1
+    schedule = resolve_schedule(schedule, robot)  # geometry, motor speeds, transitions
     for i, leg in enumerate(schedule.legs):
         try:
             check_limits(leg.gait, robot)
         except InputError as exc:
             raise InputError(f"leg {i + 1}: {exc}" if many else str(exc)) from None
-    schedule = resolve_schedule(schedule, robot)
     switches = switch_times(schedule)
     shortest = float(np.min(np.diff(np.concatenate([[0.0], switches]))))
     if not (isinstance(overlap, (int, float)) and math.isfinite(overlap)
@@ -332,15 +329,6 @@ def _claws(t: np.ndarray, switches: np.ndarray, overlap: float) -> np.ndarray:
 def check_limits(gait: Gait, robot: RobotParams) -> None:
     """Refuse a gait outside the robot file's ``[limits]`` (:meth:`Gait.check_limits`)."""
     gait.check_limits(robot)
-
-
-def _check_speeds(peaks: dict[str, float], robot: RobotParams) -> None:
-    for name, key in (("arm", "arm_motor_speed_max"), ("sprawl", "sprawl_motor_speed_max")):
-        lim = getattr(robot, key)
-        if peaks[name] > lim * (1 + 1e-9):
-            raise InputError(f"the gait needs {peaks[name] * 60 / (2 * math.pi):.0f} rpm at the "
-                             f"{name} motor, above limits.{key}_rpm = "
-                             f"{lim * 60 / (2 * math.pi):.0f} rpm of {robot.source}")
 
 
 def write_setpoints(table: SetpointTable, path: str | Path, force: bool = False) -> Path:
