@@ -30,6 +30,7 @@ import time
 import warnings
 from functools import lru_cache
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -148,7 +149,8 @@ def _build(cc: str, source: bytes, lib: Path) -> str | None:
     return None
 
 
-def compiled_library(name: str, funs: list[ca.Function]) -> list[ca.Function]:
+def compiled_library(name: str, funs: list[ca.Function],
+                     on_compile: Callable[[], None] | None = None) -> list[ca.Function]:
     """Compile several CasADi Functions into one cached library and load them.
 
     Parameters
@@ -157,6 +159,9 @@ def compiled_library(name: str, funs: list[ca.Function]) -> list[ca.Function]:
         Name of the library (its file is ``<name>_<hash>.so``).
     funs : list of casadi.Function
         Code-generatable Functions; each is loaded back by its own name.
+    on_compile : callable, optional
+        Called just before the compiler runs (not when the library is in the cache): lets a
+        caller say that a one-off compile is under way.
 
     Returns
     -------
@@ -183,6 +188,8 @@ def compiled_library(name: str, funs: list[ca.Function]) -> list[ca.Function]:
         return _loaded[key]
     lib = cache_dir() / f"{name}_{key}.so"
     if not _verified(lib):  # missing, damaged or never finished: (re)build it
+        if on_compile is not None:
+            on_compile()
         error = _build(cc, source, lib)
         if error is not None:
             return _fallback(funs, error)

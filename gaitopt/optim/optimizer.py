@@ -36,6 +36,7 @@ from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
+from gaitopt.optim.compiled_nlp import compiled_nlpsol
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
@@ -49,6 +50,12 @@ __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "
            "limits", "optimize"]
 
 
+#: Outputs of the report of a solution (``gait_report``): constraint rows, stride velocity
+#: (m/s), motor voltage (V) and current (A) at every sample (3 x P), the grabbing hand's
+#: velocity, rise and speed at both switches (m/s) and the Floquet matrix of the stride map.
+REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "floquet")
+
+
 class GaitOptimizer:
     """Multiple-shooting gait optimiser for one robot; build once, solve many problems.
 
@@ -60,6 +67,12 @@ class GaitOptimizer:
         Shooting nodes per stance phase (a divisor of the RK4 steps per phase, 40).
     progress : callable, optional
         ``progress(done, total, text)`` called during a solve (the CLI draws a bar with it).
+    compiled : bool
+        Evaluate the NLP's per-iteration functions as compiled C
+        (:mod:`gaitopt.optim.compiled_nlp`: the same NLP and answers, about 1.7x faster per
+        solve). The first build for a robot compiles for about 10 s, once per machine; the
+        gait library uses it. Without a compiler the evaluator is used (``self.compiled``
+        says which one runs).
 
     Raises
     ------
@@ -68,11 +81,13 @@ class GaitOptimizer:
     """
 
     def __init__(self, robot: RobotParams | None = None, nodes_per_phase: int = 4,
-                 progress: Callable[[int, int, str], None] | None = None) -> None:
+                 progress: Callable[[int, int, str], None] | None = None,
+                 compiled: bool = False) -> None:
         check_nodes(nodes_per_phase)
         self.robot = load_robot() if robot is None else robot
         self.nodes = nodes_per_phase
         self.progress = progress
+        self.compiled = bool(compiled)
         self._seed_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._robust: dict[int, object] = {}
         t0 = time.perf_counter()
@@ -87,13 +102,22 @@ class GaitOptimizer:
         ctx = terms.Context.of(tr, par, self.robot)
         g, self._rows = terms.constraints(ctx)
         nlp = {"x": tr.z, "f": terms.objective(ctx), "g": g, "p": par["all"]}
-        self._solver = ca.nlpsol("gait_nlp", "ipopt", nlp, IPOPT_OPTIONS)
-        self._g = ca.Function("g", [tr.z, par["all"]], [g]).expand()
-        self._v = ca.Function("v", [tr.z, par["all"]], [tr.velocity]).expand()
         eff, grab = ctx.effort(), ctx.grabs()
-        self._effort = ca.Function("effort", [tr.z, par["all"]], [eff["V"], eff["i"]]).expand()
-        self._grabs = ca.Function("grabs", [tr.z, par["all"]],
-                                  [grab["v"], grab["rise"], grab["speed"]]).expand()
+        _, floquet, _ = stride_map(self.nodes)(tr.XL[:, 0], tr.w, tr.phys)
+        report = ca.Function("gait_report", [tr.z, par["all"]],
+                             [g, tr.velocity, eff["V"], eff["i"], grab["v"], grab["rise"],
+                              grab["speed"], floquet], ["z", "p"], list(REPORT))
+        built = None
+        if self.compiled:
+            built = compiled_nlpsol("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._compiling)
+            self.compiled = built is not None
+        if built is None:
+            built = ca.nlpsol("gait_nlp", "ipopt", nlp, IPOPT_OPTIONS), [report.expand()]
+        self._solver, (self._report,) = built
+
+    def _compiling(self) -> None:
+        if self.progress:
+            self.progress(0, 1, "compiling the gait NLP to C (once per machine and robot)")
 
     def _bounds(self, lim: Limits, goal: terms.Goal | None) -> dict[str, np.ndarray]:
         """Variable and constraint bounds; ``goal`` says which targets are enforced."""
@@ -281,13 +305,12 @@ class GaitOptimizer:
         if gd["Am"] < 1e-8:  # without a sprawl swing the phase has no meaning: the nominal pi
             gd["Am"], gd["phim"] = 0.0, math.pi
         sol.gait = Gait(**gd)
-        sol.velocity = np.array(self._v(run.z, run.par)).ravel()
-        g = np.array(self._g(run.z, run.par)).ravel()
+        out = dict(zip(REPORT, (np.array(a) for a in self._report(run.z, run.par))))
+        g = out["g"].ravel()
+        sol.velocity = out["v"].ravel()
         sol.periodicity_residual = float(np.max(np.abs(g[self._rows.slices["defects"]])))
         sol.orbit = {"XL": XL, "XR": XR}
-        phys = run.par[terms.param_slice("phys")]
-        J = np.array(stride_map(self.nodes)(XL[:, 0], w, phys)[1])
-        sol.floquet_multipliers = np.linalg.eigvals(J)
+        sol.floquet_multipliers = np.linalg.eigvals(out["floquet"])
         sol.stable = bool(np.all(np.abs(sol.floquet_multipliers) < 1))
         steps = sol.problem.verify_steps
         res = simulate(sol.gait, self.robot, steps=steps)
@@ -298,10 +321,10 @@ class GaitOptimizer:
         rob = self.robot
         peaks = model.peak_motor_speeds(sol.gait.Am, sol.gait.tp, rob.N, rob.Ns)
         sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
-        V, i = (np.abs(np.array(a)) for a in self._effort(run.z, run.par))
+        V, i = np.abs(out["V"]), np.abs(out["i"])
         sol.peak_voltage_V = dict(zip(MOTORS, V.max(axis=1).tolist()))
         sol.peak_current_A = dict(zip(MOTORS, i.max(axis=1).tolist()))
-        v, rise, speed = (np.array(a) for a in self._grabs(run.z, run.par))
+        v, rise, speed = out["grab_v"], out["rise"], out["speed"]
         tp = sol.gait.tp
         sol.grabs = [{"hand": hand, "t_s": t, "rise_speed": float(rise.ravel()[k]),
                       "speed": float(speed.ravel()[k]), "velocity": v[:, k].tolist()}

@@ -32,8 +32,10 @@ from gaitopt.optim.limits import DEG, RPM, Limits
 
 V_REF = 0.1  # m/s, scale of the speed terms of the objective
 MIN_SPEED = 1e-4  # m/s: an orbit slower than this along its heading stands still
-#: IPOPT's settings for every gait NLP (limited-memory Hessian: first derivatives only).
-IPOPT_OPTIONS = {"expand": True, "print_time": False, "ipopt.print_level": 0,
+#: IPOPT's settings for every gait NLP (limited-memory Hessian: first derivatives only; the
+#: parameters' multipliers, never used, are not computed).
+IPOPT_OPTIONS = {"expand": True, "print_time": False, "calc_lam_p": False,
+                 "ipopt.print_level": 0,
                  "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
                  "ipopt.max_iter": 150, "ipopt.hessian_approximation": "limited-memory"}
 #: IPOPT return statuses that count as converged.

@@ -210,7 +210,9 @@ class GaitLibrary:
         self.path = cache_dir() / "library" / f"gaits_{self.key}.json"
         self.progress = progress
         self.optimizer = GaitOptimizer(library_robot(self.robot, self.margin),
-                                       self.problem.nodes_per_phase)
+                                       self.problem.nodes_per_phase, progress=progress,
+                                       compiled=True)
+        self.optimizer.progress = None  # it said when it compiled; the library draws the rest
         self._solved: dict[tuple[float, float], GaitSolution] = {}
         t0 = time.perf_counter()
         entries = self._read() if cache else None
