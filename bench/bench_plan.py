@@ -4,14 +4,16 @@ stride, and the steered closed loop against the unsteered one (issue 12).
 1. Warm re-solve: ``GaitLibrary.gait(h)`` for headings 7.5 deg from the library's entries
    (15 deg grid; a fresh library object per repeat, so nothing is cached in memory), against
    the named baseline, the optimiser's cold solve (seeding sweep and multistart) of the same
-   problem.
+   problem, and against the same re-solves with the NLP in CasADi's evaluator instead of
+   compiled C (``GaitLibrary(compiled=False)``).
 2. Plan: ``plan_path`` through two waypoints with a warm library (its grid from the disk
    cache, loaded in the timing; the gaits for the legs' headings re-solved warm), against
    the named baseline, building the library cold.
 3. Re-plan per stride: the steering's time per stride in the steered closed loop (F, C +30 %
    and 4.5 deg of backlash in the plant).
 4. Steered against unsteered closed loop on the same plan's table and plant: wall time of
-   the run and per control tick (the steered climb takes more strides: the plant is slower).
+   the run and per control tick (the steered climb takes more strides: the plant is slower);
+   and both on the design robot as the plant (no model error: the same climb).
 
 Run from the repository root:  python3 bench/bench_plan.py   (the first run builds the
 library into the compile cache; GAITOPT_CACHE_DIR chooses it).
@@ -57,15 +59,19 @@ def main() -> None:
     cold_opt = GaitOptimizer(library_robot(robot, lib.margin))
     cold_opt.solve(Problem(heading_deg=90))  # warm-up: NLP and seeding sweep in memory
 
-    # 1. warm re-solve vs cold solve, interleaved
-    warm, cold, iters = [], [], []
+    # 1. warm re-solve vs cold solve (and vs the same re-solve in CasADi's evaluator), interleaved
+    warm, warm_vm, cold, iters = [], [], [], []
     for r in range(REPEATS):
         fresh = GaitLibrary(robot, headings_deg=HEADINGS)
+        fresh_vm = GaitLibrary(robot, headings_deg=HEADINGS, compiled=False)
         for h in (7.5, 52.5, 97.5, 142.5, -127.5):
             t = clock()
-            sol = fresh.gait(h + 0.0 * r)
+            sol = fresh.gait(h)
             warm.append(clock() - t)
             iters.append(sol.iterations[0])
+            t = clock()
+            fresh_vm.gait(h)
+            warm_vm.append(clock() - t)
         t = clock()
         cold_opt.solve(Problem(heading_deg=52.5))
         cold.append(clock() - t)
@@ -85,6 +91,7 @@ def main() -> None:
     path = write_setpoints(plan_table(plan, robot, lib), work / "plan.csv")
     plant = robot.replace(F=robot.F * 1.3, C=robot.C * 1.3)
     open_t, steer_t, open_ticks, steer_ticks, replan, misses = [], [], [], [], [], []
+    same_open, same_steer, same_open_ticks, same_steer_ticks, same_miss = [], [], [], [], []
     for r in range(REPEATS):
         t = clock()
         res = run_closed_loop(path, robot, plant_robot=plant, backlash_deg=4.5)
@@ -99,6 +106,18 @@ def main() -> None:
         steer_ticks.append(len(res.t))
         replan += [x for x in steering.log.replan_times_s if x > 1e-4]  # re-plans, not skips
         misses.append(float(np.hypot(*(res.final_foothold - GOAL))))
+        # the same plan on the design robot itself: no model error, so both runs climb the
+        # planned strides and the ratio is the steering's own cost over one climb
+        t = clock()
+        res = run_closed_loop(path, robot)
+        same_open.append(clock() - t)
+        same_open_ticks.append(len(res.t))
+        steering = steering_for(load_table(path, robot).meta, robot, lib)
+        t = clock()
+        res = run_closed_loop(path, robot, on_switch=steering, sensors=SensorModel(seed=r))
+        same_steer.append(clock() - t)
+        same_steer_ticks.append(len(res.t))
+        same_miss.append(float(np.hypot(*(res.final_foothold - GOAL))))
     med = statistics.median
     print(f"\nplan: {plan.message}; {len(plan.schedule.legs)} legs\n")
     print("| what | median | baseline (median) | ratio |")
@@ -106,6 +125,9 @@ def main() -> None:
     print(f"| warm re-solve from the library's neighbours (7.5 deg away), {len(warm)} solves, "
           f"{med(iters)} IPOPT iterations median | {1e3 * med(warm):.1f} ms | cold solve "
           f"{1e3 * med(cold):.0f} ms | {med(warm) / med(cold):.3f} |")
+    print(f"| the same warm re-solves, compiled NLP (max {1e3 * max(warm):.1f} ms) | "
+          f"{1e3 * med(warm):.1f} ms | in CasADi's evaluator {1e3 * med(warm_vm):.1f} ms | "
+          f"{med(warm) / med(warm_vm):.2f} |")
     print(f"| plan through two waypoints, warm library (grid from the disk cache) | "
           f"{med(plans):.2f} s | library built cold {med(builds):.1f} s | "
           f"{med(plans) / med(builds):.3f} |")
@@ -115,6 +137,10 @@ def main() -> None:
           f"{1e3 * med(misses):.0f} mm median, max {1e3 * max(misses):.0f} mm) | "
           f"{med(steer_t):.2f} s | unsteered {med(open_t):.2f} s ({med(open_ticks)} ticks, "
           f"missed by {1e3 * miss_open:.0f} mm) | {med(steer_t) / med(open_t):.2f} |")
+    print(f"| steered run, plant = design robot ({med(same_steer_ticks)} ticks, goal missed by "
+          f"{1e3 * med(same_miss):.0f} mm median) | {med(same_steer):.2f} s | unsteered "
+          f"{med(same_open):.2f} s ({med(same_open_ticks)} ticks) | "
+          f"{med(same_steer) / med(same_open):.2f} |")
     per_s = med([a / b for a, b in zip(steer_t, steer_ticks)])
     per_o = med([a / b for a, b in zip(open_t, open_ticks)])
     print(f"| steered closed loop per control tick | {1e6 * per_s:.1f} us | unsteered "

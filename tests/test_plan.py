@@ -65,6 +65,26 @@ def test_warm_resolve_equals_the_cold_solve(gait_library):
     assert gait.Am >= 0
 
 
+def test_dual_warm_start_lands_on_the_primal_warm_starts_gait(gait_library):
+    """The entries keep IPOPT's multipliers through the disk cache; starting from them too
+    changes the iterations, not the answer."""
+    again = GaitLibrary(headings_deg=HEADINGS)
+    assert again.loaded_from_cache
+    rows = again.optimizer._rows.total
+    for key, e in again.entries.items():
+        if e.ok:
+            assert e.multipliers["lam_g"].shape == (rows,)
+            assert np.abs(e.multipliers["lam_g"]).max() > 0  # some limit is active
+    problem = again._problem(-60.0)
+    start = again._start(-60.0, 1.0).solution(problem)
+    primal = again.optimizer.solve(problem, warm=start)
+    dual = again.optimizer.solve(problem, warm=start, warm_duals=True)
+    assert primal.success and dual.success
+    assert dual.speed == pytest.approx(primal.speed, rel=1e-7)
+    assert dual.gait.tp == pytest.approx(primal.gait.tp, rel=1e-6)
+    assert dual.heading_deg == pytest.approx(-60, abs=1e-6)
+
+
 @pytest.fixture(scope="module")
 def obstacle_plan(gait_library):
     """Around a rectangular obstacle (x 0.25..0.6, y 0.1..0.62 m): straight up past its left

@@ -24,19 +24,19 @@ from gaitopt.model.codegen import compiled_library
 NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g")
 
 
-def compiled_nlpsol(name: str, nlp: dict, options: dict, extra: Sequence[ca.Function] = (),
-                    on_compile: Callable[[], None] | None = None
-                    ) -> tuple[ca.Function, list[ca.Function]] | None:
-    """An IPOPT solver of ``nlp`` whose per-iteration functions are compiled C.
+def compiled_nlp(name: str, nlp: dict, options: dict, extra: Sequence[ca.Function] = (),
+                 on_compile: Callable[[], None] | None = None
+                 ) -> tuple[dict[str, ca.Function], list[ca.Function]] | None:
+    """The per-iteration functions of ``nlp`` (and ``extra``) as compiled C.
 
     Parameters
     ----------
     name : str
-        Name of the solver and of its library in the compile cache.
+        Name of the library in the compile cache.
     nlp : dict
         ``{"x", "f", "g", "p"}`` as MX expressions (as for ``casadi.nlpsol``).
     options : dict
-        nlpsol options; ``expand`` is turned off (the functions are compiled instead).
+        The nlpsol options the solvers will be built with (``expand`` is ignored).
     extra : sequence of casadi.Function
         Further Functions to compile into the same library (e.g. the report of a solution).
     on_compile : callable, optional
@@ -44,17 +44,26 @@ def compiled_nlpsol(name: str, nlp: dict, options: dict, extra: Sequence[ca.Func
 
     Returns
     -------
-    (casadi.Function, list of casadi.Function) or None
-        The solver and the compiled ``extra``, or None when the functions could not be
-        compiled (no compiler, an unwritable cache, ``GAITOPT_NO_COMPILE=1``): the caller
-        then builds its evaluator solver.
+    (dict, list of casadi.Function) or None
+        nlpsol's ``cache`` option (:data:`NLP_FUNCTIONS` by name) and the compiled ``extra``;
+        build a solver with ``casadi.nlpsol(name, "ipopt", nlp, {**options, "expand": False,
+        "cache": cache})`` (:func:`solver`). None when the functions could not be compiled
+        (no compiler, an unwritable cache, ``GAITOPT_NO_COMPILE=1``): the caller then builds
+        its evaluator solver.
     """
-    opts = dict(options, expand=False)
-    graph = ca.nlpsol(name, "ipopt", nlp, opts)
+    graph = ca.nlpsol(name, "ipopt", nlp, dict(options, expand=False))
     funs = [graph.get_function(n) for n in NLP_FUNCTIONS] + list(extra)
     ext = compiled_library(name, funs, on_compile)
     if not all(f.is_a("External") for f in ext):
         return None
     k = len(NLP_FUNCTIONS)
-    cache = dict(zip(NLP_FUNCTIONS, ext[:k]))
-    return ca.nlpsol(name, "ipopt", nlp, dict(opts, cache=cache)), ext[k:]
+    return dict(zip(NLP_FUNCTIONS, ext[:k])), ext[k:]
+
+
+def solver(name: str, nlp: dict, options: dict,
+           cache: dict[str, ca.Function] | None) -> ca.Function:
+    """IPOPT on ``nlp``: with the compiled functions of :func:`compiled_nlp` when ``cache`` is
+    given (a build of a few ms), else expanded for CasADi's evaluator (``options`` as given)."""
+    if cache is None:
+        return ca.nlpsol(name, "ipopt", nlp, options)
+    return ca.nlpsol(name, "ipopt", nlp, dict(options, expand=False, cache=cache))

@@ -36,11 +36,11 @@ from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
-from gaitopt.optim.compiled_nlp import compiled_nlpsol
+from gaitopt.optim.compiled_nlp import compiled_nlp, solver
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
-from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
+from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
 from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 from gaitopt.simulation import simulate, steady_velocity
@@ -109,11 +109,21 @@ class GaitOptimizer:
                               grab["speed"], floquet], ["z", "p"], list(REPORT))
         built = None
         if self.compiled:
-            built = compiled_nlpsol("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._compiling)
+            built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._compiling)
             self.compiled = built is not None
-        if built is None:
-            built = ca.nlpsol("gait_nlp", "ipopt", nlp, IPOPT_OPTIONS), [report.expand()]
-        self._solver, (self._report,) = built
+        self._nlp, self._cache = nlp, built[0] if built else None
+        self._report = built[1][0] if built else report.expand()
+        self._solver = solver("gait_nlp", nlp, IPOPT_OPTIONS, self._cache)
+        self._dual_solver: ca.Function | None = None  # built on first use (compiled: now, 5 ms)
+        if self.compiled:
+            self.dual_solver()
+
+    def dual_solver(self) -> ca.Function:
+        """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
+        if self._dual_solver is None:
+            self._dual_solver = solver("gait_nlp_dual", self._nlp,
+                                       {**IPOPT_OPTIONS, **WARM_DUAL_OPTIONS}, self._cache)
+        return self._dual_solver
 
     def _compiling(self) -> None:
         if self.progress:
@@ -152,7 +162,8 @@ class GaitOptimizer:
         return self._seed_cache[key]
 
     # ---------------------------------------------------------------- solve
-    def solve(self, problem: Problem, warm: GaitSolution | None = None) -> GaitSolution:
+    def solve(self, problem: Problem, warm: GaitSolution | None = None,
+              warm_duals: bool = False) -> GaitSolution:
         """Solve a gait design problem; never raises for an unreachable target.
 
         Parameters
@@ -164,6 +175,10 @@ class GaitOptimizer:
             nearest heading): the seeding sweep and the multistart are skipped and IPOPT is
             started once from its gait and periodic orbit. When that start does not
             converge, the ordinary (cold) solve is made instead.
+        warm_duals : bool
+            Start IPOPT from ``warm.multipliers`` too (a primal-dual warm start, fewer
+            iterations from a near neighbour); ignored when ``warm`` has none of this NLP's
+            sizes.
 
         Raises
         ------
@@ -183,7 +198,7 @@ class GaitOptimizer:
         t0 = time.perf_counter()
         lim = limits(problem, self.robot)
         if warm is not None:
-            sol = self._solve_warm(problem, warm, lim)
+            sol = self._solve_warm(problem, warm, lim, warm_duals)
             if sol is not None:
                 sol.solve_time_s = time.perf_counter() - t0
                 return sol
@@ -217,8 +232,8 @@ class GaitOptimizer:
         sol.solve_time_s = time.perf_counter() - t0
         return sol
 
-    def _solve_warm(self, problem: Problem, warm: GaitSolution,
-                    lim: Limits) -> GaitSolution | None:
+    def _solve_warm(self, problem: Problem, warm: GaitSolution, lim: Limits,
+                    duals: bool) -> GaitSolution | None:
         """One IPOPT start from ``warm``'s gait and orbit; None when it does not converge."""
         from gaitopt.core.errors import InputError
 
@@ -231,8 +246,14 @@ class GaitOptimizer:
         w = np.array([getattr(warm.gait, name) for name in model.GAIT_NAMES])
         par = terms.parameter_values(goal, problem, self.robot)
         bounds = self._bounds(lim, goal)
-        out = self._solver(x0=self._stride.join(w, XL, XR), p=par, **bounds)
-        st = self._solver.stats()
+        start = {"x0": self._stride.join(w, XL, XR), "p": par, **bounds}
+        lam_g, lam_x = (np.asarray(warm.multipliers.get(k, ()), float) for k in ("lam_g",
+                                                                                 "lam_x"))
+        ipopt = self._solver
+        if duals and lam_g.shape == (self._rows.total,) and lam_x.shape == (self._stride.n_z,):
+            ipopt, start["lam_g0"], start["lam_x0"] = self.dual_solver(), lam_g, lam_x
+        out = ipopt(**start)
+        st = ipopt.stats()
         if st["return_status"] not in CONVERGED:
             return None
         run = Start(seed=w, converged=True, status=st["return_status"],
@@ -310,6 +331,7 @@ class GaitOptimizer:
         sol.velocity = out["v"].ravel()
         sol.periodicity_residual = float(np.max(np.abs(g[self._rows.slices["defects"]])))
         sol.orbit = {"XL": XL, "XR": XR}
+        sol.multipliers = {"lam_g": run.lam_g, "lam_x": run.lam_x}
         sol.floquet_multipliers = np.linalg.eigvals(out["floquet"])
         sol.stable = bool(np.all(np.abs(sol.floquet_multipliers) < 1))
         steps = sol.problem.verify_steps

@@ -69,6 +69,9 @@ class GaitSolution(Climb, Result):
         The robot the gait was optimised for.
     starts : list of Start
         Every IPOPT start of the solve and where it ended (:class:`gaitopt.optim.seeds.Start`).
+    multipliers : dict
+        IPOPT's multipliers at the solution, ``lam_g`` (per constraint row) and ``lam_x`` (per
+        variable): the dual half of a primal-dual warm start.
     """
 
     status: Status
@@ -94,6 +97,7 @@ class GaitSolution(Climb, Result):
     active_constraints: list[Any] = field(default_factory=list)
     robot: RobotParams | None = field(default=None, repr=False)
     starts: list[Any] = field(default_factory=list, repr=False)
+    multipliers: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @property
     def extrapolated(self) -> bool:

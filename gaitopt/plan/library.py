@@ -54,7 +54,7 @@ FRACTIONS = (1.0, 0.8, 0.6, 0.4)
 #: lateral gaits, and a gait at its limit leaves no room to change the sprawl offset in a
 #: short transition (the steering's corrections).
 MARGIN = 0.15
-FORMAT = "gaitopt gait library 1"
+FORMAT = "gaitopt gait library 2"
 _DEG = math.pi / 180
 
 
@@ -74,6 +74,8 @@ class Entry:
         Stride velocity of its periodic orbit, m/s.
     orbit : dict
         Node states ``XL``, ``XR`` of the orbit (the warm start of a re-solve).
+    multipliers : dict
+        IPOPT's multipliers ``lam_g``, ``lam_x`` at the gait (the dual warm start).
     """
 
     heading_deg: float
@@ -82,6 +84,7 @@ class Entry:
     gait: Gait | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     orbit: dict[str, np.ndarray] = field(default_factory=dict)
+    multipliers: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -96,7 +99,8 @@ class Entry:
     def solution(self, problem: Problem) -> GaitSolution:
         """As a :class:`GaitSolution` (the warm start of :meth:`GaitOptimizer.solve`)."""
         return GaitSolution(status=self.status, message="library entry", problem=problem,
-                            gait=self.gait, velocity=self.velocity, orbit=self.orbit)
+                            gait=self.gait, velocity=self.velocity, orbit=self.orbit,
+                            multipliers=self.multipliers)
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict (angles in rad, as stored)."""
@@ -105,7 +109,9 @@ class Entry:
                 "gait": None if self.gait is None else [self.gait.Am, self.gait.Om,
                                                         self.gait.phim, self.gait.tp],
                 "velocity": [float(v) for v in self.velocity],
-                "orbit": {k: np.asarray(v).tolist() for k, v in self.orbit.items()}}
+                "orbit": {k: np.asarray(v).tolist() for k, v in self.orbit.items()},
+                "multipliers": {k: [float(f"{x:.6g}") for x in np.asarray(v)]  # a start: 6 digits
+                                for k, v in self.multipliers.items()}}
 
     @classmethod
     def from_json(cls, d: dict[str, Any], nodes: int) -> "Entry":
@@ -115,11 +121,16 @@ class Entry:
         for v in orbit.values():
             if v.shape != (2, nodes) or not np.isfinite(v).all():
                 raise ValueError("bad orbit")
+        duals = {k: np.array(v, dtype=float) for k, v in d.get("multipliers", {}).items()
+                 if k in ("lam_g", "lam_x")} if gait else {}
+        for v in duals.values():
+            if v.ndim != 1 or not np.isfinite(v).all():
+                raise ValueError("bad multipliers")
         vel = np.array(d["velocity"], dtype=float)
         if vel.shape != (2,) or (gait is not None and not np.isfinite(vel).all()):
             raise ValueError("bad velocity")
         return cls(float(d["heading_deg"]), float(d["fraction"]), str(d["status"]), gait,
-                   vel, orbit)
+                   vel, orbit, duals)
 
 
 def _check_settings(headings: tuple[float, ...], fractions: tuple[float, ...],
@@ -185,6 +196,9 @@ class GaitLibrary:
         Fraction below the motor speed limits the gaits keep (0 <= margin < 0.5).
     cache : bool
         Read and write the disk cache.
+    compiled : bool
+        Solve with the NLP compiled to C (:mod:`gaitopt.optim.compiled_nlp`; compiled once per
+        machine and robot, about 10 s), else in CasADi's evaluator (same gaits, slower).
     progress : callable, optional
         ``progress(done, total, text)`` while computing.
 
@@ -197,7 +211,7 @@ class GaitLibrary:
     def __init__(self, robot: RobotParams | None = None, problem: Problem | None = None,
                  headings_deg: tuple[float, ...] = HEADINGS_DEG,
                  fractions: tuple[float, ...] = FRACTIONS, margin: float = MARGIN,
-                 cache: bool = True,
+                 cache: bool = True, compiled: bool = True,
                  progress: Callable[[int, int, str], None] | None = None) -> None:
         self.robot = load_robot() if robot is None else robot
         self.problem = Problem() if problem is None else problem
@@ -211,7 +225,7 @@ class GaitLibrary:
         self.progress = progress
         self.optimizer = GaitOptimizer(library_robot(self.robot, self.margin),
                                        self.problem.nodes_per_phase, progress=progress,
-                                       compiled=True)
+                                       compiled=compiled)
         self.optimizer.progress = None  # it said when it compiled; the library draws the rest
         self._solved: dict[tuple[float, float], GaitSolution] = {}
         t0 = time.perf_counter()
@@ -390,7 +404,7 @@ class GaitLibrary:
                 return self.optimizer.solve(problem)
             start = min(cands, key=lambda e: abs((e.heading_deg - heading_deg + 180) % 360
                                                   - 180))
-        return self.optimizer.solve(problem, warm=start.solution(problem))
+        return self.optimizer.solve(problem, warm=start.solution(problem), warm_duals=True)
 
     def _start(self, heading_deg: float, fraction: float) -> Entry | None:
         """A warm start between the grid's entries: the interpolated gait (:meth:`interpolate`)
@@ -406,7 +420,10 @@ class GaitLibrary:
         if not (e0.ok and e1.ok):
             return None
         orbit = {k: (1 - a) * e0.orbit[k] + a * e1.orbit[k] for k in ("XL", "XR")}
-        return Entry(heading_deg, fraction, SUCCESS, gait, stride / gait.tp, orbit)
+        duals = {k: (1 - a) * e0.multipliers[k] + a * e1.multipliers[k]
+                 for k in ("lam_g", "lam_x") if k in e0.multipliers and k in e1.multipliers
+                 and e0.multipliers[k].shape == e1.multipliers[k].shape}
+        return Entry(heading_deg, fraction, SUCCESS, gait, stride / gait.tp, orbit, duals)
 
     def summary(self) -> list[dict[str, Any]]:
         """Per heading: the fastest speed (m/s), its gait (deg, s) and the feasible fractions."""
@@ -424,4 +441,5 @@ def _entry(h: float, f: float, sol: GaitSolution) -> Entry:
     if sol.status != SUCCESS or sol.gait is None:
         return Entry(h, f, str(sol.status))
     return Entry(h, f, SUCCESS, sol.gait, np.asarray(sol.velocity, float),
-                 {k: np.asarray(v, float) for k, v in sol.orbit.items()})
+                 {k: np.asarray(v, float) for k, v in sol.orbit.items()},
+                 {k: np.asarray(v, float) for k, v in sol.multipliers.items()})
