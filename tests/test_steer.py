@@ -143,3 +143,17 @@ def test_cli_steer_bad_tables(plan_csv, tmp_path, capsys):
     edited.with_suffix(".json").write_text(plan_csv.with_suffix(".json").read_text())
     code, out, err = run(capsys, "controller", str(edited), "--steer", "--json")
     assert code == 2 and out == "" and "does not match" in err
+
+
+def test_final_approach_takes_no_new_gait_within_the_tolerance(plan_csv, gait_library):
+    """Near the goal a new gait's first stride is predicted with a correction fitted on
+    another gait (seen to overshoot by more than it could gain): within the tolerance the
+    final gait is kept even when the goal lies off its line; farther away it is re-picked."""
+    steering = steering_for(load_table(plan_csv, ROBOT).meta, ROBOT, gait_library)
+    gait, stride = gait_library.interpolate(90.0, 0.4)
+    cur = steering.strides[0].end
+    for dist, kept in ((0.6 * TOL, True), (2 * TOL, False)):
+        steering._final = (gait, stride)
+        nxt = GOAL - np.array([dist, dist])  # the goal up-right, off the final gait's line up
+        steering._final_approach(nxt, 1.0 + 0j, cur)
+        assert (steering._final[0] is gait) == kept, dist

@@ -258,12 +258,15 @@ class Steering:
         that makes the robot's stride about FINAL_STRIDE_TOL times the tolerance (so that
         stopping on the nearest stride end misses by at most about half of it) give the final
         gait; from then on it is kept (c is then fitted on it alone) unless the goal drifts
-        off its line by more than the tolerance, and each re-plan only picks the number of
-        strides whose predicted end is nearest to the goal.
+        off its line by more than the tolerance while still more than the tolerance away,
+        and each re-plan only picks the number of strides whose predicted end is nearest to
+        the goal. Within the tolerance no new gait is taken: the first stride of a new gait is
+        predicted with a correction fitted on another one, and near the goal such a stride
+        was seen to overshoot by more than it could gain.
         """
         goal = self.targets[-1]
         v = goal - nxt
-        if self._final is None or self._off_line(nxt, c):
+        if self._final is None or (np.hypot(*v) > self.tol and self._off_line(nxt, c)):
             vm = complex(*v) / c
             h = math.degrees(math.atan2(vm.imag, vm.real))
             fast = self.lib.interpolate(h, 1.0)
