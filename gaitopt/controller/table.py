@@ -21,13 +21,11 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
-from gaitopt.core.schedule import Schedule
+from gaitopt.core.schedule import MAX_STRIDES, Schedule
 
 REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
 #: The sidecar's ``format`` entry this reader understands.
 FORMAT = "gaitopt setpoint table 1"
-#: Most gait periods after the ramp in one table.
-MAX_STRIDES = 10_000
 #: Most rows (control ticks) in one table: 1000 s at 1 kHz, a CSV of about 200 MB.
 MAX_ROWS = 1_000_000
 #: Largest table file read (bytes): MAX_ROWS rows of 13 columns of at most ~40 characters.

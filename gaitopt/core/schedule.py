@@ -39,7 +39,8 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, fmt, read_toml
 from gaitopt.core.gait import Gait
 
-#: Largest number of strides of one leg (a bound on the work one schedule asks for).
+#: Most strides of one leg, and of one table's gait after its ramp (a bound on the work one
+#: schedule or setpoint table asks for).
 MAX_STRIDES = 10_000
 #: Longest transition, strides.
 MAX_TRANSITION_STRIDES = 8

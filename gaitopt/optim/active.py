@@ -105,7 +105,7 @@ def active_constraints(g: np.ndarray, lam_g: np.ndarray, lbg: np.ndarray, ubg: n
             found[item.name] = item
 
     for b in blocks:
-        if b.target or b.name.split("[")[0] == "defects":
+        if b.target or not b.limit:
             continue  # the problem's targets and the orbit itself are not limits
         sl = rows.slices[b.name]
         v, lam, lo, hi = g[sl], lam_g[sl], lbg[sl], ubg[sl]

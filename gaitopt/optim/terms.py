@@ -87,6 +87,9 @@ class Block:
     per_scenario : bool
         The rows depend on the model scenario (the orbit), not on the gait alone: a robust
         NLP repeats them for every scenario.
+    limit : bool
+        The rows are a limit of the robot or the problem (reported when active); False for
+        the orbit's own equations (the defects).
     """
 
     name: str
@@ -98,6 +101,7 @@ class Block:
     target: bool = False
     symmetric: bool = False
     per_scenario: bool = False
+    limit: bool = True
 
 
 @dataclass(frozen=True)
@@ -246,7 +250,7 @@ def _volts(r: RobotParams) -> float:
 
 BLOCKS: tuple[Block, ...] = (
     Block("defects", "periodic orbit defects", "rad, rad/s", lambda r: 1.0,
-          lambda c: c.defects, lambda lim: (0.0, 0.0), per_scenario=True),
+          lambda c: c.defects, lambda lim: (0.0, 0.0), per_scenario=True, limit=False),
     Block("heading", "velocity across the heading", "m/s", lambda r: 1.0,
           lambda c: c.across, lambda lim: (0.0, 0.0), target=True),
     Block("speed", "speed along the heading minus the target", "m/s", lambda r: 1.0,

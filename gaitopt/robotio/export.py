@@ -41,7 +41,7 @@ from gaitopt.core.version import __version__
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import atomic_path, check_output_path, fmt
 from gaitopt.core.gait import Gait
-from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
+from gaitopt.controller.table import FORMAT, MAX_ROWS, MAX_STRIDES
 from gaitopt.core.schedule import Schedule, blend
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (resolve_schedule, schedule_motor_angles, stride_starts,
@@ -213,7 +213,7 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
         peaks = {k: max(peaks[k], float(pk[k])) for k in peaks}
     starts = stride_starts(schedule.strides())
     meta = {
-        "format": "gaitopt setpoint table 1",
+        "format": FORMAT,
         "gaitopt_version": __version__,
         "gait": gait.degrees(),
         "strides": int(schedule.total_strides),
