@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import fmt_json
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
@@ -198,14 +199,6 @@ def _is_float(v: str) -> bool:
     return True
 
 
-def _shown(v: object) -> str:
-    """A sidecar value for a message: numbers to 6 digits, anything else cut short."""
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    text = json.dumps(v) if isinstance(v, (dict, list, str, int, type(None))) else repr(v)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
 def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool = False,
             unit: str = "") -> float:
     v = d.get(key)
@@ -215,7 +208,7 @@ def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool =
     if not ok:
         u = f" {unit}" if unit else ""
         raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
-                         f"got {_shown(v)}")
+                         f"got {fmt_json(v)}")
     return int(v) if integer else float(v)
 
 
@@ -258,9 +251,9 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
         One line naming ``where`` and the entry.
     """
     if not isinstance(meta, dict):
-        raise InputError(f"{where}: must be a JSON object {{...}}, got {_shown(meta)}")
+        raise InputError(f"{where}: must be a JSON object {{...}}, got {fmt_json(meta)}")
     if meta.get("format") != FORMAT:
-        raise InputError(f"{where}: format must be {FORMAT!r}, got {_shown(meta.get('format'))}")
+        raise InputError(f"{where}: format must be {FORMAT!r}, got {fmt_json(meta.get('format'))}")
     meta = copy.deepcopy(meta)
     meta["rate_hz"] = _number(meta, "rate_hz", where, 10, 1e5, unit="Hz")
     meta["rows"] = _number(meta, "rows", where, 2, MAX_ROWS, integer=True)
@@ -273,14 +266,14 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
     if (bound or sha is not None) and not (isinstance(sha, str) and len(sha) == 64
             and all(c in "0123456789abcdef" for c in sha)):
         raise InputError(f"{where}: csv_sha256 must be the table's SHA-256 (64 hex digits), "
-                         f"got {_shown(sha)}")
+                         f"got {fmt_json(sha)}")
     for key in ("robot", "ramp", "gait"):
         if not isinstance(meta.get(key), dict):
             raise InputError(f"{where}: {key} must be a JSON object {{...}}, "
-                             f"got {_shown(meta.get(key))}")
+                             f"got {fmt_json(meta.get(key))}")
     rob = meta["robot"]
     if not isinstance(rob.get("sha256"), str) or rob.get("sha256") != robot.sha256:
-        raise InputError(f"{where}: made for robot file {_shown(rob.get('file'))} "
+        raise InputError(f"{where}: made for robot file {fmt_json(rob.get('file'))} "
                          f"(sha256 {str(rob.get('sha256'))[:12]}...), not for "
                          f"{robot.source} (sha256 {robot.sha256[:12]}...)")
     ramp = meta["ramp"]
@@ -299,7 +292,7 @@ def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = Tr
         legs = meta["schedule"]
         if not isinstance(legs, list) or not legs:
             raise InputError(f"{where}: schedule must be a list of legs [{{...}}, ...], got "
-                             f"{_shown(legs)}")
+                             f"{fmt_json(legs)}")
         schedule = Schedule.from_dicts(legs, f"{where}: schedule")
         if any(leg.transition_strides is None
                for i, leg in enumerate(schedule.legs) if schedule.needs_transition(i)):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import tempfile
 import time
@@ -66,6 +67,18 @@ def fmt(v: object) -> str:
         return f"{float(v):.6g}"
     except OverflowError:
         return f"a {len(str(abs(v)))}-digit integer"
+
+
+def fmt_json(v: object) -> str:
+    """A value read from a JSON file, for a message: numbers as :func:`fmt`, anything else
+    as JSON (strings in double quotes), cut to 40 characters."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return fmt(v)
+    try:
+        text = json.dumps(v)
+    except (TypeError, ValueError):
+        text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],

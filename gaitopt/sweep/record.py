@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt, write_text_atomic
+from gaitopt.core.fileio import fmt, fmt_json, write_text_atomic
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.version import __version__
 from gaitopt.model import stance
@@ -90,12 +90,9 @@ def _label(key: str) -> str:
 
 
 def _value(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, str) and len(v) == 64:
+    if isinstance(v, str) and len(v) == 64:  # a SHA-256
         return v[:12] + "..."
-    text = json.dumps(v)
-    return text if len(text) <= 40 else text[:37] + "..."
+    return fmt_json(v)
 
 
 def differences(stored: Any, current: dict[str, Any]) -> list[str]:
