@@ -31,19 +31,19 @@ import casadi as ca
 import numpy as np
 
 from gaitopt import model
-from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
 from gaitopt.optim.compiled_nlp import compiled_nlp, solver
-from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
+from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
+                                  verified_velocity)
+from gaitopt.optim.limits import DEG, Limits, check_nodes, limits
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
 from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
-from gaitopt.simulation import simulate, steady_velocity
 
 
 __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "Limits",
@@ -320,12 +320,7 @@ class GaitOptimizer:
     def _fill(self, sol: GaitSolution, run: Start, lim: Limits) -> None:
         """Gait, orbit, periodicity, Floquet multipliers and verification of one solution."""
         w, XL, XR = self._stride.split(run.z)
-        gd = dict(zip(model.GAIT_NAMES, w))
-        if lim.phim_free:
-            gd["phim"] = gd["phim"] % (2 * math.pi)
-        if gd["Am"] < 1e-8:  # without a sprawl swing the phase has no meaning: the nominal pi
-            gd["Am"], gd["phim"] = 0.0, math.pi
-        sol.gait = Gait(**gd)
+        sol.gait = solved_gait(w, lim.phim_free)
         out = dict(zip(REPORT, (np.array(a) for a in self._report(run.z, run.par))))
         g = out["g"].ravel()
         sol.velocity = out["v"].ravel()
@@ -335,22 +330,14 @@ class GaitOptimizer:
         sol.floquet_multipliers = np.linalg.eigvals(out["floquet"])
         sol.stable = bool(np.all(np.abs(sol.floquet_multipliers) < 1))
         steps = sol.problem.verify_steps
-        res = simulate(sol.gait, self.robot, steps=steps)
-        if res.success:  # steady: the second half of the run, well past the transient
-            half = (steps // 2) & ~1
-            sol.verified_velocity, _ = steady_velocity(res.footholds[half - 2:], sol.gait.tp)
+        sol.verified_velocity = verified_velocity(sol.gait, self.robot, steps)
         sol.verified_steps = steps
         rob = self.robot
-        peaks = model.peak_motor_speeds(sol.gait.Am, sol.gait.tp, rob.N, rob.Ns)
-        sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
+        sol.peak_motor_speed_rpm = peak_motor_speed_rpm(sol.gait, rob)
         V, i = np.abs(out["V"]), np.abs(out["i"])
         sol.peak_voltage_V = dict(zip(MOTORS, V.max(axis=1).tolist()))
         sol.peak_current_A = dict(zip(MOTORS, i.max(axis=1).tolist()))
-        v, rise, speed = out["grab_v"], out["rise"], out["speed"]
-        tp = sol.gait.tp
-        sol.grabs = [{"hand": hand, "t_s": t, "rise_speed": float(rise.ravel()[k]),
-                      "speed": float(speed.ravel()[k]), "velocity": v[:, k].tolist()}
-                     for k, (hand, t) in enumerate((("R", tp / 2), ("L", tp)))]
+        sol.grabs = grab_list(sol.gait.tp, out["rise"], out["speed"], out["grab_v"])
         sol.outside_validated = sol.gait.outside_validated(rob)
         b = run.bounds
         sol.active_constraints = active_constraints(

@@ -35,19 +35,19 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.errors import InputError
-from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem, Scenario
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import ActiveConstraint, active_constraints
-from gaitopt.optim.limits import DEG, RPM, Limits, limits
+from gaitopt.optim.limits import DEG, Limits, limits
+from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
+                                  verified_velocity)
 from gaitopt.optim.seeds import Start
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
 from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
 from gaitopt.robotio.feasibility import MOTORS
-from gaitopt.simulation import simulate, steady_velocity
 
 MAX_TAN = math.tan(math.radians(89.0))  # the largest tolerance the NLP may try
 #: Robot-file names a scenario may scale: the model's physical parameters (they enter the orbit).
@@ -319,12 +319,7 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
           robots: list[RobotParams], problem: Problem) -> None:
     """Gait, scenarios (orbits, multipliers, verification, effort, grabs) and active limits."""
     w, t, s, nodes = nlp.split(run.z)
-    gd = dict(zip(model.GAIT_NAMES, w))
-    if lim.phim_free:
-        gd["phim"] = gd["phim"] % (2 * math.pi)
-    if gd["Am"] < 1e-8:
-        gd["Am"], gd["phim"] = 0.0, math.pi
-    sol.gait = Gait(**gd)
+    sol.gait = solved_gait(w, lim.phim_free)
     V = np.array(nlp.v(run.z, run.par))
     eff = [np.abs(np.array(a)) for a in nlp.effort(run.z, run.par)]
     gr = [np.array(a).ravel() for a in nlp.grabs(run.z, run.par)]
@@ -337,19 +332,13 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
         phys = model.phys_vector(rob)
         J = np.array(stride_map(nlp.nodes)(nodes[k][0][:, 0], w, phys)[1])
         mult = np.linalg.eigvals(J)
-        res = simulate(sol.gait, rob, steps=problem.verify_steps)
-        vv = np.full(2, np.nan)
-        if res.success:
-            half = (problem.verify_steps // 2) & ~1
-            vv, _ = steady_velocity(res.footholds[half - 2:], tp)
         sol.scenarios.append(ScenarioResult(
-            factors=dict(problem.robust[k]), velocity=V[:, k], verified_velocity=vv,
+            factors=dict(problem.robust[k]), velocity=V[:, k],
+            verified_velocity=verified_velocity(sol.gait, rob, problem.verify_steps),
             floquet_multipliers=mult, stable=bool(np.all(np.abs(mult) < 1)),
             peak_voltage_V=dict(zip(MOTORS, eff[k].max(axis=1).tolist())),
             peak_current_A=dict(zip(MOTORS, eff[K + k].max(axis=1).tolist())),
-            grabs=[{"hand": h, "t_s": ts, "rise_speed": float(gr[k][j]),
-                    "speed": float(gr[K + k][j])}
-                   for j, (h, ts) in enumerate((("R", tp / 2), ("L", tp)))]))
+            grabs=grab_list(tp, gr[k], gr[K + k])))
     along = np.array([sc.velocity @ d for sc in sol.scenarios])
     errors = [abs((sc.heading_deg - problem.heading_deg + 180) % 360 - 180)
               for sc in sol.scenarios]
@@ -367,8 +356,7 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
                                          for k in range(K)))
     sol.orbit = {"XL": nodes[worst][0], "XR": nodes[worst][1]}
     rob = sol.robot
-    peaks = model.peak_motor_speeds(sol.gait.Am, tp, rob.N, rob.Ns)
-    sol.peak_motor_speed_rpm = {k: float(v) * RPM for k, v in peaks.items()}
+    sol.peak_motor_speed_rpm = peak_motor_speed_rpm(sol.gait, rob)
     sol.peak_voltage_V = {m: max(sc.peak_voltage_V[m] for sc in sol.scenarios) for m in MOTORS}
     sol.peak_current_A = {m: max(sc.peak_current_A[m] for sc in sol.scenarios) for m in MOTORS}
     sol.grabs = max((sc.grabs for sc in sol.scenarios),
