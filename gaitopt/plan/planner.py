@@ -190,6 +190,25 @@ class _Planner:
     def strides_guess(self, distance: float, gait_stride: float) -> int:
         return int(np.clip(math.ceil(distance / max(gait_stride, 1e-3)), 1, MAX_STRIDES))
 
+    def _try_heading(self, base: ScheduleResult | None, start: np.ndarray, target: np.ndarray,
+                     h: float) -> tuple[ScheduleResult | None, Gait | None, str]:
+        """The fastest gait on heading ``h`` (deg) played after ``base`` for enough strides to
+        pass ``target`` from ``start`` (the guess plus 4): (run, gait, "") or (None, None,
+        why)."""
+        g = self.gait(h)
+        if g is None:
+            return None, None, f"no gait on heading {h:.1f} deg within the robot's limits"
+        step = self.lib.interpolate(h)
+        L = float(np.hypot(*step[1])) if step else 0.1
+        n = self.strides_guess(float(np.hypot(*(target - start))), L) + 4
+        run = self.continue_with(base, [Leg(g, n)])
+        if run is None:
+            return None, None, (f"the transition into heading {h:.1f} deg exceeds the motor "
+                                "limits")
+        if not run.success:
+            return None, None, run.message
+        return run, g, ""
+
     # ---------------------------------------------------------------- waypoint
     def leg_to_waypoint(self, base: ScheduleResult | None, start: np.ndarray,
                         target: np.ndarray) -> tuple[Leg | None, str]:
@@ -198,18 +217,9 @@ class _Planner:
         h = math.degrees(math.atan2(d[1], d[0]))
         hs, es, best = [], [], None
         for it in range(8):
-            g = self.gait(h)
-            if g is None:
-                return None, f"no gait on heading {h:.1f} deg within the robot's limits"
-            step = self.lib.interpolate(h)
-            L = float(np.hypot(*step[1])) if step else 0.1
-            n = self.strides_guess(float(np.hypot(*d)), L) + 4
-            run = self.continue_with(base, [Leg(g, n)])
+            run, g, why = self._try_heading(base, start, target, h)
             if run is None:
-                return None, (f"the transition into heading {h:.1f} deg exceeds the motor "
-                              "limits")
-            if not run.success:
-                return None, run.message
+                return None, why
             pts = run.footholds[0::2]
             dist, k, _ = polyline_distance(pts, target)
             seg = pts[min(k + 1, len(pts) - 1)] - pts[k]
@@ -244,18 +254,9 @@ class _Planner:
         h = math.degrees(math.atan2(*(target - start)[::-1]))
         run, trans, pts = None, 0, np.zeros((1, 2))
         for _ in range(4):
-            g = self.gait(h)
-            if g is None:
-                return None, math.inf, f"no gait on heading {h:.1f} deg within the robot's limits"
-            step = self.lib.interpolate(h)
-            L = float(np.hypot(*step[1])) if step else 0.1
-            run = self.continue_with(base, [Leg(g, self.strides_guess(
-                float(np.hypot(*(target - start))), L) + 4)])
+            run, _, why = self._try_heading(base, start, target, h)
             if run is None:
-                return None, math.inf, (f"the transition into heading {h:.1f} deg exceeds the "
-                                        "motor limits")
-            if not run.success:
-                return None, math.inf, run.message
+                return None, math.inf, why
             trans = int(run.stride_transition.sum())
             pts = run.footholds[0::2]
             rest = target - pts[trans]
