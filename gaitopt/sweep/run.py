@@ -209,14 +209,14 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
         check_resume(p, current, kept)
         _check_failed_rows(p, g, robot, steps, r)
         velocity[:kept], reasons[:kept] = v, r
-        if kept:
+        if kept and not r[-1]:  # (a failed last row was recomputed just above)
             last = evaluate_block(g.block(kept - 1, kept), robot, steps, 1)
             mine = format_rows(g.block(kept - 1, kept), *last)
             theirs = format_rows(g.block(kept - 1, kept), v[-1:], r[-1:])
             if mine != theirs:
                 raise InputError(f"--resume: row {kept} of {str(p)!r} differs from its "
                                  "recomputation: it was made with another robot or --steps")
-        else:
+        elif not kept:
             write_record(p, current)  # a header-only file: its record may be another run's
         try:
             with open(p, "r+b") as fh:  # drop a partial last line
