@@ -12,6 +12,7 @@ Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.dyn
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -105,6 +106,40 @@ def phase_tables(side: int, samples: int = DEFAULT_SAMPLES,
                        ["p", "ta", "h"], ["coefs", "kin"])
 
 
+def rk4_tabulated(name: str, rhs: Callable[[ca.SX, ca.SX, ca.SX], ca.SX], rows: int,
+                  samples: int, substeps: int) -> ca.Function:
+    """Classical fixed-step RK4 of ``dx = rhs(x, c, p)`` with tabulated coefficients.
+
+    The one RK4 of the package: the stance phases (:func:`rk4_core`, in time) and the
+    transition strides (:mod:`gaitopt.model.transition`, in the stride phase) differ only by
+    ``rhs`` and the rows of their coefficient tables.
+
+    Returns
+    -------
+    casadi.Function
+        ``name(x0[2], coefs[rows x 2n+1], p, h) -> xf[2 x samples]``: n = samples x substeps
+        steps of size h / n; the coefficients at the step ends and midpoints (columns 0, 2,
+        .., 2n the ends, odd columns the midpoints), so each distinct stage time is
+        evaluated once; the state after every ``substeps`` steps.
+    """
+    n = samples * substeps
+    p_sx = ca.SX.sym("p", model.N_PARAM)
+    x, dt = ca.SX.sym("x", 2), ca.SX.sym("dt")
+    c0, cm, c1 = ca.SX.sym("c0", rows), ca.SX.sym("cm", rows), ca.SX.sym("c1", rows)
+    k1 = rhs(x, c0, p_sx)
+    k2 = rhs(x + dt / 2 * k1, cm, p_sx)
+    k3 = rhs(x + dt / 2 * k2, cm, p_sx)
+    k4 = rhs(x + dt * k3, c1, p_sx)
+    step = ca.Function(f"{name}_step", [x, c0, cm, c1, p_sx, dt],
+                       [ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))])
+    x0, coefs = ca.MX.sym("x0", 2), ca.MX.sym("coefs", rows, 2 * n + 1)
+    p, h = ca.MX.sym("p", model.N_PARAM), ca.MX.sym("h")
+    xs = step.mapaccum(n)(x0, coefs[:, 0:2 * n:2], coefs[:, 1:2 * n:2], coefs[:, 2:2 * n + 1:2],
+                          p, h / n)
+    return ca.Function(name, [x0, coefs, p, h], [xs[:, substeps - 1::substeps]],
+                       ["x0", "coefs", "p", "h"], ["xf"])
+
+
 @lru_cache(maxsize=None)
 def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -> ca.Function:
     """Classical fixed-step RK4 of the stance ODE with tabulated coefficients.
@@ -116,26 +151,10 @@ def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -
         of size h / n; coefs from :func:`phase_tables` (step ends and midpoints, so each
         distinct stage time is evaluated once); the state after every ``substeps`` steps.
     """
-    n = samples * substeps
-    p_sx = ca.SX.sym("p", model.N_PARAM)
-    x, dt = ca.SX.sym("x", 2), ca.SX.sym("dt")
-    c0, cm, c1 = ca.SX.sym("c0", 3), ca.SX.sym("cm", 3), ca.SX.sym("c1", 3)
+    def f(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:  # the stance ODE, eqs. (5), (6)
+        return ca.vertcat(x[1], model.acceleration_from_coefficients(x, c, p))
 
-    def f(xx: ca.SX, c: ca.SX) -> ca.SX:
-        return ca.vertcat(xx[1], model.acceleration_from_coefficients(xx, c, p_sx))
-
-    k1 = f(x, c0)
-    k2 = f(x + dt / 2 * k1, cm)
-    k3 = f(x + dt / 2 * k2, cm)
-    k4 = f(x + dt * k3, c1)
-    step = ca.Function("rk4_step", [x, c0, cm, c1, p_sx, dt],
-                       [ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))])
-    x0, coefs = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 3, 2 * n + 1)
-    p, h = ca.MX.sym("p", model.N_PARAM), ca.MX.sym("h")
-    xs = step.mapaccum(n)(x0, coefs[:, 0:2 * n:2], coefs[:, 1:2 * n:2], coefs[:, 2:2 * n + 1:2],
-                          p, h / n)
-    return ca.Function(f"rk4_{samples}x{substeps}", [x0, coefs, p, h],
-                       [xs[:, substeps - 1::substeps]], ["x0", "coefs", "p", "h"], ["xf"])
+    return rk4_tabulated(f"rk4_{samples}x{substeps}", f, 3, samples, substeps)
 
 
 @lru_cache(maxsize=None)

@@ -51,6 +51,7 @@ from .dynamics import acceleration_from_coefficients
 from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
 from .params import GAIT_NAMES, N_PARAM, param_vector, unpack
 from .reset import switch_state
+from .stance import rk4_tabulated
 
 _CA = SimpleNamespace(cos=ca.cos, sin=ca.sin, atan2=ca.atan2)
 _NP = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2)
@@ -211,25 +212,15 @@ def _phase_tables(side: int, samples: int, substeps: int) -> ca.Function:
 
 @lru_cache(maxsize=None)
 def _phase_rk4(samples: int, substeps: int) -> ca.Function:
-    """Fixed-step RK4 in sigma over one step (half a stride) with tabulated coefficients."""
-    n = samples * substeps
-    p_sx = ca.SX.sym("p", N_PARAM)
-    x, ds = ca.SX.sym("x", 2), ca.SX.sym("ds")
-    c0, cm, c1 = ca.SX.sym("c0", 4), ca.SX.sym("cm", 4), ca.SX.sym("c1", 4)
+    """Fixed-step RK4 in sigma over one step (half a stride) with tabulated coefficients
+    (:func:`gaitopt.model.stance.rk4_tabulated`; the table's 4th row is tp(sigma))."""
+    def f(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:  # d/dsigma = tp(sigma) d/dt
+        return c[3] * ca.vertcat(x[1], acceleration_from_coefficients(x, c[:3], p))
 
-    def f(xx: ca.SX, c: ca.SX) -> ca.SX:  # d/dsigma = tp(sigma) d/dt
-        return c[3] * ca.vertcat(xx[1], acceleration_from_coefficients(xx, c[:3], p_sx))
-
-    k1 = f(x, c0)
-    k2 = f(x + ds / 2 * k1, cm)
-    k3 = f(x + ds / 2 * k2, cm)
-    k4 = f(x + ds * k3, c1)
-    step = ca.Function("phase_rk4_step", [x, c0, cm, c1, p_sx, ds],
-                       [ca.cse(x + ds / 6 * (k1 + 2 * k2 + 2 * k3 + k4))])
-    x0, coefs, p = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 4, 2 * n + 1), ca.MX.sym("p", N_PARAM)
-    xs = step.mapaccum(n)(x0, coefs[:, 0:2 * n:2], coefs[:, 1:2 * n:2], coefs[:, 2:2 * n + 1:2],
-                          p, 0.5 / n)
-    return ca.Function("phase_rk4", [x0, coefs, p], [xs[:, substeps - 1::substeps]])
+    rk4 = rk4_tabulated("phase_rk4_core", f, 4, samples, substeps)
+    x0, coefs, p = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 4, 2 * samples * substeps + 1), \
+        ca.MX.sym("p", N_PARAM)
+    return ca.Function("phase_rk4", [x0, coefs, p], [rk4(x0, coefs, p, 0.5)])
 
 
 @lru_cache(maxsize=None)
