@@ -14,7 +14,7 @@ This package's namespace collects the equations, so ``from gaitopt import model`
 """
 
 from .claw import grab_velocity, grabs
-from .drive import (CRANK_HOME, MOTOR_NAMES, armature_current, attached, drive_jets,
+from .drive import (CRANK_HOME, MOTOR_NAMES, armature_current, attached, crank_angle, drive_jets,
                     motor_angles, motor_drive_torque, motor_effort,
                     motor_load, motor_vector, peak_motor_speeds, steady_voltage_current)
 from .dynamics import (acceleration_from_coefficients, resistance_force, stance_acceleration,
@@ -26,7 +26,8 @@ from .params import (GAIT, GAIT_NAMES, INDEX, N_GAIT, N_PARAM, PARAM_NAMES, PHYS
                      param_columns, param_vector, phys_vector, unpack)
 from .reset import reset_map, switch_geometry, switch_state
 
-__all__ = ["grab_velocity", "grabs", "CRANK_HOME", "MOTOR_NAMES", "armature_current", "motor_angles",
+__all__ = ["grab_velocity", "grabs", "CRANK_HOME", "crank_angle", "MOTOR_NAMES",
+           "armature_current", "motor_angles",
            "motor_drive_torque", "motor_effort", "motor_vector", "steady_voltage_current",
            "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",
            "PARAM_NAMES", "PHYS", "PHYS_NAMES", "RIGHT", "acceleration_from_coefficients",

@@ -52,6 +52,13 @@ def motor_angles(s: Any, q: dict[str, Any], home: Any, N: Any) -> tuple[Any, Any
     return N * (w * s + q["Om"] - home), sprawl(s, q)  # (15), (13)
 
 
+def crank_angle(side: int, phi: Any, thm: Any, home: Any, N: Any) -> Any:
+    """Crank angle c (rad) of arm ``side`` from its motor-shaft angle phi (rad) and the sprawl
+    theta_m (rad): c = phi / N - (theta_m - home) + the crank's home (eq. 14 with the home
+    constant; the right crank's home is half a turn from the left's). Floats or symbols."""
+    return phi / N - (thm - home) + CRANK_HOME[side]  # (14)
+
+
 @lru_cache(maxsize=None)
 def drive_jets() -> ca.Function:
     """Arm geometry from the achieved motor angles and their time derivatives (section 9).
@@ -84,7 +91,7 @@ def drive_jets() -> ca.Function:
         return ca.jtimes(dt(e), qv, qd) + ca.jtimes(e, qv, qdd)
 
     for i, side in enumerate((LEFT, RIGHT)):
-        c = qv[i] / n_ratio - (thm - home) + CRANK_HOME[side]  # (14) with the home constant
+        c = crank_angle(side, qv[i], thm, home, n_ratio)
         u = crank_slider(c, q)
         r, psi = hand_geometry(u, thm, q)
         outs["u"].append(u), outs["ud"].append(dt(u))

@@ -40,7 +40,7 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import Leg, Schedule, Stride
-from gaitopt.model import CRANK_HOME, LEFT, RIGHT, arm_direction, crank_slider, shoulder
+from gaitopt.model import LEFT, RIGHT, body_pose, crank_angle, crank_slider
 from gaitopt.model.transition import resolve_schedule, stride_starts
 from gaitopt.robotio.export import schedule_rows
 from gaitopt.robotio.sensors import SwitchReading
@@ -78,15 +78,10 @@ def hand_vector(robot: RobotParams, counts: np.ndarray, theta_b: float,
     """
     rad = np.asarray(counts, float) * 2 * math.pi / robot.counts_per_rev
     q = {"ln": robot.ln, "l1": robot.l1, "l2": robot.l2}
-    pts = []
-    for i, side in enumerate((LEFT, RIGHT)):
-        c = rad[i] / robot.N - (theta_m - robot.home_sprawl) + float(CRANK_HOME[side])  # (14)
-        u = float(crank_slider(c, q))
-        s = np.array(shoulder(side, robot.a, robot.alpha), float)
-        pts.append(s + u * np.array([float(v) for v in arm_direction(side, theta_m)]))
-    cb, sb = math.cos(theta_b), math.sin(theta_b)
-    d = pts[1] - pts[0]
-    return np.array([cb * d[0] - sb * d[1], sb * d[0] + cb * d[1]])
+    u = [float(crank_slider(crank_angle(side, rad[i], theta_m, robot.home_sprawl, robot.N), q))
+         for i, side in enumerate((LEFT, RIGHT))]
+    hands = body_pose(robot, np.zeros(2), theta_b, u[0], u[1], theta_m)["hands"]
+    return hands[1] - hands[0]
 
 
 @dataclass
