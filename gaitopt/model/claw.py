@@ -21,7 +21,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .kinematics import arm_direction, body_angle, kinematics, shoulder
+from .kinematics import arm_direction, attached, body_angle, kinematics, rotation, shoulder
 from .params import N_PARAM, unpack
 
 
@@ -46,13 +46,11 @@ def grab_velocity() -> ca.Function:
     th = ca.SX.sym("th")
     q = unpack(p)
     k = kinematics()(t=t, p=p)
-    left = (side + 1) / 2
-    r = left * k["rL"] + (1 - left) * k["rR"]
-    psi = left * k["psiL"] + (1 - left) * k["psiR"]
-    u_swing = left * k["uR"] + (1 - left) * k["uL"]
+    r, psi = attached((k["rL"], k["rR"]), side), attached((k["psiL"], k["psiR"]), side)
+    u_swing = attached((k["uL"], k["uR"]), -side)
     thm = k["thm"]
     thb = body_angle(side, th, psi, thm)
-    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
+    rot = rotation(thb)
     sx, sy = shoulder(-side, q["a"], q["alpha"])
     dx, dy = arm_direction(-side, thm)
     hand = r * ca.vertcat(ca.cos(th), ca.sin(th)) + rot @ ca.vertcat(sx + u_swing * dx,

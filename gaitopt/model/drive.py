@@ -22,8 +22,8 @@ import casadi as ca
 import numpy as np
 
 from .dynamics import acceleration_from_coefficients, resistance_force
-from .kinematics import (LEFT, RIGHT, arm_direction, body_angle, crank_slider,
-                         hand_geometry, sprawl)
+from .kinematics import (LEFT, RIGHT, arm_direction, attached, body_angle, crank_slider,
+                         hand_geometry, rotation, sprawl)
 from .params import N_PARAM, unpack
 
 #: Crank angle of each arm at the home pose (rad): left at full extension, right retracted.
@@ -105,12 +105,6 @@ def drive_jets() -> ca.Function:
                        ["q", "qd", "qdd", "p", "home", "N"], names)
 
 
-def attached(v: Any, side: Any) -> Any:
-    """The attached arm's entry of a (left, right) pair; ``side`` +1 or -1, may be symbolic."""
-    left = (side + 1) / 2
-    return left * v[0] + (1 - left) * v[1]
-
-
 @lru_cache(maxsize=None)
 def motor_load() -> ca.Function:
     """Motor load torques from the wall's force on the attached hand, and their slope.
@@ -146,7 +140,7 @@ def motor_load() -> ca.Function:
     f_pin = pr["m"] * acc - pr["m"] * ca.vertcat(0, -pr["g"]) - f_res * e_t  # wall on hand
     thm = qv[2]
     thb = body_angle(side, th, psi, thm)
-    rot = ca.vertcat(ca.horzcat(ca.cos(thb), -ca.sin(thb)), ca.horzcat(ca.sin(thb), ca.cos(thb)))
+    rot = rotation(thb)
     e_arm = rot @ ca.vertcat(*arm_direction(side, thm))  # shoulder -> hand, world
     tension = ca.dot(f_pin, e_arm)
     moment = u * (e_arm[0] * f_pin[1] - e_arm[1] * f_pin[0])  # about the shoulder

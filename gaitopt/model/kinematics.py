@@ -115,9 +115,7 @@ def pose() -> ca.Function:
     hand = ca.SX.sym("hand", 2)
     p = ca.SX.sym("p", N_PARAM)
     k = kinematics()(t=t, p=p)
-    is_left = (side + 1) / 2
-    r = is_left * k["rL"] + (1 - is_left) * k["rR"]
-    psi = is_left * k["psiL"] + (1 - is_left) * k["psiR"]
+    r, psi = attached((k["rL"], k["rR"]), side), attached((k["psiL"], k["psiR"]), side)
     com = hand + r * ca.vertcat(ca.cos(x[0]), ca.sin(x[0]))
     thb = body_angle(side, x[0], psi, k["thm"])
     return ca.Function("pose", [side, t, x, hand, p], [com, thb],
@@ -151,6 +149,23 @@ def arm_direction(side: Any, thm: Any) -> tuple[Any, Any]:
     return (-side * ca.sin(thm), ca.cos(thm))
 
 
+def attached(v: Any, side: Any) -> Any:
+    """The attached arm's entry of a (left, right) pair; ``side`` +1 or -1, may be symbolic
+    (the swinging arm's is ``attached(v, -side)``)."""
+    left = (side + 1) / 2
+    return left * v[0] + (1 - left) * v[1]
+
+
+def rotation(angle: Any) -> Any:
+    """Rotation matrix (2 x 2) by ``angle`` (rad), body frame to wall frame for theta_b:
+    numpy for a float, CasADi for a symbol."""
+    if isinstance(angle, (ca.SX, ca.MX, ca.DM)):
+        c, s = ca.cos(angle), ca.sin(angle)
+        return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
 def body_pose(robot: Any, com: np.ndarray, theta_b: float, u_left: float, u_right: float,
               theta_m: float) -> dict[str, np.ndarray]:
     """World-frame geometry of the body at one instant (section 3), m, for drawing.
@@ -172,8 +187,7 @@ def body_pose(robot: Any, com: np.ndarray, theta_b: float, u_left: float, u_righ
         ``corners`` (4, 2) of the body rectangle; ``shoulders`` and ``hands`` (2, 2), rows
         left then right.
     """
-    rot = np.array([[math.cos(theta_b), -math.sin(theta_b)],
-                    [math.sin(theta_b), math.cos(theta_b)]])
+    rot = rotation(float(theta_b))
     w, h = robot.width / 2, robot.length / 2
     corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
     shoulders, hands = [], []
