@@ -66,6 +66,17 @@ class Table:
     meta: dict
     columns: dict
 
+    @classmethod
+    def of_rows(cls, t: np.ndarray, phi: np.ndarray, enc: np.ndarray, claw: np.ndarray,
+                rate: float, meta: dict) -> "Table":
+        """A table made in memory (e.g. a steering segment): its columns are the
+        :data:`REQUIRED` ones, from the arrays."""
+        cols = {"t": t, **{f"{n}_{m}": a[i].astype(float) for n, a in
+                           (("phi", phi), ("enc", enc)) for i, m in enumerate("LRS")},
+                **{f"claw_{m}": claw[i].astype(float) for i, m in enumerate("LR")}}
+        return cls(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta,
+                   columns={c: cols[c] for c in REQUIRED})
+
 
 def load_table(path: str | Path, robot: RobotParams) -> Table:
     """Read and validate a setpoint table and its sidecar ``path.json``.

@@ -487,12 +487,8 @@ class Steering:
                          strides=new.total_strides,
                          stride_start_s=(self.t0 + starts).tolist())
         self.log.splices.append(float(rows["t"][0]))
-        cols = {"t": rows["t"], "phi_L": rows["phi"][0], "phi_R": rows["phi"][1],
-                "phi_S": rows["phi"][2], "enc_L": rows["enc"][0].astype(float),
-                "enc_R": rows["enc"][1].astype(float), "enc_S": rows["enc"][2].astype(float),
-                "claw_L": rows["claw"][0].astype(float), "claw_R": rows["claw"][1].astype(float)}
-        return Table(t=rows["t"], phi=rows["phi"], enc=rows["enc"], claw=rows["claw"],
-                     rate=self.rate, meta=self.meta, columns=cols)
+        return Table.of_rows(rows["t"], rows["phi"], rows["enc"], rows["claw"], self.rate,
+                             self.meta)
 
 
 def _between(a: Gait, b: Gait, lam: float) -> Gait:
