@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 import json
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -113,20 +113,33 @@ def sim_summary(result: SimResult) -> str:
     return "\n".join(lines)
 
 
-def sim_csv(result: SimResult) -> str:
-    """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
-    arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
-    step = np.repeat(np.arange(len(result.footholds) - 1), len(result.t) // max(1, len(result.footholds) - 1))
+#: The columns every trajectory CSV ends with (SI units), after its own leading ones.
+TRAJECTORY_COLUMNS = ("hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,theta_b_rad,u_L_m,u_R_m,"
+                      "theta_m_rad,foothold_x_m,foothold_y_m")
+
+
+def trajectory_csv(result: Any, arms: dict, step: np.ndarray, lead_header: str,
+                   lead: Callable[[int], str]) -> str:
+    """CSV text of a sampled climb, one row per sample: ``lead(i)`` (the columns named in
+    ``lead_header``), then :data:`TRAJECTORY_COLUMNS` with the foothold of step ``step[i]``
+    (0-based) of ``result`` (a simulation or a schedule's result)."""
     buf = io.StringIO()
-    buf.write("t_s,step,hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,theta_b_rad,"
-              "u_L_m,u_R_m,theta_m_rad,foothold_x_m,foothold_y_m\n")
+    buf.write(f"{lead_header},{TRAJECTORY_COLUMNS}\n")
     for i in range(len(result.t)):
         fx, fy = result.footholds[step[i]]
-        buf.write(f"{result.t[i]:.6f},{step[i] + 1},{'L' if result.hand[i] > 0 else 'R'},"
+        buf.write(f"{lead(i)},{'L' if result.hand[i] > 0 else 'R'},"
                   f"{result.theta[i]:.9f},{result.theta_dot[i]:.9f},{result.com[i, 0]:.9f},"
                   f"{result.com[i, 1]:.9f},{result.theta_b[i]:.9f},{arms['uL'][i]:.9f},"
                   f"{arms['uR'][i]:.9f},{arms['thm'][i]:.9f},{fx:.9f},{fy:.9f}\n")
     return buf.getvalue()
+
+
+def sim_csv(result: SimResult) -> str:
+    """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
+    arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
+    step = np.repeat(np.arange(len(result.footholds) - 1), len(result.t) // max(1, len(result.footholds) - 1))
+    return trajectory_csv(result, arms, step, "t_s,step",
+                          lambda i: f"{result.t[i]:.6f},{step[i] + 1}")
 
 
 def opt_summary(sol) -> str:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from gaitopt.plan.schedule import ScheduleResult
 
-from .report import signed_pair
+from .report import signed_pair, trajectory_csv
 
 
 def legs_table(legs: list[dict], final_footholds: list | None = None) -> list[str]:
@@ -54,20 +52,14 @@ def schedule_summary(result: ScheduleResult) -> str:
 
 def schedule_csv(result: ScheduleResult) -> str:
     """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
-    arms = result.arm_state()
     per = len(result.t) // max(1, 2 * result.strides)
     step = np.arange(len(result.t)) // max(per, 1)
-    buf = io.StringIO()
-    buf.write("t_s,stride,leg,transition,hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,"
-              "theta_b_rad,u_L_m,u_R_m,theta_m_rad,foothold_x_m,foothold_y_m\n")
-    for i in range(len(result.t)):
+
+    def lead(i: int) -> str:
         k = step[i] // 2
-        fx, fy = result.footholds[step[i]]
-        buf.write(f"{result.t[i]:.6f},{k + 1},{result.stride_legs[k] + 1},"
-                  f"{int(result.stride_transition[k])},{'L' if result.hand[i] > 0 else 'R'},"
-                  f"{result.theta[i]:.9f},{result.theta_dot[i]:.9f},{result.com[i, 0]:.9f},"
-                  f"{result.com[i, 1]:.9f},{result.theta_b[i]:.9f},{arms['uL'][i]:.9f},"
-                  f"{arms['uR'][i]:.9f},{arms['thm'][i]:.9f},{fx:.9f},{fy:.9f}\n")
-    return buf.getvalue()
+        return (f"{result.t[i]:.6f},{k + 1},{result.stride_legs[k] + 1},"
+                f"{int(result.stride_transition[k])}")
+
+    return trajectory_csv(result, result.arm_state(), step, "t_s,stride,leg,transition", lead)
 
 
