@@ -71,6 +71,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gaitopt.plan.library import GaitLibrary
     from gaitopt.plan.planner import check_point, plan_path
     from gaitopt.views.report import dumps
+    from gaitopt.views.schedule_report import plan_summary, plan_title
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
             if args.plot else None)
@@ -118,32 +119,3 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"gaitopt plan: failed: {plan.message}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
-
-
-def plan_title(plan) -> str:
-    """A figure title: the status, time and final foothold."""
-    from gaitopt.views.report import signed_pair
-
-    return (f"plan: {plan.status}, {plan.time_s:.2f} s to the goal\nfinal foothold "
-            f"{signed_pair(plan.final_foothold)} m (goal {signed_pair(plan.goal)} m, tol "
-            f"{plan.tol * 100:g} cm)")
-
-
-def plan_summary(plan) -> str:
-    """The human summary of a plan: legs, where each ends, the time and the final foothold."""
-    from gaitopt.views.report import signed_pair
-    from gaitopt.views.schedule_report import leg_end_footholds, legs_table
-
-    lines = [f"status: {plan.status}: {plan.message}"]
-    if plan.schedule is not None and plan.simulation is not None:
-        lines += legs_table(plan.schedule.to_dicts(), leg_end_footholds(plan.simulation))
-        names = [f"waypoint {i + 1}" for i in range(len(plan.waypoints))] + ["goal"]
-        lines.append("legs aim at: " + ", ".join(names[i] for i in plan.leg_targets))
-    for i, (w, m) in enumerate(zip(plan.waypoints, plan.waypoint_miss)):
-        lines.append(f"waypoint {i + 1} {signed_pair(w)} m: passed within {m:.3f} m")
-    lines.append(f"final foothold {signed_pair(plan.final_foothold)} m, {plan.goal_miss:.3f} m "
-                 f"from the goal {signed_pair(plan.goal)} m; time to goal {plan.time_s:.2f} s; "
-                 f"planned in {plan.plan_time_s:.2f} s")
-    if not plan.success:
-        lines.append(f"closest point reached {signed_pair(plan.closest_point)} m")
-    return "\n".join(lines)

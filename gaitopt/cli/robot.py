@@ -80,36 +80,11 @@ def cmd_controller(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(d))
     else:
-        from gaitopt.views.report import signed_pair
+        from gaitopt.views.report import controller_summary
 
-        if d["extrapolated"]:
-            print("extrapolated: " + "; ".join(d["outside_validated"])
-                  + " (robot file [validated])")
-        vi, va = d["velocity_ideal"], d["velocity_achieved"]
-        print(f"status: {res.status}: {res.message}")
-        print(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "
-              f"{signed_pair(va, 4)} m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
-        tr = d["tracking"]
-        for m in ("L", "R", "S"):
-            e = tr[f"motor_{m}"]
-            print(f"motor {m}: tracking error rms {e['rms_rad']:.4f} rad, peak "
-                  f"{e['peak_rad']:.4f} rad")
-        for a in ("L", "R"):
-            e = tr[f"arm_{a}"]
-            print(f"arm {a}: length error rms {e['rms_mm']:.3f} mm, peak {e['peak_mm']:.3f} mm")
-        print(f"sprawl: error rms {tr['sprawl']['rms_deg']:.3f} deg, peak "
-              f"{tr['sprawl']['peak_deg']:.3f} deg")
-        print(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current {d['peak_current_A']:.2f} A;"
-              f" {d['switches']} hand switches; wall time {d['wall_time_s']:.2f} s")
-        line = f"final foothold {signed_pair(d['final_foothold_m'], 3)} m"
-        plan = res.table_meta.get("plan")
-        if plan:
-            miss = math.hypot(*(np.array(d["final_foothold_m"]) - plan["goal_m"]))
-            line += f", {miss:.3f} m from the plan's goal {signed_pair(plan['goal_m'], 3)} m"
-        if steering is not None:
-            line += (f"; steered: {d['replans']} re-plans, median "
-                     f"{1e3 * float(np.median(steering.log.replan_times_s)):.1f} ms each")
-        print(line)
+        replan_ms = (1e3 * float(np.median(steering.log.replan_times_s))
+                     if steering is not None and steering.log.replan_times_s else None)
+        print(controller_summary(d, str(res.status), res.message, replan_ms))
     if not res.success:
         print(f"gaitopt controller: {res.message}", file=sys.stderr)
         return EXIT_FAILED

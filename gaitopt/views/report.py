@@ -176,3 +176,40 @@ def opt_summary(sol) -> str:
     lines.append(f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged (iterations "
                  f"{', '.join(map(str, sol.iterations))}); solve time {sol.solve_time_s:.2f} s")
     return "\n".join(lines)
+
+
+def controller_summary(d: dict[str, Any], status: str, message: str,
+                       replan_ms: float | None = None) -> str:
+    """The human summary of a closed-loop run (``gaitopt controller``) from its JSON dict
+    ``d``: velocities (m/s), tracking errors, effort, the final foothold (m) and, for a plan's
+    table, the miss from its goal; ``replan_ms`` the steering's median re-plan time."""
+    lines = []
+    if d["extrapolated"]:
+        lines.append("extrapolated: " + "; ".join(d["outside_validated"])
+                     + " (robot file [validated])")
+    vi, va = d["velocity_ideal"], d["velocity_achieved"]
+    lines.append(f"status: {status}: {message}")
+    lines.append(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "
+                 f"{signed_pair(va, 4)} m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
+    tr = d["tracking"]
+    for m in ("L", "R", "S"):
+        e = tr[f"motor_{m}"]
+        lines.append(f"motor {m}: tracking error rms {e['rms_rad']:.4f} rad, peak "
+                     f"{e['peak_rad']:.4f} rad")
+    for a in ("L", "R"):
+        e = tr[f"arm_{a}"]
+        lines.append(f"arm {a}: length error rms {e['rms_mm']:.3f} mm, peak "
+                     f"{e['peak_mm']:.3f} mm")
+    lines.append(f"sprawl: error rms {tr['sprawl']['rms_deg']:.3f} deg, peak "
+                 f"{tr['sprawl']['peak_deg']:.3f} deg")
+    lines.append(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current "
+                 f"{d['peak_current_A']:.2f} A; {d['switches']} hand switches; wall time "
+                 f"{d['wall_time_s']:.2f} s")
+    line = f"final foothold {signed_pair(d['final_foothold_m'], 3)} m"
+    if "goal_m" in d:
+        line += (f", {d['goal_miss_m']:.3f} m from the plan's goal "
+                 f"{signed_pair(d['goal_m'], 3)} m")
+    if replan_ms is not None:
+        line += f"; steered: {d['replans']} re-plans, median {replan_ms:.1f} ms each"
+    lines.append(line)
+    return "\n".join(lines)

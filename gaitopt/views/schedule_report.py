@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitopt.plan.planner import Plan
 from gaitopt.plan.schedule import ScheduleResult
 
 from .report import signed_pair, trajectory_csv
@@ -63,3 +64,25 @@ def schedule_csv(result: ScheduleResult) -> str:
     return trajectory_csv(result, result.arm_state(), step, "t_s,stride,leg,transition", lead)
 
 
+def plan_title(plan: Plan) -> str:
+    """A figure title: the status, time and final foothold."""
+    return (f"plan: {plan.status}, {plan.time_s:.2f} s to the goal\nfinal foothold "
+            f"{signed_pair(plan.final_foothold)} m (goal {signed_pair(plan.goal)} m, tol "
+            f"{plan.tol * 100:g} cm)")
+
+
+def plan_summary(plan: Plan) -> str:
+    """The human summary of a plan: legs, where each ends, the time and the final foothold."""
+    lines = [f"status: {plan.status}: {plan.message}"]
+    if plan.schedule is not None and plan.simulation is not None:
+        lines += legs_table(plan.schedule.to_dicts(), leg_end_footholds(plan.simulation))
+        names = [f"waypoint {i + 1}" for i in range(len(plan.waypoints))] + ["goal"]
+        lines.append("legs aim at: " + ", ".join(names[i] for i in plan.leg_targets))
+    for i, (w, m) in enumerate(zip(plan.waypoints, plan.waypoint_miss)):
+        lines.append(f"waypoint {i + 1} {signed_pair(w)} m: passed within {m:.3f} m")
+    lines.append(f"final foothold {signed_pair(plan.final_foothold)} m, {plan.goal_miss:.3f} m "
+                 f"from the goal {signed_pair(plan.goal)} m; time to goal {plan.time_s:.2f} s; "
+                 f"planned in {plan.plan_time_s:.2f} s")
+    if not plan.success:
+        lines.append(f"closest point reached {signed_pair(plan.closest_point)} m")
+    return "\n".join(lines)
