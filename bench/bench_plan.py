@@ -15,8 +15,8 @@ stride, and the steered closed loop against the unsteered one (issue 12).
    the run and per control tick (the steered climb takes more strides: the plant is slower);
    and both on the design robot as the plant (no model error: the same climb).
 
-Run from the repository root:  python3 bench/bench_plan.py   (the first run builds the
-library into the compile cache; GAITOPT_CACHE_DIR chooses it).
+Run from the repository root:  python3 bench/bench_plan.py   (the first run compiles the gait
+NLP, about 10 s, and builds the library into the compile cache; GAITOPT_CACHE_DIR chooses it).
 """
 
 from __future__ import annotations
