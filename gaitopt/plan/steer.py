@@ -252,16 +252,13 @@ class Steering:
         On entering, the heading to the goal (in the model's frame) and a speed fraction
         that makes the robot's stride about FINAL_STRIDE_TOL times the tolerance (so that
         stopping on the nearest stride end misses by at most about half of it) give the final
-        gait; from then on it is kept (c is then fitted on it alone) unless the goal drifts
-        off its line by more than the tolerance while still more than the tolerance away,
-        and each re-plan only picks the number of strides whose predicted end is nearest to
-        the goal. Within the tolerance no new gait is taken: the first stride of a new gait is
-        predicted with a correction fitted on another one, and near the goal such a stride
-        was seen to overshoot by more than it could gain.
+        gait; from then on it is kept (c is then fitted on it alone) unless :meth:`_repick`
+        says otherwise, and each re-plan only picks the number of strides whose predicted end
+        is nearest to the goal.
         """
         goal = self.targets[-1]
         v = goal - nxt
-        if self._final is None or (np.hypot(*v) > self.tol and self._off_line(nxt, c)):
+        if self._final is None or self._repick(v, _vec(c * complex(*self._final[1]))):
             vm = complex(*v) / c
             h = math.degrees(math.atan2(vm.imag, vm.real))
             fast = self.lib.interpolate(h, 1.0)
@@ -283,15 +280,20 @@ class Steering:
             return []
         return [Leg(gait, n)]
 
-    def _off_line(self, nxt: np.ndarray, c: complex) -> bool:
-        """True when the goal is more than the tolerance off the final gait's line."""
-        _, stride_m = self._final
-        step = _vec(c * complex(*stride_m))
-        v = self.targets[-1] - nxt
+    def _repick(self, v: np.ndarray, step: np.ndarray) -> bool:
+        """Whether the final gait must change: the goal (``v`` = goal minus the predicted
+        position, m) is more than the tolerance away and off the line of the robot's stride
+        ``step`` (m): more than tol / 2 aside while ahead, or more than tol behind.
+
+        Within the tolerance the gait is kept: the first stride of a new gait is predicted
+        with a correction fitted on another one, and near the goal such a stride was seen to
+        overshoot by more than it could gain.
+        """
+        if np.hypot(*v) <= self.tol:
+            return False
         u = step / max(float(np.hypot(*step)), 1e-12)
-        return bool(abs(float(u[0] * v[1] - u[1] * v[0])) > self.tol / 2
-                    and float(np.dot(u, v)) > 0) or \
-            bool(float(np.dot(u, v)) < -self.tol)
+        along, aside = float(np.dot(u, v)), float(u[0] * v[1] - u[1] * v[0])
+        return (abs(aside) > self.tol / 2 and along > 0) or along < -self.tol
 
     def _advance(self, path: np.ndarray) -> None:
         """On to the next target once the path (estimated, then the committed stride's
