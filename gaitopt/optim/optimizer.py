@@ -54,6 +54,8 @@ __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "
 #: (m/s), motor voltage (V) and current (A) at every sample (3 x P), the grabbing hand's
 #: velocity, rise and speed at both switches (m/s) and the Floquet matrix of the stride map.
 REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "floquet")
+#: What a progress bar says while the gait NLP compiles.
+COMPILING = "compiling the gait NLP to C (once per machine and robot)"
 
 
 class GaitOptimizer:
@@ -73,6 +75,8 @@ class GaitOptimizer:
         solve). The first build for a robot compiles for about 10 s, once per machine; the
         gait library uses it. Without a compiler the evaluator is used (``self.compiled``
         says which one runs).
+    on_compile : callable, optional
+        Called just before that one-off compile; default: ``progress(0, 1, COMPILING)``.
 
     Raises
     ------
@@ -82,12 +86,13 @@ class GaitOptimizer:
 
     def __init__(self, robot: RobotParams | None = None, nodes_per_phase: int = 4,
                  progress: Callable[[int, int, str], None] | None = None,
-                 compiled: bool = False) -> None:
+                 compiled: bool = False, on_compile: Callable[[], None] | None = None) -> None:
         check_nodes(nodes_per_phase)
         self.robot = load_robot() if robot is None else robot
         self.nodes = nodes_per_phase
         self.progress = progress
         self.compiled = bool(compiled)
+        self._on_compile = on_compile or (lambda: progress and progress(0, 1, COMPILING))
         self._seed_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._robust: dict[int, object] = {}
         t0 = time.perf_counter()
@@ -109,7 +114,7 @@ class GaitOptimizer:
                               grab["speed"], floquet], ["z", "p"], list(REPORT))
         built = None
         if self.compiled:
-            built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._compiling)
+            built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._on_compile)
             self.compiled = built is not None
         self._nlp, self._cache = nlp, built[0] if built else None
         self._report = built[1][0] if built else report.expand()
@@ -124,10 +129,6 @@ class GaitOptimizer:
             self._dual_solver = solver("gait_nlp_dual", self._nlp,
                                        {**IPOPT_OPTIONS, **WARM_DUAL_OPTIONS}, self._cache)
         return self._dual_solver
-
-    def _compiling(self) -> None:
-        if self.progress:
-            self.progress(0, 1, "compiling the gait NLP to C (once per machine and robot)")
 
     def _bounds(self, lim: Limits, goal: terms.Goal | None) -> dict[str, np.ndarray]:
         """Variable and constraint bounds; ``goal`` says which targets are enforced."""

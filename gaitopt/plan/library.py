@@ -43,7 +43,7 @@ from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.core.version import __version__
 from gaitopt.model.codegen import cache_dir
-from gaitopt.optim.optimizer import GaitOptimizer
+from gaitopt.optim.optimizer import COMPILING, GaitOptimizer
 from gaitopt.optim.solution import SUCCESS, GaitSolution
 
 #: Default heading grid, deg (every 15 deg around the circle).
@@ -223,10 +223,9 @@ class GaitLibrary:
                                self.margin)
         self.path = cache_dir() / "library" / f"gaits_{self.key}.json"
         self.progress = progress
-        self.optimizer = GaitOptimizer(library_robot(self.robot, self.margin),
-                                       self.problem.nodes_per_phase, progress=progress,
-                                       compiled=compiled)
-        self.optimizer.progress = None  # it said when it compiled; the library draws the rest
+        self.optimizer = GaitOptimizer(  # the library draws its own bar over the solves
+            library_robot(self.robot, self.margin), self.problem.nodes_per_phase,
+            compiled=compiled, on_compile=lambda: progress and progress(0, 1, COMPILING))
         self._solved: dict[tuple[float, float], GaitSolution] = {}
         t0 = time.perf_counter()
         entries = self._read() if cache else None
