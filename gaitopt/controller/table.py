@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt_json
+from gaitopt.core.fileio import fmt_json, read_input
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
@@ -104,10 +104,7 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     if size > MAX_BYTES:
         raise InputError(f"setpoint table {p}: {size:.6g} bytes, more than a table of "
                          f"{MAX_ROWS} rows can have ({MAX_BYTES} bytes)")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"setpoint table {str(p)!r} cannot be read: {exc.strerror}") from None
+    raw = read_input(p, "setpoint table")
     lines = raw.split(b"\n")
     if lines and lines[-1] == b"":
         lines.pop()
@@ -236,10 +233,7 @@ def read_sidecar(side: Path, robot: RobotParams) -> dict:
     InputError
         One line naming the sidecar and the entry.
     """
-    try:
-        raw = side.read_bytes()
-    except OSError as exc:
-        raise InputError(f"sidecar {str(side)!r} cannot be read: {exc.strerror}") from None
+    raw = read_input(side, "sidecar")
     try:
         meta = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:

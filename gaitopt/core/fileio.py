@@ -16,6 +16,20 @@ from typing import Any
 from gaitopt.core.errors import InputError, OutputError
 
 
+def read_input(path: str | Path, label: str) -> bytes:
+    """The bytes of an input file.
+
+    Raises
+    ------
+    InputError
+        ``"<label> '<path>' cannot be read: <reason>"``.
+    """
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"{label} {str(path)!r} cannot be read: {exc.strerror}") from None
+
+
 def read_toml_bytes(path: str | Path, label: str) -> tuple[dict[str, Any], bytes]:
     """Parse a TOML file (UTF-8); returns the table and the file's bytes (e.g. to hash).
 
@@ -25,10 +39,7 @@ def read_toml_bytes(path: str | Path, label: str) -> tuple[dict[str, Any], bytes
         ``"<label> '<path>' cannot be read: ..."`` or ``"<label> <path>: not valid TOML (...)"``.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{label} {str(p)!r} cannot be read: {exc.strerror}") from None
+    raw = read_input(p, label)
     try:
         return tomllib.loads(raw.decode("utf-8")), raw
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:

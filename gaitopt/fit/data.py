@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_toml
+from gaitopt.core.fileio import check_keys, fmt, read_input, read_toml
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 
@@ -122,10 +122,7 @@ def read_recording(path: str | Path) -> Recording:
         The message names the file and the row (line number).
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"recording {str(p)!r} cannot be read: {exc.strerror}") from None
+    raw = read_input(p, "recording")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:

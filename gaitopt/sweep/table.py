@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt, write_text_atomic
+from gaitopt.core.fileio import fmt, read_input, write_text_atomic
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.sweep.grid import PARAMS, Grid
@@ -145,10 +145,7 @@ def read_prefix(path: Path, grid: Grid) -> tuple[int, int, np.ndarray, list[str]
     InputError
         ``"--resume: row k (line k+1) of <path> ..."`` naming what is wrong with the row.
     """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"--resume: {str(path)!r} cannot be read: {exc.strerror}") from None
+    data = read_input(path, "--resume:")
     if not data.startswith(HEADER.encode()):
         raise InputError(f"--resume: {str(path)!r} is not a gaitopt sweep CSV (its header differs)")
     end = data.rfind(b"\n") + 1  # a partial last line (an interrupted write) is dropped
