@@ -26,7 +26,7 @@ from matplotlib.patches import Polygon
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
-from gaitopt.views.plotting import LEFT_COLOR, RIGHT_COLOR
+from gaitopt.views.plotting import LEFT_COLOR, RIGHT_COLOR, label_wall
 from gaitopt.views.report import signed_pair
 from gaitopt.simulation import arm_state
 from gaitopt.core.progress import Progress
@@ -239,10 +239,7 @@ class ClimbAnimation:
         ax = self.ax
         ax.set_xlim(*self.limits[:, 0])
         ax.set_ylim(*self.limits[:, 1])
-        ax.set_aspect("equal", adjustable="box")
-        ax.set_xlabel("x, across the wall (m)")
-        ax.set_ylabel("y, up the wall (m)")
-        ax.grid(True, lw=0.4, alpha=0.5)
+        label_wall(ax, adjustable="box")
         if self.decorate is not None:
             self.decorate(ax)
             ax.set_xlim(*self.limits[:, 0])

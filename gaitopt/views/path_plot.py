@@ -12,7 +12,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from gaitopt.plan.schedule import ScheduleResult
 
-from .plotting import LEFT_COLOR, RIGHT_COLOR, draw_body
+from .plotting import LEFT_COLOR, RIGHT_COLOR, draw_body, label_wall, wall_axes
 from .report import signed_pair
 
 LEG_COLORS = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive",
@@ -47,11 +47,7 @@ def plot_path(result: ScheduleResult, ax: Axes | None = None, *, title: str | No
     -------
     matplotlib.figure.Figure
     """
-    if ax is None:
-        fig = Figure(figsize=(7.0, 7.6), layout="constrained")
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
+    fig, ax = wall_axes(ax, (7.0, 7.6))
     per = len(result.t) // max(1, result.strides)
     seen: set[str] = set()
     for k in range(result.strides):
@@ -100,10 +96,7 @@ def plot_path(result: ScheduleResult, ax: Axes | None = None, *, title: str | No
         for i in sorted(set(starts + [len(result.t) - 1])):
             draw_body(ax, result.com[i], result.theta_b[i], arms["uL"][i], arms["uR"][i],
                       arms["thm"][i], result, int(result.hand[i]), alpha=0.5)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x, across the wall (m)")
-    ax.set_ylabel("y, up the wall (m)")
-    ax.grid(True, lw=0.4, alpha=0.5)
+    label_wall(ax)
     ax.legend(loc="best", fontsize=7)
     if title is None:
         title = (f"{result.strides} strides ({int(result.stride_transition.sum())} transition), "

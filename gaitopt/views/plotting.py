@@ -31,6 +31,23 @@ def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right:
                 ls="-" if side == attached else "--", alpha=alpha, zorder=3)
 
 
+def wall_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    """The figure and axes to draw a climb into: ``ax`` and its figure, or a new figure of
+    ``figsize`` (inches) with one axes."""
+    if ax is not None:
+        return ax.figure, ax
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.add_subplot()
+
+
+def label_wall(ax: Axes, adjustable: str = "datalim") -> None:
+    """The wall's frame on ``ax``: equal scales, x across and y up the wall (m), a grid."""
+    ax.set_aspect("equal", adjustable=adjustable)
+    ax.set_xlabel("x, across the wall (m)")
+    ax.set_ylabel("y, up the wall (m)")
+    ax.grid(True, lw=0.4, alpha=0.5)
+
+
 def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
                title: str | None = None) -> Figure:
     """COM trajectory with footholds and the body at a few instants (cf. the paper's Figs. 8-10).
@@ -50,11 +67,7 @@ def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
     -------
     matplotlib.figure.Figure
     """
-    if ax is None:
-        fig = Figure(figsize=(6.4, 7.2), layout="constrained")
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
+    fig, ax = wall_axes(ax, (6.4, 7.2))
     ax.plot(result.com[:, 0], result.com[:, 1], color="k", lw=1.2, label="COM", zorder=4)
     fh = result.footholds
     ax.plot(fh[0::2, 0], fh[0::2, 1], "o", color=LEFT_COLOR, ms=7, label="left-hand footholds",
@@ -69,10 +82,7 @@ def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
         for j, i in enumerate(idx):
             draw_body(ax, result.com[i], result.theta_b[i], arms["uL"][j], arms["uR"][j],
                       arms["thm"][j], result, int(result.hand[i]), alpha=0.55)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x, across the wall (m)")
-    ax.set_ylabel("y, up the wall (m)")
-    ax.grid(True, lw=0.4, alpha=0.5)
+    label_wall(ax)
     ax.legend(loc="best", fontsize=8)
     if title is None:
         gd = result.gait.degrees()
@@ -128,10 +138,7 @@ def plot_closed_loop(res) -> Figure:
     ax.plot(res.com[:, 0], res.com[:, 1], color="k", lw=1.0, label="achieved (closed loop)")
     ax.plot(res.footholds[:, 0], res.footholds[:, 1], "o", color="tab:purple", ms=5,
             label="achieved footholds")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x, across the wall (m)")
-    ax.set_ylabel("y, up the wall (m)")
-    ax.grid(True, lw=0.4, alpha=0.5)
+    label_wall(ax)
     ax.legend(fontsize=8, loc="best")
     va, vi = res.velocity_achieved, res.velocity_ideal
     ax.set_title(f"velocity ideal {signed_pair(vi, 4)} m/s\n"
