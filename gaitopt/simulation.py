@@ -49,7 +49,37 @@ class Climb:
 
 
 @dataclass
-class SimResult(Climb, Result):
+class Trajectory:
+    """A sampled climb: what :class:`SimResult` and
+    :class:`gaitopt.plan.schedule.ScheduleResult` both hold (see their attributes).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s.
+    theta, theta_dot : ndarray, shape (n,)
+        Stance angle (rad) and its rate (rad/s).
+    hand : ndarray of int, shape (n,)
+        Attached hand at each sample: +1 left, -1 right.
+    com : ndarray, shape (n, 2)
+        COM position, m.
+    theta_b : ndarray, shape (n,)
+        Body orientation, rad.
+    footholds : ndarray, shape (k, 2)
+        The attached hand at the start, then the hand grabbed at every switch, m.
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    hand: np.ndarray
+    com: np.ndarray
+    theta_b: np.ndarray
+    footholds: np.ndarray
+
+
+@dataclass
+class SimResult(Trajectory, Climb, Result):
     """Outcome of :func:`simulate`, in the spirit of scipy's ``OdeResult``.
 
     Attributes
@@ -86,13 +116,6 @@ class SimResult(Climb, Result):
 
     gait: Gait
     steps: int
-    t: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    hand: np.ndarray
-    com: np.ndarray
-    theta_b: np.ndarray
-    footholds: np.ndarray
     stride_velocity: np.ndarray
     velocity: np.ndarray
     status: Status

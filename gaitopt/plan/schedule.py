@@ -29,14 +29,14 @@ from gaitopt.model.kinematics import initial_stance_angle
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (phase_motion, resolve_schedule, stride_parameters,
                                       stride_starts, transition_stride)
-from gaitopt.simulation import simulation_unit
+from gaitopt.simulation import Trajectory, simulation_unit
 
 SAMPLES = stance.DEFAULT_SAMPLES
 SUBSTEPS = stance.DEFAULT_SUBSTEPS
 
 
 @dataclass
-class ScheduleResult(Result):
+class ScheduleResult(Trajectory, Result):
     """Outcome of :func:`simulate_schedule` (SI units; times from the first stride's start).
 
     Attributes
@@ -72,13 +72,6 @@ class ScheduleResult(Result):
 
     schedule: Schedule
     stride_list: list
-    t: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    hand: np.ndarray
-    com: np.ndarray
-    theta_b: np.ndarray
-    footholds: np.ndarray
     stride_times: np.ndarray
     stride_legs: np.ndarray
     stride_transition: np.ndarray

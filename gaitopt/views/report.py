@@ -10,7 +10,7 @@ from typing import Any, Callable
 import numpy as np
 
 from gaitopt.robotio.feasibility import effort_text, grab_table
-from gaitopt.simulation import SimResult, arm_state
+from gaitopt.simulation import SimResult, Trajectory, arm_state
 
 
 def signed_pair(v, digits: int = 3, width: int = 0) -> str:
@@ -118,7 +118,7 @@ TRAJECTORY_COLUMNS = ("hand,theta_rad,theta_dot_rad_s,com_x_m,com_y_m,theta_b_ra
                       "theta_m_rad,foothold_x_m,foothold_y_m")
 
 
-def trajectory_csv(result: Any, arms: dict, step: np.ndarray, lead_header: str,
+def trajectory_csv(result: Trajectory, arms: dict, step: np.ndarray, lead_header: str,
                    lead: Callable[[int], str]) -> str:
     """CSV text of a sampled climb, one row per sample: ``lead(i)`` (the columns named in
     ``lead_header``), then :data:`TRAJECTORY_COLUMNS` with the foothold of step ``step[i]``
