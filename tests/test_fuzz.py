@@ -106,6 +106,29 @@ def cli(argv: list[str], folder: Path) -> tuple[int, str, str]:
 # ------------------------------------------------------------------ values
 NASTY = ["nan", "inf", "-inf", "1e300", "-1e300", "0", "-0", "1e-9", "abc", "", "1,2", "0x10",
          "1e19", "99999999999999999999", "-1", "0.30000000000000004", "1e-320", " 2 "]
+
+
+def damage_csv(data: st.DataObject, text: bytes, garble_bytes: int) -> bytes:
+    """A CSV with up to two data rows damaged: a cell made nasty, a row dropped or garbled
+    (``garble_bytes`` random bytes at most), or the file cut at a row."""
+    lines = text.split(b"\n")
+    for _ in range(data.draw(st.integers(0, 2))):
+        if len(lines) < 4:
+            break
+        kind = data.draw(st.sampled_from(["cell", "drop", "garble", "truncate"]))
+        i = data.draw(st.integers(1, len(lines) - 2))
+        if kind == "cell":
+            cells = lines[i].split(b",")
+            cells[data.draw(st.integers(0, len(cells) - 1))] = data.draw(
+                st.sampled_from(NASTY)).encode()
+            lines[i] = b",".join(cells)
+        elif kind == "drop":
+            lines.pop(i)
+        elif kind == "garble":
+            lines[i] = data.draw(st.binary(max_size=garble_bytes))
+        else:
+            lines = lines[:i]
+    return b"\n".join(lines)
 numbers = st.one_of(st.sampled_from(NASTY), st.floats().map(repr),
                     st.floats(-50, 50).map(lambda v: f"{v:.3f}"),
                     st.integers(-10**6, 10**6).map(str))
@@ -328,24 +351,7 @@ def test_fuzz_table_and_sidecar(exported, data):
             meta[key.split(".")[0]][key.split(".")[1]] = value
         else:
             meta[key] = value
-    lines = table.split(b"\n")
-    for _ in range(data.draw(st.integers(0, 2))):  # the table
-        if len(lines) < 4:
-            break
-        kind = data.draw(st.sampled_from(["cell", "drop", "garble", "truncate"]))
-        i = data.draw(st.integers(1, len(lines) - 2))
-        if kind == "cell":
-            cells = lines[i].split(b",")
-            j = data.draw(st.integers(0, len(cells) - 1))
-            cells[j] = data.draw(st.sampled_from(NASTY)).encode()
-            lines[i] = b",".join(cells)
-        elif kind == "drop":
-            lines.pop(i)
-        elif kind == "garble":
-            lines[i] = data.draw(st.binary(max_size=20))
-        else:
-            lines = lines[:i]
-    new = b"\n".join(lines)
+    new = damage_csv(data, table, garble_bytes=20)  # the table
     if data.draw(st.booleans()) and isinstance(meta, dict):  # a sidecar that vouches for it
         meta.update(csv_sha256=hashlib.sha256(new).hexdigest(), rows=new.count(b"\n") - 1)
     side = json.dumps(meta).encode() if data.draw(st.integers(0, 9)) else data.draw(
@@ -424,29 +430,13 @@ def recording():
                                      "--time-offset": numbers, "--json": st.none()}))
 @settings(max_examples=30 * SCALE)
 def test_fuzz_fit(recording, data, opts):
-    lines = recording.split(b"\n")
-    for _ in range(data.draw(st.integers(0, 2))):
-        if len(lines) < 4:
-            break
-        i = data.draw(st.integers(1, len(lines) - 2))
-        kind = data.draw(st.sampled_from(["cell", "drop", "garble", "truncate"]))
-        if kind == "cell":
-            cells = lines[i].split(b",")
-            cells[data.draw(st.integers(0, len(cells) - 1))] = data.draw(
-                st.sampled_from(NASTY)).encode()
-            lines[i] = b",".join(cells)
-        elif kind == "drop":
-            lines.pop(i)
-        elif kind == "garble":
-            lines[i] = data.draw(st.binary(max_size=12))
-        else:
-            lines = lines[:i]
+    damaged = damage_csv(data, recording, garble_bytes=12)
     gait = data.draw(st.sampled_from([["--Am", "0", "--Om", "-5", "--phim", "180", "--tp", "2"],
                                       ["--Am", "0", "--Om", "-5", "--phim", "180"],
                                       ["--Am", "nan", "--Om", "-5", "--phim", "180", "--tp",
                                        "2"]]))
     existing = {"fitted.toml": b"old"} if data.draw(st.integers(0, 3)) == 0 else {}
-    with folder_with({"climb.csv": b"\n".join(lines), **existing}) as d:
+    with folder_with({"climb.csv": damaged, **existing}) as d:
         cli(["fit", str(d / "climb.csv"), *gait, *opts, "-o", str(d / "fitted.toml")], d)
 
 
