@@ -216,8 +216,8 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
     times = stride_starts(strides)
     per = SAMPLES + 1
     Xs, coms, thbs, ts, feet = [], [], [], [], [hand.copy()]
-    tables: tuple | None = None
-    tables_of: Any = None
+    tables: tuple = ()
+    tables_of: Any = None  # the gait whose parameters p and tables are set
     status, message = Status.SUCCESS, f"simulated {len(strides)} strides"
     done = 0
     for j, st in enumerate(strides):
@@ -225,8 +225,8 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
             pA, pB, win = stride_parameters(st, robot)
             X, com, thb, x2, ft, t = calls["transition"](x, hand, pA, pB, win)
         else:
-            p = param_vector(st.start, robot)
-            if tables_of != st.start:
+            if tables_of != st.start:  # a new gait: its parameters and tables once
+                p = param_vector(st.start, robot)
                 tables = tuple(calls["start"](p, 0.0)[1:])
                 tables_of = st.start
             X, com, thb, x2, ft = calls["stride"](x, hand, p, *tables)
@@ -249,7 +249,8 @@ def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
     return ScheduleResult(
         schedule=schedule, stride_list=strides[:done],
         t=np.concatenate(ts) if ts else np.zeros(0), theta=X[0], theta_dot=X[1], hand=side[:n],
-        com=(np.hstack(coms).T if coms else np.zeros((0, 2))), theta_b=np.concatenate(thbs) if thbs else np.zeros(0), footholds=np.array(feet),
+        com=(np.hstack(coms).T if coms else np.zeros((0, 2))),
+        theta_b=np.concatenate(thbs) if thbs else np.zeros(0), footholds=np.array(feet),
         stride_times=times[:done + 1], stride_legs=np.array([s.leg for s in strides[:done]], int),
         stride_transition=np.array([s.is_transition for s in strides[:done]], bool),
         final_state=x, status=status, message=message, robot=robot)
