@@ -39,9 +39,9 @@ from gaitopt.optim.compiled_nlp import compiled_nlp, solver
 from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
                                   verified_velocity)
 from gaitopt.optim.limits import DEG, Limits, check_nodes, limits
-from gaitopt.optim.seeds import Start
+from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
-from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
+from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
 from gaitopt.robotio.feasibility import MOTORS
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 
@@ -253,15 +253,9 @@ class GaitOptimizer:
         ipopt = self._solver
         if duals and lam_g.shape == (self._rows.total,) and lam_x.shape == (self._stride.n_z,):
             ipopt, start["lam_g0"], start["lam_x0"] = self.dual_solver(), lam_g, lam_x
-        out = ipopt(**start)
-        st = ipopt.stats()
-        if st["return_status"] not in CONVERGED:
+        run = ipopt_run(ipopt, start, w)
+        if not run.converged:
             return None
-        run = Start(seed=w, converged=True, status=st["return_status"],
-                    iterations=int(st["iter_count"]), objective=float(out["f"]),
-                    z=np.array(out["x"]).ravel(), par=par,
-                    lam_g=np.array(out["lam_g"]).ravel(), lam_x=np.array(out["lam_x"]).ravel(),
-                    bounds=bounds)
         sol = GaitSolution(status=SUCCESS, message="", problem=problem, robot=self.robot,
                            starts_tried=1, starts_converged=1, iterations=[run.iterations],
                            starts=[run])
@@ -307,13 +301,7 @@ class GaitOptimizer:
             if z0 is None:
                 runs.append(Start(seed=w, status="seed simulation failed"))
                 continue
-            out = self._solver(x0=z0, p=par, **bounds)
-            st = self._solver.stats()
-            runs.append(Start(seed=w, converged=st["return_status"] in CONVERGED,
-                              status=st["return_status"], iterations=int(st["iter_count"]),
-                              objective=float(out["f"]), z=np.array(out["x"]).ravel(),
-                              par=par, lam_g=np.array(out["lam_g"]).ravel(),
-                              lam_x=np.array(out["lam_x"]).ravel(), bounds=bounds))
+            runs.append(ipopt_run(self._solver, {"x0": z0, "p": par, **bounds}, w))
         if self.progress:
             self.progress(len(picked), len(picked), f"IPOPT {label}s done")
         return runs

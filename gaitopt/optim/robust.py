@@ -43,10 +43,10 @@ from gaitopt.optim.active import ActiveConstraint, active_constraints
 from gaitopt.optim.limits import DEG, Limits, limits
 from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
                                   verified_velocity)
-from gaitopt.optim.seeds import Start
+from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
-from gaitopt.optim.terms import CONVERGED, IPOPT_OPTIONS, MIN_SPEED
+from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED
 from gaitopt.robotio.feasibility import MOTORS
 
 MAX_TAN = math.tan(math.radians(89.0))  # the largest tolerance the NLP may try
@@ -254,13 +254,7 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
             if z0 is None:
                 out.append(Start(seed=w, status="seed simulation failed"))
                 continue
-            res = solver(x0=z0, p=par, **bounds)
-            st = solver.stats()
-            out.append(Start(seed=w, converged=st["return_status"] in CONVERGED,
-                             status=st["return_status"], iterations=int(st["iter_count"]),
-                             objective=float(res["f"]), z=np.array(res["x"]).ravel(), par=par,
-                             lam_g=np.array(res["lam_g"]).ravel(),
-                             lam_x=np.array(res["lam_x"]).ravel(), bounds=bounds))
+            out.append(ipopt_run(solver, {"x0": z0, "p": par, **bounds}, w))
         return out
 
     filled: list[Start] = []  # the start ``sol`` was last filled from

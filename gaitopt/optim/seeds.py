@@ -21,6 +21,7 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.optim.limits import DEG, Limits
 from gaitopt.model.stance import STEPS_PER_PHASE
 from gaitopt.optim.shooting import Transcription
+from gaitopt.optim.terms import CONVERGED
 from gaitopt.model.params import param_columns
 from gaitopt.simulation import simulate, simulate_batch
 
@@ -66,6 +67,19 @@ class Start:
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     bounds: dict = field(default_factory=dict)
+
+
+def ipopt_run(ipopt: Any, start: dict[str, np.ndarray], seed: np.ndarray) -> Start:
+    """Run ``ipopt`` from ``start`` (x0, p, the bounds and optionally the multipliers) and
+    say where it ended (the start of gait ``seed``)."""
+    out = ipopt(**start)
+    st = ipopt.stats()
+    bounds = {k: start[k] for k in ("lbx", "ubx", "lbg", "ubg")}
+    return Start(seed=seed, converged=st["return_status"] in CONVERGED,
+                 status=st["return_status"], iterations=int(st["iter_count"]),
+                 objective=float(out["f"]), z=np.array(out["x"]).ravel(), par=start["p"],
+                 lam_g=np.array(out["lam_g"]).ravel(), lam_x=np.array(out["lam_x"]).ravel(),
+                 bounds=bounds)
 
 
 def seed_grid(lim: Limits, robot: RobotParams) -> np.ndarray:
