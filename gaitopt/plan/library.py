@@ -223,9 +223,8 @@ class GaitLibrary:
                                self.margin)
         self.path = cache_dir() / "library" / f"gaits_{self.key}.json"
         self.progress = progress
-        self.optimizer = GaitOptimizer(  # the library draws its own bar over the solves
-            library_robot(self.robot, self.margin), self.problem.nodes_per_phase,
-            compiled=compiled, on_compile=lambda: progress and progress(0, 1, COMPILING))
+        self.compiled = bool(compiled)
+        self._optimizer: GaitOptimizer | None = None  # built on first use (see optimizer)
         self._solved: dict[tuple[float, float], GaitSolution] = {}
         t0 = time.perf_counter()
         entries = self._read() if cache else None
@@ -237,6 +236,18 @@ class GaitLibrary:
         self.entries = entries
         self.build_time_s = time.perf_counter() - t0
         self._table = self._tabulate()
+
+    @property
+    def optimizer(self) -> GaitOptimizer:
+        """The library robot's optimiser (compiled when ``compiled``), built on first use: a
+        library read from the disk cache and only interpolated (the steering) needs none."""
+        if self._optimizer is None:
+            progress = self.progress
+            self._optimizer = GaitOptimizer(  # the library draws its own bar over the solves
+                library_robot(self.robot, self.margin), self.problem.nodes_per_phase,
+                compiled=self.compiled,
+                on_compile=lambda: progress and progress(0, 1, COMPILING))
+        return self._optimizer
 
     # -------------------------------------------------------------- cache
     def _read(self) -> dict[tuple[float, float], Entry] | None:
