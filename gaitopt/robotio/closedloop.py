@@ -430,11 +430,12 @@ def run_closed_loop(table_path: str | Path | SetpointTable, robot: RobotParams,
         thm_ref = cols["theta_m"]
     else:  # a spliced table carries the controller's columns only: the arms from the drive
         thm_ref = robot.home_sprawl + table.phi[2] / robot.Ns
-        q = np.vstack([table.phi[0, :m], table.phi[1, :m], thm_ref[:m]])
+        geo = {"ln": robot.ln, "l1": robot.l1, "l2": robot.l2}
         u_ref = np.full((2, n), np.nan)
-        u_ref[:, :m] = np.array(model.drive_jets().map(m)(
-            q, np.zeros((3, m)), np.zeros((3, m)), param_vector(gait, robot),
-            robot.home_sprawl, robot.N)[0])
+        for i, side in enumerate((model.LEFT, model.RIGHT)):  # u(c) of eq. 14's crank angle
+            c = model.crank_angle(side, table.phi[i, :m], thm_ref[:m], robot.home_sprawl,
+                                  robot.N)
+            u_ref[i, :m] = np.array(model.crank_slider(c, geo)).ravel()
     ideal_com = (np.zeros((0, 2)) if ideal_run is None
                  else ideal_run.com + (fh[0] - ideal_run.footholds[0]))
     return ClosedLoopResult(
