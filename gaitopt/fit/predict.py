@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from gaitopt import model
+from gaitopt.model import stance
 from gaitopt.model.codegen import NumpyCaller, compiled_library
 
 #: RK4 steps (interpolation nodes) per step in the fit's prediction (as many as the
@@ -79,14 +80,7 @@ def _rk4_sens_step(names: tuple[str, ...]) -> ca.Function:
     x = xs[:2] + ca.mtimes(ca.reshape(xs[2:], 2, k), v)
     ce = [c + ca.mtimes(ca.reshape(d, 3, k), v) for c, d in zip(cs, ds)]
 
-    def f(xx: ca.SX, c: ca.SX) -> ca.SX:
-        return ca.vertcat(xx[1], model.acceleration_from_coefficients(xx, c, pe))  # (5)/(6)
-
-    k1 = f(x, ce[0])
-    k2 = f(x + dt / 2 * k1, ce[1])
-    k3 = f(x + dt / 2 * k2, ce[1])
-    k4 = f(x + dt * k3, ce[2])
-    xn = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xn = stance.rk4_step(stance.stance_rhs, x, ce[0], ce[1], ce[2], pe, dt)  # (5)/(6)
     zero = ca.DM.zeros(k)
     out = ca.vertcat(ca.substitute(xn, v, zero), ca.vec(ca.substitute(ca.jacobian(xn, v), v, zero)))
     return ca.Function(f"rk4_sens_{'_'.join(names) or 'none'}", [xs, *cs, *ds, p, dt],

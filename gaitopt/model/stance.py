@@ -12,7 +12,7 @@ Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.dyn
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Callable
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -106,6 +106,23 @@ def phase_tables(side: int, samples: int = DEFAULT_SAMPLES,
                        ["p", "ta", "h"], ["coefs", "kin"])
 
 
+def stance_rhs(x: Any, c: Any, p: Any) -> Any:
+    """The stance ODE, eqs. (5), (6): d/dt (theta, theta_dot) from the coefficients c =
+    (r, r_dot, drive) (:func:`gaitopt.model.dynamics.stance_coefficients`)."""
+    return ca.vertcat(x[1], model.acceleration_from_coefficients(x, c, p))
+
+
+def rk4_step(rhs: Callable[[Any, Any, Any], Any], x: Any, c0: Any, cm: Any, c1: Any, p: Any,
+             dt: Any) -> Any:
+    """One classical RK4 step of ``dx = rhs(x, c, p)`` with the coefficients at the step's
+    start ``c0``, middle ``cm`` and end ``c1`` (symbolic)."""
+    k1 = rhs(x, c0, p)
+    k2 = rhs(x + dt / 2 * k1, cm, p)
+    k3 = rhs(x + dt / 2 * k2, cm, p)
+    k4 = rhs(x + dt * k3, c1, p)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def rk4_tabulated(name: str, rhs: Callable[[ca.SX, ca.SX, ca.SX], ca.SX], rows: int,
                   samples: int, substeps: int) -> ca.Function:
     """Classical fixed-step RK4 of ``dx = rhs(x, c, p)`` with tabulated coefficients.
@@ -126,12 +143,8 @@ def rk4_tabulated(name: str, rhs: Callable[[ca.SX, ca.SX, ca.SX], ca.SX], rows: 
     p_sx = ca.SX.sym("p", model.N_PARAM)
     x, dt = ca.SX.sym("x", 2), ca.SX.sym("dt")
     c0, cm, c1 = ca.SX.sym("c0", rows), ca.SX.sym("cm", rows), ca.SX.sym("c1", rows)
-    k1 = rhs(x, c0, p_sx)
-    k2 = rhs(x + dt / 2 * k1, cm, p_sx)
-    k3 = rhs(x + dt / 2 * k2, cm, p_sx)
-    k4 = rhs(x + dt * k3, c1, p_sx)
     step = ca.Function(f"{name}_step", [x, c0, cm, c1, p_sx, dt],
-                       [ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))])
+                       [ca.cse(rk4_step(rhs, x, c0, cm, c1, p_sx, dt))])
     x0, coefs = ca.MX.sym("x0", 2), ca.MX.sym("coefs", rows, 2 * n + 1)
     p, h = ca.MX.sym("p", model.N_PARAM), ca.MX.sym("h")
     xs = step.mapaccum(n)(x0, coefs[:, 0:2 * n:2], coefs[:, 1:2 * n:2], coefs[:, 2:2 * n + 1:2],
@@ -151,10 +164,7 @@ def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -
         of size h / n; coefs from :func:`phase_tables` (step ends and midpoints, so each
         distinct stage time is evaluated once); the state after every ``substeps`` steps.
     """
-    def f(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:  # the stance ODE, eqs. (5), (6)
-        return ca.vertcat(x[1], model.acceleration_from_coefficients(x, c, p))
-
-    return rk4_tabulated(f"rk4_{samples}x{substeps}", f, 3, samples, substeps)
+    return rk4_tabulated(f"rk4_{samples}x{substeps}", stance_rhs, 3, samples, substeps)
 
 
 @lru_cache(maxsize=None)

@@ -47,11 +47,10 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_TRANSITION_STRIDES, Leg, Schedule, Stride, blend
 
 from .drive import peak_motor_speeds
-from .dynamics import acceleration_from_coefficients
 from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
 from .params import GAIT_NAMES, N_PARAM, param_vector, unpack
 from .reset import switch_state
-from .stance import rk4_tabulated
+from .stance import rk4_tabulated, stance_rhs
 
 _CA = SimpleNamespace(cos=ca.cos, sin=ca.sin, atan2=ca.atan2)
 _NP = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2)
@@ -215,7 +214,7 @@ def _phase_rk4(samples: int, substeps: int) -> ca.Function:
     """Fixed-step RK4 in sigma over one step (half a stride) with tabulated coefficients
     (:func:`gaitopt.model.stance.rk4_tabulated`; the table's 4th row is tp(sigma))."""
     def f(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:  # d/dsigma = tp(sigma) d/dt
-        return c[3] * ca.vertcat(x[1], acceleration_from_coefficients(x, c[:3], p))
+        return c[3] * stance_rhs(x, c[:3], p)
 
     rk4 = rk4_tabulated("phase_rk4_core", f, 4, samples, substeps)
     x0, coefs, p = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 4, 2 * samples * substeps + 1), \
