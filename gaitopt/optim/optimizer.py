@@ -116,9 +116,9 @@ class GaitOptimizer:
         if self.compiled:
             built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._on_compile)
             self.compiled = built is not None
-        self._nlp, self._cache = nlp, built[0] if built else None
+        self._nlp, self._compiled_fns = nlp, built[0] if built else None
         self._report = built[1][0] if built else report.expand()
-        self._solver = solver("gait_nlp", nlp, IPOPT_OPTIONS, self._cache)
+        self._solver = solver("gait_nlp", nlp, IPOPT_OPTIONS, self._compiled_fns)
         self._dual_solver: ca.Function | None = None  # built on first use (compiled: now, 5 ms)
         if self.compiled:
             self.dual_solver()
@@ -127,7 +127,7 @@ class GaitOptimizer:
         """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
         if self._dual_solver is None:
             self._dual_solver = solver("gait_nlp_dual", self._nlp,
-                                       {**IPOPT_OPTIONS, **WARM_DUAL_OPTIONS}, self._cache)
+                                       {**IPOPT_OPTIONS, **WARM_DUAL_OPTIONS}, self._compiled_fns)
         return self._dual_solver
 
     def _bounds(self, lim: Limits, goal: terms.Goal | None) -> dict[str, np.ndarray]:
