@@ -47,9 +47,9 @@ import casadi as ca
 import numpy as np
 
 import gaitopt as g
+from gaitopt.controller import PositionLoop, load_table
 from gaitopt.robotio.closedloop import _callers, run_closed_loop
 from gaitopt.robotio.export import counts_per_rad, setpoints, write_setpoints
-from gaitopt.controller import PositionLoop, load_table
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STRIDES = 4

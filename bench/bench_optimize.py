@@ -34,8 +34,8 @@ print(json.dumps({{"total": t2 - t0, "build": t1 - t0, "solve": t2 - t1,
 
 
 def main() -> None:
-    from gaitopt.optim.optimizer import GaitOptimizer
     from gaitopt.core.problem import Problem
+    from gaitopt.optim.optimizer import GaitOptimizer
 
     # make sure the compiled simulation libraries exist (a one-time cost per machine)
     subprocess.run([sys.executable, "-c", COLD.format(h=90)], check=True, capture_output=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -167,7 +167,7 @@ class BatchResult(Result):
 
 
 # ------------------------------------------------------------------ the compiled unit
-@lru_cache(maxsize=None)
+@cache
 def simulation_unit(samples: int = stance.DEFAULT_SAMPLES,
                     substeps: int = stance.DEFAULT_SUBSTEPS, method: str = "rk4",
                     use_compiled: bool = True) -> tuple[Any, Any]:

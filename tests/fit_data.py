@@ -12,8 +12,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 import scipy_model as sm
+
 from gaitopt.core.robot import load_robot
 
 #: The "true" resistance of the synthetic robot: not the robot file's 2.5 N and 17.5 N s/m.

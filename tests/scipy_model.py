@@ -58,7 +58,7 @@ class Model:
     eps: float
 
     @classmethod
-    def make(cls, Am: float, Om: float, phim: float, tp: float, phys) -> "Model":
+    def make(cls, Am: float, Om: float, phim: float, tp: float, phys) -> Model:
         """Build from gait floats (rad, rad, rad, s) and a dict / attribute object."""
         get = phys.__getitem__ if isinstance(phys, dict) else lambda k: getattr(phys, k)
         return cls(float(Am), float(Om), float(phim), float(tp),

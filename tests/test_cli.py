@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run
 
 from gaitopt.core.robot import default_robot_path
-
-from cli_run import run
 
 
 def test_default_json_contract(capsys):

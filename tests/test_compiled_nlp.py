@@ -13,8 +13,8 @@ import pytest
 
 from gaitopt.core.problem import Problem
 from gaitopt.model import codegen
-from gaitopt.optim.compiled_nlp import NLP_FUNCTIONS
 from gaitopt.optim import terms
+from gaitopt.optim.compiled_nlp import NLP_FUNCTIONS
 from gaitopt.optim.optimizer import GaitOptimizer
 
 

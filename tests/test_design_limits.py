@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import gaitopt as g
 from gaitopt import model
@@ -17,7 +18,6 @@ from gaitopt.model.params import param_vector
 from gaitopt.optim.check import closed_loop_check
 from gaitopt.optim.optimizer import GaitOptimizer
 from gaitopt.robotio.feasibility import check_gait, grab_table
-from cli_run import run
 
 ROBOT = g.load_robot()
 ROOT = Path(__file__).resolve().parents[1]

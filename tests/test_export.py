@@ -8,13 +8,12 @@ import math
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import gaitopt as g
 from gaitopt import model
-from gaitopt.robotio.export import SetpointTable, setpoints, write_setpoints
 from gaitopt.model.params import param_vector
-
-from cli_run import run
+from gaitopt.robotio.export import SetpointTable, setpoints, write_setpoints
 
 ROBOT = g.load_robot()
 # The last one (the optimiser's fastest gait to the right) has a period that is not a whole

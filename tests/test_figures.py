@@ -15,10 +15,10 @@ from PIL import Image
 
 import gaitopt
 from gaitopt import cli
-from gaitopt.views import figures
-from gaitopt.model import body_pose
-from gaitopt.views.animate import ClimbAnimation, frame_states, frame_times, write_animation
 from gaitopt.core.errors import InputError
+from gaitopt.model import body_pose
+from gaitopt.views import figures
+from gaitopt.views.animate import ClimbAnimation, frame_states, frame_times, write_animation
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import math
 
+import fit_data as fd
 import numpy as np
 import pytest
+import scipy_model as sm
 from scipy.optimize import least_squares
 
-import fit_data as fd
-import scipy_model as sm
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait

@@ -8,11 +8,11 @@ import json
 import math
 from pathlib import Path
 
+import fit_data as fd
 import numpy as np
 import pytest
-
-import fit_data as fd
 from cli_run import run
+
 from gaitopt.cli.app import main
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import SCHEMA, load_robot

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import gaitopt
-from gaitopt.model import codegen
 from gaitopt.core.errors import InputError
+from gaitopt.model import codegen
 
 
 def test_bad_arguments_raise_valueerror_naming_them():

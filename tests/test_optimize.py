@@ -13,11 +13,11 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).parent))
 import scipy_model as ref  # noqa: E402  (the independent scipy implementation)
+from cli_run import run  # noqa: E402
 
 import gaitopt as g  # noqa: E402
-from gaitopt.optim.optimizer import GaitOptimizer, limits  # noqa: E402
 from gaitopt.core.problem import Problem, load_problem  # noqa: E402
-from cli_run import run  # noqa: E402
+from gaitopt.optim.optimizer import GaitOptimizer, limits  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = g.load_robot()

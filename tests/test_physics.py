@@ -12,7 +12,7 @@ stride of a 12-step run and are checked to be settled against the stride before.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -27,12 +27,12 @@ LEFT, RIGHT = model.LEFT, model.RIGHT
 DEG = math.pi / 180
 
 
-@lru_cache(maxsize=None)
+@cache
 def robot() -> g.RobotParams:
     return g.load_robot()
 
 
-@lru_cache(maxsize=None)
+@cache
 def sim(Am: float, Om: float, phim: float, tp: float, steps: int = 12, thb0_deg: float = 0.0,
         scale: float = 1.0, eps: float | None = None, method: str = "cvodes") -> g.SimResult:
     """Cached simulation; angles in deg; ``scale`` multiplies F and C together."""
@@ -98,7 +98,7 @@ def _body_geometry(side: int, t, q: dict):
     return ca.sqrt(sx**2 + sy**2), ca.atan2(-sy, -sx)
 
 
-@lru_cache(maxsize=None)
+@cache
 def lagrangian_acceleration(side: int) -> ca.Function:
     """theta_dd from Euler-Lagrange on T - V with theta_b = theta - beta(t), by AD."""
     th, thd, t = ca.SX.sym("th"), ca.SX.sym("thd"), ca.SX.sym("t")
@@ -119,7 +119,7 @@ def lagrangian_acceleration(side: int) -> ca.Function:
     return ca.Function("lag", [t, ca.vertcat(th, thd), p], [thdd, r, beta])
 
 
-@lru_cache(maxsize=None)
+@cache
 def model_acceleration(side: int) -> ca.Function:
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", model.N_PARAM)
     return ca.Function("acc", [t, x, p], [model.stance_acceleration(side, t, x, p)])

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_run import run
 
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import load_robot
@@ -14,8 +15,6 @@ from gaitopt.optim.optimizer import GaitOptimizer
 from gaitopt.plan.library import GaitLibrary, library_robot
 from gaitopt.plan.planner import plan_path, polyline_distance
 from gaitopt.plan.schedule import simulate_schedule
-
-from cli_run import run
 
 ROBOT = load_robot()
 HEADINGS = tuple(float(h) for h in range(-180, 180, 30))

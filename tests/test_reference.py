@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -32,12 +32,12 @@ PAPER_GAITS = sorted({(0, -5, 180, 2), (0, 0, 180, 2), (0, 5, 180, 2),
 STEPS = 8
 
 
-@lru_cache(maxsize=None)
+@cache
 def robot():
     return g.load_robot()
 
 
-@lru_cache(maxsize=None)
+@cache
 def reference(gait_deg, F=None):
     rb = robot() if F is None else robot().replace(F=F)
     return sm.simulate(*sm.gait_from_degrees(*gait_deg), rb, steps=STEPS)

@@ -14,13 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import gaitopt as g
 from gaitopt import sweep as sw
 from gaitopt.core import fileio
 from gaitopt.core.robot import default_robot_path
-
-from cli_run import run
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import gaitopt as g
 from gaitopt.controller import allowed_ranges, load_table
@@ -17,8 +18,6 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.robot import default_robot_path
 from gaitopt.robotio import export
 from gaitopt.robotio.export import setpoints, write_setpoints
-
-from cli_run import run
 
 ROBOT = g.load_robot()
 GAIT = g.Gait.from_degrees(10, 5, 180, 1.0)

@@ -13,13 +13,13 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import scipy_model as ref  # noqa: E402
+from cli_run import run  # noqa: E402
 
 import gaitopt as g  # noqa: E402
 from gaitopt.core.errors import InputError  # noqa: E402
 from gaitopt.core.problem import Problem, box_scenarios, load_problem, parse_robust  # noqa: E402
 from gaitopt.optim.optimizer import GaitOptimizer  # noqa: E402
 from gaitopt.optim.robust import scenario_robot  # noqa: E402
-from cli_run import run  # noqa: E402
 
 ROBOT = g.load_robot()
 BOX = parse_robust("F=0.7:1.3,C=0.7:1.3")

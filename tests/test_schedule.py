@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_run import run
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
@@ -16,8 +17,6 @@ from gaitopt.plan.schedule import simulate_schedule
 from gaitopt.robotio.closedloop import run_closed_loop
 from gaitopt.robotio.export import schedule_setpoints, write_setpoints
 from gaitopt.simulation import simulate
-
-from cli_run import run
 
 ROBOT = load_robot()
 A = Gait.from_degrees(0, -5, 180, 0.7)

@@ -13,13 +13,12 @@ import sys
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import gaitopt
 from gaitopt import sweep as sw
-from gaitopt.sweep import run as sweep_run
 from gaitopt.core.errors import InputError
-
-from cli_run import run
+from gaitopt.sweep import run as sweep_run
 
 ROBOT = gaitopt.load_robot()
 

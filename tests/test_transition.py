@@ -16,9 +16,16 @@ from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
 from gaitopt.core.schedule import Leg, Schedule, Stride, blend, blend_integral
 from gaitopt.model import stance
-from gaitopt.model.transition import (phase_of_time, resolve_schedule, schedule_motor_angles,
-                                      stride_time, switch_times, transition_length,
-                                      transition_motor_speeds, transition_stride)
+from gaitopt.model.transition import (
+    phase_of_time,
+    resolve_schedule,
+    schedule_motor_angles,
+    stride_time,
+    switch_times,
+    transition_length,
+    transition_motor_speeds,
+    transition_stride,
+)
 
 ROBOT = load_robot()
 VERTICAL = Gait.from_degrees(0, -5, 180, 0.5)

@@ -14,7 +14,7 @@ import sys
 EXIT_INTERRUPTED = 130
 
 
-def main(argv: "Sequence[str] | None" = None) -> int:  # noqa: F821 - a string: no import
+def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no import
     """Entry point of the ``gaitopt`` console script; returns the exit status."""
     try:
         from .app import main as app_main
@@ -24,7 +24,7 @@ def main(argv: "Sequence[str] | None" = None) -> int:  # noqa: F821 - a string: 
     return app_main(argv)
 
 
-def build_parser() -> "argparse.ArgumentParser":  # noqa: F821
+def build_parser() -> argparse.ArgumentParser:  # noqa: F821
     """The argument parser of the ``gaitopt`` command (:func:`gaitopt.cli.app.build_parser`)."""
     from .app import build_parser as app_build_parser
 

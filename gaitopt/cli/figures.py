@@ -11,7 +11,6 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
-
 from gaitopt.views.figures_data import NAMES, QUICK_ENV
 
 from .options import EXIT_FAILED, EXIT_OK, add_gait_options

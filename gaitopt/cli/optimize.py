@@ -11,8 +11,15 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt, write_atomic
 from gaitopt.core.problem import MAX_STARTS
 
-from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_export_options,
-                      add_robot_options, export_table, robot_from_args)
+from .options import (
+    EXIT_FAILED,
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    add_export_options,
+    add_robot_options,
+    export_table,
+    robot_from_args,
+)
 
 
 def register(sub: Any) -> None:
@@ -119,11 +126,11 @@ def _problem_from_args(args: argparse.Namespace):
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
-    from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
     from gaitopt.core.progress import terminal_progress
+    from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
+    from gaitopt.simulation import simulate
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, opt_summary
-    from gaitopt.simulation import simulate
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
             if args.plot else None)

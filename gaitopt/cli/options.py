@@ -7,10 +7,10 @@ import math
 import re
 from typing import Any
 
+from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 #: Upper bounds of --F (N) and --C (N s/m): 200 times the paper robot's weight, and a damping

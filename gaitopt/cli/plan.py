@@ -10,8 +10,15 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt, write_atomic
 
-from .options import (EXIT_FAILED, EXIT_INFEASIBLE, EXIT_OK, add_export_options,
-                      add_robot_options, check_export_args, robot_from_args)
+from .options import (
+    EXIT_FAILED,
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    add_export_options,
+    add_robot_options,
+    check_export_args,
+    robot_from_args,
+)
 
 
 def register(sub: Any) -> None:

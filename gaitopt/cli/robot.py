@@ -3,17 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import sys
-
 import math
+import sys
 
 import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.robot import load_robot
 
-from .options import (EXIT_FAILED, EXIT_OK, add_export_options, add_gait_options,
-                      add_robot_options, export_table, robot_from_args)
+from .options import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_export_options,
+    add_gait_options,
+    add_robot_options,
+    export_table,
+    robot_from_args,
+)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -33,8 +39,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_controller(args: argparse.Namespace) -> int:
     """``gaitopt controller``: run the sbRIO-style loop on a table, closed with the model."""
-    from gaitopt.robotio.closedloop import run_closed_loop
     from gaitopt.core.fileio import check_output_path, write_atomic
+    from gaitopt.robotio.closedloop import run_closed_loop
     from gaitopt.views.report import dumps
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)

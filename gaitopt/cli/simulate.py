@@ -47,9 +47,9 @@ def register(sub: Any) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``gaitopt simulate``: forward-simulate one gait."""
+    from gaitopt.simulation import simulate
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, sim_csv, sim_dict, sim_summary
-    from gaitopt.simulation import simulate
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
             if args.plot else None)

@@ -8,14 +8,19 @@ from typing import Any
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
 from gaitopt.core.robot import load_robot
+from gaitopt.sweep.evaluate import default_threads
+from gaitopt.sweep.grid import (
+    MAX_POINTS,
+    MAX_STEPS,
+    PARAMS,
+    load_grid_file,
+    make_grid,
+    parse_values,
+)
 from gaitopt.sweep.record import record_path
 from gaitopt.sweep.run import NO_DASK, check_settings, sweep_to_csv
-from gaitopt.sweep.evaluate import default_threads
-from gaitopt.sweep.grid import (MAX_POINTS, MAX_STEPS, PARAMS, load_grid_file, make_grid,
-                                parse_values)
-from gaitopt.views.sweep_plot import plot_sweep
 from gaitopt.sweep.table import CHUNK_SIZE
-
+from gaitopt.views.sweep_plot import plot_sweep
 
 # ------------------------------------------------------------------------ command line
 _FLAGS = (("--Am", "Am", "DEG", "sprawl swing amplitude, deg (default 0 deg)"),

@@ -8,9 +8,21 @@ climbing model.
 """
 
 from .loop import MOTORS, PositionLoop
-from .table import (FORMAT, MAX_ROWS, MAX_STRIDES, REQUIRED, Table, allowed_ranges,
-                    check_ranges, check_sidecar, load_table, parse_table, read_sidecar,
-                    splice_table, table_sha256)
+from .table import (
+                    FORMAT,
+                    MAX_ROWS,
+                    MAX_STRIDES,
+                    REQUIRED,
+                    Table,
+                    allowed_ranges,
+                    check_ranges,
+                    check_sidecar,
+                    load_table,
+                    parse_table,
+                    read_sidecar,
+                    splice_table,
+                    table_sha256,
+)
 
 __all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "MOTORS", "REQUIRED", "PositionLoop", "Table",
            "allowed_ranges", "check_ranges", "check_sidecar", "load_table", "parse_table",

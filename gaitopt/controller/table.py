@@ -68,7 +68,7 @@ class Table:
 
     @classmethod
     def of_rows(cls, t: np.ndarray, phi: np.ndarray, enc: np.ndarray, claw: np.ndarray,
-                rate: float, meta: dict) -> "Table":
+                rate: float, meta: dict) -> Table:
         """A table made in memory (e.g. a steering segment): its columns are the
         :data:`REQUIRED` ones, from the arrays."""
         cols = {"t": t, **{f"{n}_{m}": a[i].astype(float) for n, a in

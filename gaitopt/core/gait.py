@@ -62,7 +62,7 @@ class Gait:
 
 
     @classmethod
-    def from_degrees(cls, Am: float, Om: float, phim: float, tp: float) -> "Gait":
+    def from_degrees(cls, Am: float, Om: float, phim: float, tp: float) -> Gait:
         """Build a gait from angles in degrees and the period in seconds."""
         vals = (Am, Om, phim, tp)
         for name, v in zip(("Am", "Om", "phim", "tp"), vals):

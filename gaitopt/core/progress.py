@@ -55,7 +55,7 @@ class Progress:
             sys.stderr.write("\r" + " " * 100 + "\r")
             sys.stderr.flush()
 
-    def __enter__(self) -> "Progress":
+    def __enter__(self) -> Progress:
         return self
 
     def __exit__(self, *exc: object) -> None:

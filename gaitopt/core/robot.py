@@ -14,7 +14,7 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -132,7 +132,7 @@ class RobotParams:
     def __post_init__(self) -> None:
         _validate(self, self.source)
 
-    def replace(self, **changes: float) -> "RobotParams":
+    def replace(self, **changes: float) -> RobotParams:
         """Copy with some attributes changed (SI units), validated again.
 
         Raises
@@ -194,7 +194,7 @@ def _validate(rp: RobotParams, where: str) -> None:
         raise InputError(f"{where}: limits.tp_min must be < limits.tp_max")
 
 
-@lru_cache(maxsize=None)
+@cache
 def default_robot_path() -> Path:
     """Path of the robot file shipped with gaitopt (the paper's robot).
 

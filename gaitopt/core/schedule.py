@@ -171,12 +171,12 @@ class Schedule:
         object.__setattr__(self, "legs", legs)
 
     @classmethod
-    def single(cls, gait: Gait, strides: int) -> "Schedule":
+    def single(cls, gait: Gait, strides: int) -> Schedule:
         """The schedule of one gait for ``strides`` strides."""
         return cls((Leg(gait, strides),))
 
     @classmethod
-    def from_dicts(cls, legs: Iterable[Mapping[str, Any]], where: str = "schedule") -> "Schedule":
+    def from_dicts(cls, legs: Iterable[Mapping[str, Any]], where: str = "schedule") -> Schedule:
         """Build from dicts with :data:`LEG_KEYS` (angles in deg, tp in s).
 
         Raises

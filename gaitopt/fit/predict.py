@@ -28,7 +28,7 @@ the COM as a continuous function of gait time tau:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -50,7 +50,7 @@ def _selection(names: tuple[str, ...]) -> ca.DM:
     return ca.DM(sel)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _coefficients(side: int, names: tuple[str, ...]) -> ca.Function:
     """``c(t, p) -> (coef[3], dcoef[3k])``: the EOM's time-only coefficients (r, r_dot,
     drive; :func:`gaitopt.model.stance_coefficients`) and their sensitivities (vec of 3 x k)."""
@@ -63,7 +63,7 @@ def _coefficients(side: int, names: tuple[str, ...]) -> ca.Function:
     return ca.Function(f"coef_sens_{tag}", [t, p], [ca.cse(c), ca.cse(ca.vec(dc))])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _rk4_sens_step(names: tuple[str, ...]) -> ca.Function:
     """One RK4 step of the stance ODE with its forward sensitivities (k directions).
 
@@ -87,7 +87,7 @@ def _rk4_sens_step(names: tuple[str, ...]) -> ca.Function:
                        [ca.cse(out)])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _node_outputs(k: int) -> ca.Function:
     """COM and COM velocity at one node, with sensitivities.
 
@@ -111,7 +111,7 @@ def _node_outputs(k: int) -> ca.Function:
                        [ca.cse(ca.substitute(y, v, zero)), ca.cse(ca.vec(dy))])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _reset_sens(side: int, names: tuple[str, ...]) -> ca.Function:
     """The hand switch (eqs. 9-12) with sensitivities.
 
@@ -135,7 +135,7 @@ def _reset_sens(side: int, names: tuple[str, ...]) -> ca.Function:
                         ca.cse(at0(hn)), ca.cse(ca.vec(at0(ca.jacobian(hn, v))))])
 
 
-@lru_cache(maxsize=None)
+@cache
 def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
     """CasADi Function of one step: its COM and COM velocity at the RK4 nodes, and the reset.
 
@@ -184,7 +184,7 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
                        ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def step_callers(nodes: int, names: tuple[str, ...],
                  use_compiled: bool = True) -> dict[int, NumpyCaller]:
     """Both sides' :func:`step_function`, compiled to C as one library (cached on disk), with
@@ -198,7 +198,7 @@ def step_callers(nodes: int, names: tuple[str, ...],
     return {model.LEFT: NumpyCaller(funs[0]), model.RIGHT: NumpyCaller(funs[1])}
 
 
-@lru_cache(maxsize=None)
+@cache
 def initial_state(names: tuple[str, ...]) -> ca.Function:
     """``f(thb0, p) -> (theta_L0, d theta_L0 / d named)``: the start from rest (section 7).
 

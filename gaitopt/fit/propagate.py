@@ -16,11 +16,11 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
-from gaitopt.model.params import param_vector
-from gaitopt.simulation import steady_velocity
 from gaitopt.fit.parameters import FIT_PARAMS
 from gaitopt.fit.predict import Predictor
 from gaitopt.fit.result import FitResult
+from gaitopt.model.params import param_vector
+from gaitopt.simulation import steady_velocity
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ def robot_toml(result: FitResult, date: _dt.datetime | None = None) -> str:
         raise InputError(f"the fit did not succeed ({result.message}): no robot file written")
     rob: RobotParams = result.robot
     start = result.start_robot
-    when = (date or _dt.datetime.now(_dt.timezone.utc)).strftime("%Y-%m-%d %H:%M:%S %Z").strip()
+    when = (date or _dt.datetime.now(_dt.UTC)).strftime("%Y-%m-%d %H:%M:%S %Z").strip()
     fitted = {FIT_PARAMS[k].attr: k for k in result.params}
     lines = [
         f"# Calibrated robot file, written by gaitopt fit {__version__} on {when}.",

@@ -29,15 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.model.params import param_vector
 from gaitopt.fit.data import Run, check_run
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
 from gaitopt.fit.predict import DEFAULT_NODES, Predictor, Trajectory
-from gaitopt.core.results import Status
 from gaitopt.fit.result import FitResult, RunFit
 from gaitopt.fit.uncertainty import correlation, covariance, identifiability
+from gaitopt.model.params import param_vector
 
 METHODS = ("xy", "lateral")
 #: Largest camera rotation searched, rad.

@@ -16,8 +16,8 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import write_text_atomic
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
-from gaitopt.model.params import param_vector
 from gaitopt.fit.predict import Predictor
+from gaitopt.model.params import param_vector
 
 
 def synthetic_recording(gait: Gait, robot: RobotParams, duration: float, rate: float = 30.0,

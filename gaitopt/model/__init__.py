@@ -14,16 +14,59 @@ This package's namespace collects the equations, so ``from gaitopt import model`
 """
 
 from .claw import grab_velocity, grabs
-from .drive import (CRANK_HOME, MOTOR_NAMES, armature_current, crank_angle, drive_jets,
-                    motor_angles, motor_drive_torque, motor_effort,
-                    motor_load, motor_vector, peak_motor_speeds, steady_voltage_current)
-from .dynamics import (acceleration_from_coefficients, resistance_force, stance_acceleration,
-                       stance_coefficients, stance_ode)
-from .kinematics import (LEFT, RIGHT, arm_direction, arm_lengths, attached, body_angle,
-                         body_pose, crank_slider, hand_geometry, initial_stance_angle,
-                         kinematics, pose, shoulder, side_terms, sprawl, stance_angle)
-from .params import (GAIT, GAIT_NAMES, INDEX, N_GAIT, N_PARAM, PARAM_NAMES, PHYS, PHYS_NAMES,
-                     param_columns, param_vector, phys_vector, unpack)
+from .drive import (
+                    CRANK_HOME,
+                    MOTOR_NAMES,
+                    armature_current,
+                    crank_angle,
+                    drive_jets,
+                    motor_angles,
+                    motor_drive_torque,
+                    motor_effort,
+                    motor_load,
+                    motor_vector,
+                    peak_motor_speeds,
+                    steady_voltage_current,
+)
+from .dynamics import (
+                    acceleration_from_coefficients,
+                    resistance_force,
+                    stance_acceleration,
+                    stance_coefficients,
+                    stance_ode,
+)
+from .kinematics import (
+                    LEFT,
+                    RIGHT,
+                    arm_direction,
+                    arm_lengths,
+                    attached,
+                    body_angle,
+                    body_pose,
+                    crank_slider,
+                    hand_geometry,
+                    initial_stance_angle,
+                    kinematics,
+                    pose,
+                    shoulder,
+                    side_terms,
+                    sprawl,
+                    stance_angle,
+)
+from .params import (
+                    GAIT,
+                    GAIT_NAMES,
+                    INDEX,
+                    N_GAIT,
+                    N_PARAM,
+                    PARAM_NAMES,
+                    PHYS,
+                    PHYS_NAMES,
+                    param_columns,
+                    param_vector,
+                    phys_vector,
+                    unpack,
+)
 from .reset import reset_map, switch_geometry, switch_state
 
 __all__ = ["grab_velocity", "grabs", "CRANK_HOME", "crank_angle", "MOTOR_NAMES",

@@ -16,7 +16,7 @@ robot climbed; the lateral component does not order them).
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -25,7 +25,7 @@ from .kinematics import arm_direction, attached, body_angle, kinematics, rotatio
 from .params import N_PARAM, unpack
 
 
-@lru_cache(maxsize=None)
+@cache
 def grab_velocity() -> ca.Function:
     """Velocity of the swinging hand relative to the wall (m/s), in stance on ``side``.
 

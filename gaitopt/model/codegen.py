@@ -28,9 +28,9 @@ import subprocess
 import tempfile
 import time
 import warnings
-from functools import lru_cache
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
-from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -60,7 +60,7 @@ def find_compiler() -> str | None:
     return None
 
 
-@lru_cache(maxsize=None)
+@cache
 def build_identity(cc: str) -> str:
     """What a compiled library depends on besides its source: compiler, flags, CPU, CasADi.
 

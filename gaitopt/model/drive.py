@@ -15,15 +15,24 @@ prescribed motion against the load (:func:`steady_voltage_current`, :func:`motor
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .dynamics import acceleration_from_coefficients, resistance_force
-from .kinematics import (LEFT, RIGHT, arm_direction, attached, body_angle, crank_slider,
-                         hand_geometry, rotation, sprawl)
+from .kinematics import (
+    LEFT,
+    RIGHT,
+    arm_direction,
+    attached,
+    body_angle,
+    crank_slider,
+    hand_geometry,
+    rotation,
+    sprawl,
+)
 from .params import N_PARAM, unpack
 
 #: Crank angle of each arm at the home pose (rad): left at full extension, right retracted.
@@ -59,7 +68,7 @@ def crank_angle(side: int, phi: Any, thm: Any, home: Any, N: Any) -> Any:
     return phi / N - (thm - home) + CRANK_HOME[side]  # (14)
 
 
-@lru_cache(maxsize=None)
+@cache
 def drive_jets() -> ca.Function:
     """Arm geometry from the achieved motor angles and their time derivatives (section 9).
 
@@ -105,7 +114,7 @@ def drive_jets() -> ca.Function:
                        ["q", "qd", "qdd", "p", "home", "N"], names)
 
 
-@lru_cache(maxsize=None)
+@cache
 def motor_load() -> ca.Function:
     """Motor load torques from the wall's force on the attached hand, and their slope.
 
@@ -193,7 +202,7 @@ def steady_voltage_current(w: Any, a: Any, tau: Any, m: Any) -> tuple[Any, Any]:
     return c["R"] * i + c["ke"] * w, i
 
 
-@lru_cache(maxsize=None)
+@cache
 def motor_effort(side: int | None = None) -> ca.Function:
     """Voltage and current each motor needs to follow the gait exactly, with the body's load.
 

@@ -11,7 +11,7 @@ Q = r f_res of :func:`resistance_force`. Signs follow ``shared/spec/model.md`` s
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -61,7 +61,7 @@ def stance_acceleration(side: int, t: Any, x: Any, p: Any) -> Any:
     return acceleration_from_coefficients(x, stance_coefficients(side, t, p), p)
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_ode(side: int) -> dict[str, ca.SX]:
     """The stance ODE of one side on a normalised interval, as a CasADi DAE dict.
 

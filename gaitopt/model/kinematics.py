@@ -10,7 +10,7 @@ left-hand ones.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -64,7 +64,7 @@ def stance_angle(side: Any, theta_b: Any, psi: Any, thm: Any) -> Any:
     return theta_b + side * (psi + thm) - ca.pi / 2
 
 
-@lru_cache(maxsize=None)
+@cache
 def kinematics() -> ca.Function:
     """CasADi Function of the prescribed motion and its AD time derivatives.
 
@@ -102,7 +102,7 @@ def side_terms(side: int, t: Any, p: Any) -> dict[str, Any]:
             "thm": k["thm"], "thmdd": k["thmdd"]}
 
 
-@lru_cache(maxsize=None)
+@cache
 def pose() -> ca.Function:
     """COM position (m) and body orientation theta_b (rad, 0 = upright) in stance.
 
@@ -122,7 +122,7 @@ def pose() -> ca.Function:
                        ["side", "t", "x", "hand", "p"], ["com", "thb"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def initial_stance_angle() -> ca.Function:
     """Left-stance angle theta_L (rad) that gives body orientation thb0 at time t0.
 

@@ -9,7 +9,8 @@ tuples below (and the robot file's schema).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 

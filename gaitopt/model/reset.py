@@ -8,7 +8,7 @@ the new hand is (eq. 9). Right to left is the mirror of left to right.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -33,7 +33,7 @@ def switch_state(side: Any, x: Any, hand: Any, r_old: Any, rd_old: Any, r_new: A
     return ca.vertcat(th_i, thd_i), hand_new
 
 
-@lru_cache(maxsize=None)
+@cache
 def reset_map(side: int) -> ca.Function:
     """Hand switch from ``side`` to the other hand at time ts (eqs. 9-12).
 
@@ -55,7 +55,7 @@ def reset_map(side: int) -> ca.Function:
                        ["ts", "x", "hand", "p"], ["x_new", "hand_new"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def switch_geometry() -> ca.Function:
     """The reset map with the geometry given numerically (the closed loop's achieved arms).
 

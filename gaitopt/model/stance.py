@@ -11,8 +11,9 @@ Two integrators are offered for each side's stance ODE (:func:`gaitopt.model.dyn
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Any, Callable
+from collections.abc import Callable
+from functools import cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -30,7 +31,7 @@ STEPS_PER_PHASE = DEFAULT_SAMPLES * DEFAULT_SUBSTEPS
 CVODES_OPTS = {"abstol": 1e-12, "reltol": 1e-10}
 
 
-@lru_cache(maxsize=None)
+@cache
 def phase_integrator(side: int, samples: int = DEFAULT_SAMPLES,
                      substeps: int = DEFAULT_SUBSTEPS, method: str = "rk4") -> ca.Function:
     """Integrator of one stance phase over normalised time tau in [0, 1].
@@ -74,7 +75,7 @@ def phase_integrator(side: int, samples: int = DEFAULT_SAMPLES,
     return ca.Function(name, [x0, pp], [core(x0, coefs, p, h)], ["x0", "pp"], ["xf"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def phase_tables(side: int, samples: int = DEFAULT_SAMPLES,
                  substeps: int = DEFAULT_SUBSTEPS) -> ca.Function:
     """The state-independent quantities of one stance interval, tabulated.
@@ -153,7 +154,7 @@ def rk4_tabulated(name: str, rhs: Callable[[ca.SX, ca.SX, ca.SX], ca.SX], rows: 
                        ["x0", "coefs", "p", "h"], ["xf"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -> ca.Function:
     """Classical fixed-step RK4 of the stance ODE with tabulated coefficients.
 
@@ -167,7 +168,7 @@ def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -
     return rk4_tabulated(f"rk4_{samples}x{substeps}", stance_rhs, 3, samples, substeps)
 
 
-@lru_cache(maxsize=None)
+@cache
 def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS,
                      method: str = "rk4") -> tuple[ca.Function, ca.Function]:
     """The compiled unit of a simulation: its start and one stride (two steps).

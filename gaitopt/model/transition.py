@@ -34,7 +34,7 @@ stride (:mod:`gaitopt.model.stance`) on the same sample grid.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache, lru_cache
 from types import SimpleNamespace
 from typing import Any
 
@@ -141,7 +141,7 @@ def _gait_vector(g: Gait) -> list[float]:
     return [g.Am, g.Om, g.phim, g.tp]
 
 
-@lru_cache(maxsize=None)
+@cache
 def phase_motion() -> ca.Function:
     """CasADi Function of a transition's prescribed motion at phase sigma, with time derivatives.
 
@@ -187,7 +187,7 @@ def _side_terms(side: int, sigma: Any, pA: Any, pB: Any, win: Any) -> dict[str, 
             "tp": k["tp"]}
 
 
-@lru_cache(maxsize=None)
+@cache
 def _phase_tables(side: int, samples: int, substeps: int) -> ca.Function:
     """EOM coefficients (r, r_dot, drive) and tp at the RK4 stage phases of one step, and
     (r, psi, theta_m, t) of the attached arm at the samples (cf. stance.phase_tables)."""
@@ -209,7 +209,7 @@ def _phase_tables(side: int, samples: int, substeps: int) -> ca.Function:
                        [coefs, kins])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _phase_rk4(samples: int, substeps: int) -> ca.Function:
     """Fixed-step RK4 in sigma over one step (half a stride) with tabulated coefficients
     (:func:`gaitopt.model.stance.rk4_tabulated`; the table's 4th row is tp(sigma))."""
@@ -222,7 +222,7 @@ def _phase_rk4(samples: int, substeps: int) -> ca.Function:
     return ca.Function("phase_rk4", [x0, coefs, p], [rk4(x0, coefs, p, 0.5)])
 
 
-@lru_cache(maxsize=None)
+@cache
 def transition_stride(samples: int = 20, substeps: int = 2) -> ca.Function:
     """One transition stride from gait A to gait B (two steps, two hand switches).
 
@@ -266,7 +266,7 @@ def transition_stride(samples: int = 20, substeps: int = 2) -> ca.Function:
                        ["x", "hand", "pA", "pB", "win"], ["X", "com", "thb", "x2", "feet", "t"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _motor_speed_function() -> ca.Function:
     """(sigma, wA, wB, m, drive) -> motor-shaft speeds (rad/s) at phase sigma of a whole
     transition of m strides (sigma in [0, m]), by AD with d/dt = (1/tp) d/dsigma."""
@@ -300,7 +300,7 @@ def _peak_speeds(gA: Gait, gB: Gait, home: float, N: float, Ns: float, strides: 
     return (("arm", float(w[:2].max())), ("sprawl", float(w[2].max())))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _mapped_speeds(k: int) -> ca.Function:
     return _motor_speed_function().map(k)
 

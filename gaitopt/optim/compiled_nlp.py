@@ -14,7 +14,7 @@ compiled once per machine and robot into the compile cache
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -36,15 +36,13 @@ from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
 from gaitopt.optim.compiled_nlp import compiled_nlp, solver
-from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
-                                  verified_velocity)
 from gaitopt.optim.limits import DEG, Limits, check_nodes, limits
+from gaitopt.optim.report import grab_list, peak_motor_speed_rpm, solved_gait, verified_velocity
 from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
+from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
 from gaitopt.robotio.feasibility import MOTORS
-from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
-
 
 __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "Limits",
            "limits", "optimize"]

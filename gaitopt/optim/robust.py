@@ -41,11 +41,10 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import ActiveConstraint, active_constraints
 from gaitopt.optim.limits import DEG, Limits, limits
-from gaitopt.optim.report import (grab_list, peak_motor_speed_rpm, solved_gait,
-                                  verified_velocity)
+from gaitopt.optim.report import grab_list, peak_motor_speed_rpm, solved_gait, verified_velocity
+from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
 from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
-from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
 from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED
 from gaitopt.robotio.feasibility import MOTORS
 

@@ -10,19 +10,20 @@ and its outcome.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from gaitopt import model
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
-from gaitopt.optim.limits import DEG, Limits
+from gaitopt.model.params import param_columns
 from gaitopt.model.stance import STEPS_PER_PHASE
+from gaitopt.optim.limits import DEG, Limits
 from gaitopt.optim.shooting import Transcription
 from gaitopt.optim.terms import CONVERGED
-from gaitopt.model.params import param_columns
 from gaitopt.simulation import simulate, simulate_batch
 
 #: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.

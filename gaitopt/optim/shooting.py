@@ -12,7 +12,7 @@ setting, so the periodic orbit found here is a periodic orbit of the default sim
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -140,7 +140,7 @@ def stride(nodes: int, w: ca.MX | None = None, tag: str = "") -> Transcription:
                   switch_sides=ca.DM([model.LEFT, model.RIGHT]).T)
 
 
-@lru_cache(maxsize=None)
+@cache
 def stride_map(nodes: int) -> ca.Function:
     """Poincare map of the stride at t = 0 and its Jacobian (Floquet matrix).
 

@@ -19,8 +19,9 @@ constraint or a problem type touches one place:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -59,7 +60,7 @@ class Term:
 
     name: str
     doc: str
-    expr: Callable[["Context"], Any]
+    expr: Callable[[Context], Any]
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,7 @@ class Block:
     label: str
     unit: str
     scale: Callable[[RobotParams], float]
-    expr: Callable[["Context"], Any]
+    expr: Callable[[Context], Any]
     bounds: Callable[[Limits], tuple[Any, Any]]
     target: bool = False
     symmetric: bool = False
@@ -147,7 +148,7 @@ class Context:
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
-    def of(cls, tr: Any, par: dict[str, Any], robot: RobotParams) -> "Context":
+    def of(cls, tr: Any, par: dict[str, Any], robot: RobotParams) -> Context:
         """The context of a transcription (:class:`gaitopt.optim.shooting.Transcription`)."""
         return cls(gait=tr.gait, velocity=tr.velocity, defects=tr.defects, par=par,
                    robot=robot, stride=tr)

@@ -29,10 +29,11 @@ import hashlib
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -114,7 +115,7 @@ class Entry:
                                 for k, v in self.multipliers.items()}}
 
     @classmethod
-    def from_json(cls, d: dict[str, Any], nodes: int) -> "Entry":
+    def from_json(cls, d: dict[str, Any], nodes: int) -> Entry:
         """Rebuild from :meth:`to_json`; ValueError/KeyError/TypeError when malformed."""
         gait = None if d["gait"] is None else Gait(*(float(v) for v in d["gait"]))
         orbit = {k: np.array(d["orbit"][k], dtype=float) for k in ("XL", "XR")} if gait else {}
@@ -152,7 +153,7 @@ def library_robot(robot: RobotParams, margin: float) -> RobotParams:
                          sprawl_motor_speed_max=robot.sprawl_motor_speed_max * (1 - margin))
 
 
-@lru_cache(maxsize=None)
+@cache
 def code_identity() -> str:
     """SHA-256 of the model's and the optimiser's source files: a library computed by other
     equations or another NLP is not reused."""

@@ -13,22 +13,27 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.core.gait import Gait
 from gaitopt.core.schedule import Leg, Schedule, Stride
 from gaitopt.model import LEFT, RIGHT, stance
 from gaitopt.model.codegen import NumpyCaller, compiled_library
 from gaitopt.model.kinematics import initial_stance_angle
 from gaitopt.model.params import param_vector
-from gaitopt.model.transition import (phase_motion, resolve_schedule, stride_parameters,
-                                      stride_starts, transition_stride)
+from gaitopt.model.transition import (
+    phase_motion,
+    resolve_schedule,
+    stride_parameters,
+    stride_starts,
+    transition_stride,
+)
 from gaitopt.simulation import Trajectory, simulation_unit
 
 SAMPLES = stance.DEFAULT_SAMPLES
@@ -123,7 +128,7 @@ _local = threading.local()
 _lock = threading.Lock()
 
 
-@lru_cache(maxsize=None)
+@cache
 def transition_unit(samples: int = SAMPLES, substeps: int = SUBSTEPS,
                     use_compiled: bool = True) -> Any:
     """The transition stride Function, compiled to C and cached on disk."""

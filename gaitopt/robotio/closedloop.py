@@ -35,25 +35,25 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from gaitopt import model
-
+from gaitopt.core.errors import InputError
+from gaitopt.core.gait import Gait
+from gaitopt.core.results import Result, Status
+from gaitopt.core.robot import RobotParams
 from gaitopt.model import stance
 from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled
-from gaitopt.core.errors import InputError
-from gaitopt.core.results import Result, Status
+from gaitopt.model.params import param_vector
 from gaitopt.robotio.export import SetpointTable, counts_per_rad
 from gaitopt.robotio.sensors import SensorModel, SwitchReading
-from gaitopt.core.gait import Gait
-from gaitopt.model.params import param_vector
-from gaitopt.core.robot import RobotParams
 from gaitopt.simulation import simulate, steady_velocity
 
 
@@ -69,7 +69,7 @@ GEO = ("r_L", "r_R", "rd_L", "rd_R", "psi_L", "psi_R", "theta_m")
 PLANT_OUT = ("x1", "c1", "com", "thb", "geo", "u")
 
 
-@lru_cache(maxsize=None)
+@cache
 def plant_tick() -> ca.Function:
     """One tick of the body in stance, driven by the achieved motor motion.
 
@@ -96,7 +96,7 @@ def plant_tick() -> ca.Function:
                        ins, list(PLANT_OUT))
 
 
-@lru_cache(maxsize=None)
+@cache
 def control_tick() -> ca.Function:
     """One control tick: motors (with the body's load), sprawl backlash, then the body.
 

@@ -37,16 +37,21 @@ from typing import Any
 import numpy as np
 
 from gaitopt import model
-from gaitopt.core.version import __version__
+from gaitopt.controller.table import FORMAT, MAX_ROWS, MAX_STRIDES
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import atomic_path, check_output_path, fmt
 from gaitopt.core.gait import Gait
-from gaitopt.controller.table import FORMAT, MAX_ROWS, MAX_STRIDES
-from gaitopt.core.schedule import Schedule, blend
-from gaitopt.model.params import param_vector
-from gaitopt.model.transition import (resolve_schedule, schedule_motor_angles, stride_starts,
-                                      switch_times, transition_motor_speeds)
 from gaitopt.core.robot import RobotParams
+from gaitopt.core.schedule import Schedule, blend
+from gaitopt.core.version import __version__
+from gaitopt.model.params import param_vector
+from gaitopt.model.transition import (
+    resolve_schedule,
+    schedule_motor_angles,
+    stride_starts,
+    switch_times,
+    transition_motor_speeds,
+)
 from gaitopt.robotio.feasibility import check_gait
 
 COLUMNS = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R",

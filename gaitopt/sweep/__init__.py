@@ -18,11 +18,27 @@ a dask.distributed cluster (optional dependency ``gaitopt[dask]``) with the same
 """
 
 from .evaluate import default_threads, evaluate_block
-from .grid import (DEFAULTS, MAX_POINTS, MAX_STEPS, PARAMS, UNITS, Grid, load_grid_file,
-                   make_grid, parse_values)
+from .grid import (
+                   DEFAULTS,
+                   MAX_POINTS,
+                   MAX_STEPS,
+                   PARAMS,
+                   UNITS,
+                   Grid,
+                   load_grid_file,
+                   make_grid,
+                   parse_values,
+)
 from .run import sweep, sweep_to_csv
-from .table import (CHUNK_SIZE, COLUMNS, HEADER, INPUT_COLUMNS, OUTPUT_COLUMNS, SweepResult,
-                    format_rows)
+from .table import (
+                   CHUNK_SIZE,
+                   COLUMNS,
+                   HEADER,
+                   INPUT_COLUMNS,
+                   OUTPUT_COLUMNS,
+                   SweepResult,
+                   format_rows,
+)
 
 __all__ = ["CHUNK_SIZE", "COLUMNS", "DEFAULTS", "HEADER", "INPUT_COLUMNS", "MAX_POINTS",
            "MAX_STEPS", "OUTPUT_COLUMNS", "PARAMS", "UNITS", "Grid", "SweepResult",

@@ -14,6 +14,7 @@ import numpy as np
 from gaitopt.core.errors import InputError, OutputError
 from gaitopt.core.fileio import check_output_path, fmt, output_error, write_text_atomic
 from gaitopt.core.robot import RobotParams, load_robot
+
 from .evaluate import default_threads, evaluate_block
 from .grid import MAX_STEPS, Grid, make_grid
 from .record import check_resume, fingerprint, record_path, write_record

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from matplotlib import animation, rc_context
@@ -26,11 +27,10 @@ from matplotlib.patches import Polygon
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.progress import Progress
+from gaitopt.simulation import SimResult, arm_state
 from gaitopt.views.plotting import LEFT_COLOR, RIGHT_COLOR, label_wall
 from gaitopt.views.report import signed_pair
-from gaitopt.simulation import arm_state
-from gaitopt.core.progress import Progress
-from gaitopt.simulation import SimResult
 
 SUFFIXES = (".gif", ".mp4")
 

@@ -9,8 +9,9 @@ re-exported here, so this module is the one place to reach for a figure.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -19,10 +20,24 @@ from matplotlib.lines import Line2D
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
 from gaitopt.core.robot import RobotParams
-from gaitopt.views.figures_data import (FIG4_CASES, FIG5_COMBOS, FIG5_TPS, FIG10_TP, NAMES,
-                                        QUICK_ENV, SETTLED_TOL, fig3_data, fig4_data, fig5_data,
-                                        figure_data, is_settled, lateral_swing, quick_mode,
-                                        step_velocity, trajectory_data)
+from gaitopt.views.figures_data import (
+    FIG4_CASES,
+    FIG5_COMBOS,
+    FIG5_TPS,
+    FIG10_TP,
+    NAMES,
+    QUICK_ENV,
+    SETTLED_TOL,
+    fig3_data,
+    fig4_data,
+    fig5_data,
+    figure_data,
+    is_settled,
+    lateral_swing,
+    quick_mode,
+    step_velocity,
+    trajectory_data,
+)
 from gaitopt.views.plotting import plot_climb
 from gaitopt.views.report import signed_pair
 

@@ -8,8 +8,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from gaitopt import model
-from gaitopt.views.report import signed_pair
 from gaitopt.simulation import SimResult, arm_state
+from gaitopt.views.report import signed_pair
 
 LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"

@@ -9,7 +9,6 @@ import numpy as np
 from gaitopt.sweep.grid import PARAMS, unit_of
 from gaitopt.sweep.table import SweepResult
 
-
 _LABELS = {"Am": "Am (deg)", "Om": "Om (deg)", "phim": "φm (deg)", "tp": "tp (s)",
            "F": "F (N)", "C": "C (N s/m)", "theta_b0": "θb(0) (deg)"}
 
