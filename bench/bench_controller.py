@@ -4,7 +4,7 @@ Run:  python3 bench/bench_controller.py [--repeats 9] [--sim-calls 50] [--micro-
                                         [--warm-processes 3]
 
 What it measures for the default gait (Am 0, Om -5, phim 180 deg, tp 2 s), a setpoint table
-of 4 strides at the robot file's 1000 Hz (``gaitopt.robotio.export.setpoints`` with its defaults:
+of 4 strides at the robot file's 1000 Hz (``gaitopt.export.setpoint_table.setpoints`` with its defaults:
 positioning ramp + one-period spin-up + the 4 strides), written once to a temporary folder:
 
 1. In one process, after a warm-up, interleaved round by round (``--repeats`` rounds):
@@ -48,8 +48,8 @@ import numpy as np
 
 import gaitopt as g
 from gaitopt.controller import PositionLoop, load_table
-from gaitopt.robotio.closedloop import _callers, run_closed_loop
-from gaitopt.robotio.export import counts_per_rad, setpoints, write_setpoints
+from gaitopt.export import setpoints, write_setpoints
+from gaitopt.sim.closedloop import _callers, run_closed_loop
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STRIDES = 4
@@ -60,7 +60,7 @@ _CHILD = r"""
 import json, time
 t0 = time.perf_counter()
 import gaitopt as g
-from gaitopt.robotio.closedloop import run_closed_loop
+from gaitopt.sim.closedloop import run_closed_loop
 t1 = time.perf_counter()
 robot = g.load_robot()
 t2 = time.perf_counter()
@@ -114,7 +114,7 @@ def micro_inputs(table_path: Path, robot: g.RobotParams) -> dict:
     """Representative per-tick inputs of the controller (counts at the start of the gait)."""
     table = load_table(table_path, robot)
     k = int(np.searchsorted(table.t, float(table.meta["gait_start_s"])))
-    return {"table": table, "k": k, "counts": np.floor(table.phi[:, k] * counts_per_rad(robot))}
+    return {"table": table, "k": k, "counts": np.floor(table.phi[:, k] * robot.counts_per_rad)}
 
 
 def main() -> None:
@@ -283,7 +283,7 @@ def main() -> None:
     cli_rc = sorted({c[1] for c in cli})
     print("\n| one-time cost (fresh process) | time (s) |")
     print("|---|---:|")
-    print(f"| `import gaitopt` + `gaitopt.robotio.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
+    print(f"| `import gaitopt` + `gaitopt.sim.closedloop` (median of {1 + len(warm_p)}) | {imp:.3f} |")
     print(f"| first run, empty cache (graphs + C codegen + compile + load + run) "
           f"| {cold['first']:.2f} |")
     print(f"| second run in that process | {cold['second']:.2f} |")

@@ -42,13 +42,13 @@ def main() -> None:
     from gaitopt.controller import load_table
     from gaitopt.core.problem import Problem
     from gaitopt.core.robot import load_robot
+    from gaitopt.export.setpoint_table import write_setpoints
     from gaitopt.optim.optimizer import GaitOptimizer
     from gaitopt.plan.library import GaitLibrary, library_robot
     from gaitopt.plan.planner import plan_path
     from gaitopt.plan.steer import plan_table, steering_for
-    from gaitopt.robotio.closedloop import run_closed_loop
-    from gaitopt.robotio.export import write_setpoints
-    from gaitopt.robotio.sensors import SensorModel
+    from gaitopt.sim.closedloop import run_closed_loop
+    from gaitopt.sim.sensors import SensorModel
 
     robot = load_robot()
     t0 = clock()

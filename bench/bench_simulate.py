@@ -40,7 +40,7 @@ import scipy_model as sm  # noqa: E402
 
 import gaitopt as g  # noqa: E402
 from gaitopt.model.params import param_vector  # noqa: E402
-from gaitopt.simulation import runner  # noqa: E402
+from gaitopt.sim.sinusoid import runner  # noqa: E402
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STEPS = 8

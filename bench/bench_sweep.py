@@ -35,7 +35,7 @@ import numpy as np
 import gaitopt as g
 from gaitopt import sweep as sw
 from gaitopt.model.params import param_vector
-from gaitopt.simulation import runner
+from gaitopt.sim.sinusoid import runner
 
 GRID = {"Am": np.linspace(0, 15, 10), "Om": np.linspace(-5, 20, 10),
         "phim": np.arange(10) * 36.0, "tp": np.linspace(0.5, 2.3, 10)}
@@ -72,7 +72,7 @@ def main() -> None:
         unit.run(p, thb0, STEPS, False)
 
     def fun(p, _thb0):
-        g.simulation.simulate_batch(p, 0.0, steps=STEPS, robot=robot)
+        g.sim.simulate_batch(p, 0.0, steps=STEPS, robot=robot)
 
     for gt, p in zip(gaits[:20], ps[:20]):
         g.simulate(gt, robot, steps=STEPS), buf(p, 0.0), fun(p, 0.0)

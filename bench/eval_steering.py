@@ -34,12 +34,12 @@ PLANS = (
 def main() -> None:
     from gaitopt.controller import load_table
     from gaitopt.core.robot import load_robot
+    from gaitopt.export.setpoint_table import write_setpoints
     from gaitopt.plan.library import GaitLibrary
     from gaitopt.plan.planner import plan_path
     from gaitopt.plan.steer import plan_table, steering_for
-    from gaitopt.robotio.closedloop import run_closed_loop
-    from gaitopt.robotio.export import write_setpoints
-    from gaitopt.robotio.sensors import SensorModel
+    from gaitopt.sim.closedloop import run_closed_loop
+    from gaitopt.sim.sensors import SensorModel
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=12, help="sensor-noise seeds per plan")

@@ -4,9 +4,11 @@ The library is layered; each layer imports only the ones below it (a test checks
 
     cli         the gaitopt command
     views       reports, plots, the paper's figures, animation
-    robotio     setpoint export, the closed loop  |  sweep  |  optim
-    simulation  the batch simulation core; simulate() is its one-gait case
-    model       CasADi equations, stance integrators, C code generation  |  controller
+    plan        gait library, planner, steering
+    optim | fit gait optimisation | calibration from recordings
+    sweep | export   parameter sweeps | setpoint tables for the robot
+    sim         the stride core and its drivers: simulate, schedules, the closed loop
+    model | controller   CasADi equations, integrators, code generation | the robot side
     core        robot file, gait, problem, results, file I/O, errors
 
 The names below are the public face, each imported on first use (so ``import gaitopt``
@@ -27,24 +29,32 @@ import sys
 _LAZY = {
     "InputError": "gaitopt.core.errors", "Gait": "gaitopt.core.gait",
     "RobotParams": "gaitopt.core.robot", "load_robot": "gaitopt.core.robot",
-    "__version__": "gaitopt.core.version", "SimResult": "gaitopt.simulation",
-    "simulate": "gaitopt.simulation",
+    "__version__": "gaitopt.core.version", "SimResult": "gaitopt.sim.results",
+    "simulate": "gaitopt.sim.sinusoid",
     "GaitOptimizer": "gaitopt.optim.optimizer", "GaitSolution": "gaitopt.optim.optimizer",
     "optimize": "gaitopt.optim.optimizer", "Problem": "gaitopt.core.problem",
-    "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.robotio.export",
-    "write_setpoints": "gaitopt.robotio.export", "run_closed_loop": "gaitopt.robotio.closedloop",
-    "ClosedLoopResult": "gaitopt.robotio.closedloop",
+    "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.export.setpoint_table",
+    "write_setpoints": "gaitopt.export.setpoint_table", "run_closed_loop": "gaitopt.sim.closedloop",
+    "ClosedLoopResult": "gaitopt.sim.results",
 }
 
-#: Modules of the flat layout before version 0.2, and where they live now. Importing an old
-#: name gives the new module (so existing scripts keep working); README "Layout" lists them.
+#: Module names of earlier layouts (0.1's flat modules, then the robotio and simulation
+#: modules) and where they live in 0.2. Importing an old name warns (DeprecationWarning) and
+#: gives the module at its new place, so older scripts keep working through 0.2; the names
+#: go in 0.3. README "Layout" lists them.
 MOVED = {
+    "gaitopt.simulation": "gaitopt.sim.sinusoid", "gaitopt.robotio": "gaitopt.export",
+    "gaitopt.robotio.export": "gaitopt.export.setpoint_table",
+    "gaitopt.robotio.closedloop": "gaitopt.sim.closedloop",
+    "gaitopt.robotio.sensors": "gaitopt.sim.sensors",
+    "gaitopt.robotio.feasibility": "gaitopt.sim.feasibility",
+    "gaitopt.plan.schedule": "gaitopt.sim.schedule",
     "gaitopt.errors": "gaitopt.core.errors", "gaitopt.fileio": "gaitopt.core.fileio",
     "gaitopt.robot": "gaitopt.core.robot", "gaitopt.gait": "gaitopt.core.gait",
     "gaitopt.problem": "gaitopt.core.problem", "gaitopt.progress": "gaitopt.core.progress",
     "gaitopt.stance": "gaitopt.model.stance", "gaitopt.codegen": "gaitopt.model.codegen",
     "gaitopt.shooting": "gaitopt.optim.shooting", "gaitopt.optimize": "gaitopt.optim.optimizer",
-    "gaitopt.export": "gaitopt.robotio.export", "gaitopt.closedloop": "gaitopt.robotio.closedloop",
+    "gaitopt.closedloop": "gaitopt.sim.closedloop",
     "gaitopt.sweep_grid": "gaitopt.sweep.grid", "gaitopt.sweep_eval": "gaitopt.sweep.evaluate",
     "gaitopt.sweep_table": "gaitopt.sweep.table", "gaitopt.sweep_plot": "gaitopt.views.sweep_plot",
     "gaitopt.sweep_cli": "gaitopt.cli.sweep", "gaitopt.plotting": "gaitopt.views.plotting",
@@ -86,7 +96,7 @@ def __getattr__(name: str) -> object:
         globals()[name] = value
         return value
     if not name.startswith("_"):
-        try:  # a subpackage or module: gaitopt.model, gaitopt.sweep, gaitopt.simulation...
+        try:  # a subpackage or module: gaitopt.model, gaitopt.sweep, gaitopt.sim...
             return importlib.import_module(f"gaitopt.{name}")
         except ModuleNotFoundError as exc:
             if exc.name != f"gaitopt.{name}":

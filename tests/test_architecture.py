@@ -10,9 +10,11 @@ import only the core, as a real embedded target knows nothing of the model.
 from __future__ import annotations
 
 import ast
+import json
 import os
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -25,8 +27,8 @@ PACKAGE = Path(gaitopt.__file__).resolve().parent
 LAYERS = {
     "core": 0,
     "model": 1, "controller": 1,
-    "simulation": 2,
-    "sweep": 3, "robotio": 3,
+    "sim": 2,
+    "sweep": 3, "export": 3,
     "optim": 4, "fit": 4,
     "plan": 5,
     "views": 6,
@@ -102,6 +104,13 @@ def test_imports_go_only_downwards(name):
             f"{LAYERS[theirs]}): a layer may import only lower ones")
 
 
+def test_every_import_names_a_module_that_exists():
+    """No import goes through :data:`gaitopt.MOVED` (an old name resolved by the shim)."""
+    for name, path in MODULES.items():
+        for imp in imports_of(name, path):
+            assert imp in MODULES, f"{name} imports {imp}, which is not a module of gaitopt"
+
+
 def test_no_import_cycles():
     graph = {m: {i for i in imports_of(m, p) if i in MODULES and i != "gaitopt"}
              for m, p in MODULES.items() if m != "gaitopt"}
@@ -169,3 +178,40 @@ def test_pyproject_lists_every_subpackage():
     found = {".".join(p.parent.relative_to(PACKAGE.parent).parts)
              for p in PACKAGE.rglob("__init__.py")}
     assert found <= listed, f"add to pyproject's packages: {sorted(found - listed)}"
+
+
+def test_one_module_defines_the_stride_loop():
+    """Only the stride core advances a profile stride by stride (``profile.stride(...)``);
+    the simulation, the schedule and the fit's sensitivities are drivers of it."""
+    callers = set()
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "stride"):
+                callers.add(name)
+    assert callers == {"gaitopt.sim.core"}, f"stride loops outside the core: {sorted(callers)}"
+    for driver in ("gaitopt.sim.sinusoid", "gaitopt.sim.schedule", "gaitopt.fit.predict"):
+        assert "gaitopt.sim.core" in imports_of(driver, MODULES[driver]), driver
+
+
+def test_old_module_names_warn_and_give_the_new_module():
+    """Every name of :data:`gaitopt.MOVED` imports (in a fresh process, so nothing is
+    cached) with a DeprecationWarning and is the module at its new place."""
+    code = textwrap.dedent("""
+        import importlib, json, warnings
+        import gaitopt
+        out = {}
+        for old, new in gaitopt.MOVED.items():
+            with warnings.catch_warnings(record=True) as w:
+                warnings.simplefilter("always")
+                m = importlib.import_module(old)
+            out[old] = [m.__name__, any(issubclass(x.category, DeprecationWarning)
+                                        and new in str(x.message) for x in w)]
+        print(json.dumps(out))
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-500:]
+    got = json.loads(proc.stdout)
+    for old, new in gaitopt.MOVED.items():
+        assert got[old] == [new, True], (old, got[old])

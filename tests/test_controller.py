@@ -11,8 +11,8 @@ from cli_run import run
 
 import gaitopt as g
 from gaitopt.core.robot import default_robot_path
-from gaitopt.robotio.closedloop import run_closed_loop
-from gaitopt.robotio.export import setpoints, write_setpoints
+from gaitopt.export import setpoints, write_setpoints
+from gaitopt.sim.closedloop import run_closed_loop
 
 ROBOT = g.load_robot()
 PAPER_GAITS = {"fig8_Om-5": (0, -5, 180, 2.0), "fig8_Om5": (0, 5, 180, 2.0),

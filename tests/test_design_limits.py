@@ -17,7 +17,7 @@ from gaitopt.core.robot import default_robot_path
 from gaitopt.model.params import param_vector
 from gaitopt.optim.check import closed_loop_check
 from gaitopt.optim.optimizer import GaitOptimizer
-from gaitopt.robotio.feasibility import check_gait, grab_table
+from gaitopt.sim.feasibility import check_gait, grab_table
 
 ROBOT = g.load_robot()
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,7 +106,7 @@ def test_grab_velocity_against_finite_differences_of_the_drawn_hand():
     gait = g.Gait.from_degrees(10, 5, 170, 1.3)
     S = 2000
     res = g.simulate(gait, ROBOT, steps=3, samples=S, substeps=1)
-    arms = g.simulation.arm_state(res, res.t)
+    arms = g.sim.arm_state(res, res.t)
     k = 2 * (S + 1) - 1  # the end of step 2 (right stance): the left hand grabs
     hands = [model.body_pose(ROBOT, res.com[j], res.theta_b[j], arms["uL"][j], arms["uR"][j],
                              arms["thm"][j])["hands"][0] for j in (k - 2, k - 1, k)]

@@ -12,8 +12,8 @@ from cli_run import run
 
 import gaitopt as g
 from gaitopt import model
+from gaitopt.export import SetpointTable, setpoints, write_setpoints
 from gaitopt.model.params import param_vector
-from gaitopt.robotio.export import SetpointTable, setpoints, write_setpoints
 
 ROBOT = g.load_robot()
 # The last one (the optimiser's fastest gait to the right) has a period that is not a whole

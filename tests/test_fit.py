@@ -25,7 +25,7 @@ from gaitopt.fit import FIT_PARAMS, Run, fit, read_recording, synthetic_recordin
 from gaitopt.fit.lm import levenberg_marquardt
 from gaitopt.fit.predict import Predictor
 from gaitopt.model.params import param_vector
-from gaitopt.simulation import simulate
+from gaitopt.sim.sinusoid import simulate
 
 VERTICAL = (0.0, -5.0, 180.0, 2.0)  # Figs. 8/9: Am, Om, phim deg, tp s
 FAST = (0.0, -5.0, 180.0, 1.0)

@@ -16,7 +16,7 @@ from cli_run import run
 from gaitopt.cli.app import main
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import SCHEMA, load_robot
-from gaitopt.simulation import simulate, steady_velocity
+from gaitopt.sim.sinusoid import simulate, steady_velocity
 
 GAIT_ARGS = ["--Am", "0", "--Om", "-5", "--phim", "180", "--tp", "2"]
 JSON_KEYS = {"status", "message", "params", "stderr", "correlation", "rms_residual_m",

@@ -14,7 +14,7 @@ from gaitopt.core.robot import load_robot
 from gaitopt.optim.optimizer import GaitOptimizer
 from gaitopt.plan.library import GaitLibrary, library_robot
 from gaitopt.plan.planner import plan_path, polyline_distance
-from gaitopt.plan.schedule import simulate_schedule
+from gaitopt.sim.schedule import simulate_schedule
 
 ROBOT = load_robot()
 HEADINGS = tuple(float(h) for h in range(-180, 180, 30))

@@ -378,7 +378,7 @@ def test_import_gaitopt_is_light_and_the_face_still_works():
             "assert 'casadi' not in sys.modules; "
             "from gaitopt import model, Gait, simulate; "
             "r = gaitopt.simulate(gaitopt.Gait.from_degrees(0, -5, 180, 2), steps=2); "
-            "assert r.success and model.LEFT == 1 and gaitopt.simulation.MAX_STEPS > 0; "
+            "assert r.success and model.LEFT == 1 and gaitopt.sim.sinusoid.MAX_STEPS > 0; "
             "print(gaitopt.__version__)")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)

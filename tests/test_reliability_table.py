@@ -16,8 +16,8 @@ from gaitopt.controller import allowed_ranges, load_table
 from gaitopt.core import fileio
 from gaitopt.core.errors import InputError
 from gaitopt.core.robot import default_robot_path
-from gaitopt.robotio import export
-from gaitopt.robotio.export import setpoints, write_setpoints
+from gaitopt.export import setpoint_table as export
+from gaitopt.export import setpoints, write_setpoints
 
 ROBOT = g.load_robot()
 GAIT = g.Gait.from_degrees(10, 5, 180, 1.0)

@@ -13,10 +13,10 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
 from gaitopt.core.schedule import Leg, Schedule, load_schedule
-from gaitopt.plan.schedule import simulate_schedule
-from gaitopt.robotio.closedloop import run_closed_loop
-from gaitopt.robotio.export import schedule_setpoints, write_setpoints
-from gaitopt.simulation import simulate
+from gaitopt.export import schedule_setpoints, write_setpoints
+from gaitopt.sim.closedloop import run_closed_loop
+from gaitopt.sim.schedule import simulate_schedule
+from gaitopt.sim.sinusoid import simulate
 
 ROBOT = load_robot()
 A = Gait.from_degrees(0, -5, 180, 0.7)

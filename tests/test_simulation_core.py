@@ -1,4 +1,4 @@
-"""The batch simulation core, its compiled unit and the caches around it."""
+"""The batch simulation of the sinusoidal gait, its compiled unit and the caches around it."""
 
 from __future__ import annotations
 
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 import gaitopt
-from gaitopt import simulation
 from gaitopt.core.errors import InputError
 from gaitopt.core.results import Status
 from gaitopt.core.robot import default_robot_path, load_robot
 from gaitopt.model import codegen
 from gaitopt.model.params import param_columns
+from gaitopt.sim import sinusoid as simulation
 
 ROBOT = load_robot()
 DEG = math.pi / 180

@@ -14,11 +14,11 @@ from gaitopt.controller import load_table, splice_table
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import default_robot_path, load_robot
+from gaitopt.export import setpoints, write_setpoints
 from gaitopt.plan.planner import plan_path, polyline_distance
 from gaitopt.plan.steer import hand_vector, plan_table, steering_for
-from gaitopt.robotio.closedloop import run_closed_loop
-from gaitopt.robotio.export import setpoints, write_setpoints
-from gaitopt.robotio.sensors import SensorModel
+from gaitopt.sim.closedloop import run_closed_loop
+from gaitopt.sim.sensors import SensorModel
 
 ROBOT = load_robot()
 GOAL, VIA, TOL = np.array([0.6, 1.4]), np.array([0.0, 0.7]), 0.05

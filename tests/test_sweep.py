@@ -133,22 +133,22 @@ def test_failed_points_are_rows_with_their_reason():
 
 def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
     """A compiled call that raises for the whole chunk is retried gait by gait."""
-    from gaitopt import simulation
+    from gaitopt.sim import sinusoid as simulation
 
     grid = {"Om": [-5, 40], "tp": [1, 4], "C": [17.5, 1000]}
     ref = sw.sweep(grid)
-    real = simulation.runner
+    real = simulation.profile
     failed = []
 
     class Boom:
-        def run(self, *args):
+        def begin(self, *args):
             failed.append(1)
             raise RuntimeError("simulated evaluation error")
 
     def failing(samples, substeps, method, use_compiled, n, threads):
         return Boom() if n > 1 else real(samples, substeps, method, use_compiled, n, threads)
 
-    monkeypatch.setattr(simulation, "runner", failing)
+    monkeypatch.setattr(simulation, "profile", failing)
     res = sw.sweep(grid)
     assert failed, "the batched call was not tried"
     np.testing.assert_array_equal(res.velocity, ref.velocity)

@@ -84,7 +84,7 @@ def _register_animate(subparsers: Any) -> None:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from gaitopt.simulation import simulate
+    from gaitopt.sim.sinusoid import simulate
     from gaitopt.views.animate import SUFFIXES, frame_times, require_ffmpeg, write_animation
 
     out = check_output_path(args.output, "-o", SUFFIXES, force=args.force)

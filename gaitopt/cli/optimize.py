@@ -128,7 +128,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
     from gaitopt.core.progress import terminal_progress
     from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
-    from gaitopt.simulation import simulate
+    from gaitopt.sim.sinusoid import simulate
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, opt_summary
 

@@ -131,7 +131,7 @@ def check_export_args(args: argparse.Namespace) -> None:
 def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
     """Write the setpoint table of ``gait`` (or of ``schedule``, a
     :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
-    from gaitopt.robotio.export import schedule_setpoints, setpoints, write_setpoints
+    from gaitopt.export import schedule_setpoints, setpoints, write_setpoints
 
     option = {"optimize": "--export"}.get(args.command, "-o")
     check_output_path(path, option, (".csv",), force=args.force)

@@ -104,8 +104,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
     exported = None
     if args.export and plan.success and plan.schedule is not None:
+        from gaitopt.export import write_setpoints
         from gaitopt.plan.steer import plan_table
-        from gaitopt.robotio.export import write_setpoints
 
         table = plan_table(plan, robot, library, rate=args.rate, claw_overlap=args.claw_overlap)
         out = write_setpoints(table, args.export, force=args.force)

@@ -40,7 +40,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_controller(args: argparse.Namespace) -> int:
     """``gaitopt controller``: run the sbRIO-style loop on a table, closed with the model."""
     from gaitopt.core.fileio import check_output_path, write_atomic
-    from gaitopt.robotio.closedloop import run_closed_loop
+    from gaitopt.sim.closedloop import run_closed_loop
     from gaitopt.views.report import dumps
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
@@ -55,15 +55,15 @@ def cmd_controller(args: argparse.Namespace) -> int:
             raise InputError("--steer needs the motors' achieved motion: drop --ideal")
     if args.steer:
         from gaitopt.controller import load_table
-        from gaitopt.plan.schedule import simulate_schedule
         from gaitopt.plan.steer import steering_for
+        from gaitopt.sim.schedule import simulate_schedule
 
         meta = load_table(args.table, robot).meta  # validates the table and its sidecar
         steering = steering_for(meta, robot)
         reference = simulate_schedule(steering.schedule, robot)
     sensors = None
     if args.steer:
-        from gaitopt.robotio.sensors import SensorModel
+        from gaitopt.sim.sensors import SensorModel
 
         sensors = SensorModel(**({} if args.imu_noise_deg is None
                                  else {"imu_sigma_deg": args.imu_noise_deg}))

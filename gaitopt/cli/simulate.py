@@ -14,7 +14,7 @@ from gaitopt.core.gait import Gait
 from .options import EXIT_FAILED, EXIT_OK, add_gait_options, add_robot_options, robot_from_args
 
 #: Most stance phases one ``gaitopt simulate`` runs (about a second of work; the library
-#: allows gaitopt.simulation.MAX_STEPS).
+#: allows gaitopt.sim.sinusoid.MAX_STEPS).
 MAX_STEPS = 10_000
 
 
@@ -47,7 +47,7 @@ def register(sub: Any) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``gaitopt simulate``: forward-simulate one gait."""
-    from gaitopt.simulation import simulate
+    from gaitopt.sim.sinusoid import simulate
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, sim_csv, sim_dict, sim_summary
 
@@ -84,7 +84,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def _simulate_schedule(args: argparse.Namespace, plot, csv) -> int:
     """``gaitopt simulate --schedule FILE.toml``: several gaits in sequence."""
     from gaitopt.core.schedule import load_schedule
-    from gaitopt.plan.schedule import simulate_schedule
+    from gaitopt.sim.schedule import simulate_schedule
     from gaitopt.views.report import dumps
     from gaitopt.views.schedule_report import schedule_csv, schedule_summary
 

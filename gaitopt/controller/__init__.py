@@ -3,11 +3,11 @@
 It reads only what a real embedded target would have: the setpoint table (CSV and its JSON
 sidecar, written by ``gaitopt export``) and the robot description (TOML), and imports
 nothing of gaitopt's model, simulation or optimiser (a test checks this). The closed-loop
-simulation (:mod:`gaitopt.robotio.closedloop`) runs this loop against motor models and the
+simulation (:mod:`gaitopt.sim.closedloop`) runs this loop against motor models and the
 climbing model.
 """
 
-from .loop import MOTORS, PositionLoop
+from .loop import PositionLoop
 from .table import (
                     FORMAT,
                     MAX_ROWS,
@@ -24,6 +24,6 @@ from .table import (
                     table_sha256,
 )
 
-__all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "MOTORS", "REQUIRED", "PositionLoop", "Table",
+__all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "REQUIRED", "PositionLoop", "Table",
            "allowed_ranges", "check_ranges", "check_sidecar", "load_table", "parse_table",
            "read_sidecar", "splice_table", "table_sha256"]

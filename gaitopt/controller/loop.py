@@ -16,9 +16,6 @@ from gaitopt.core.robot import RobotParams
 
 from .table import Table
 
-#: The three motors: left arm, right arm, sprawl.
-MOTORS = ("L", "R", "S")
-
 
 class PositionLoop:
     """Fixed-rate PID position loop per motor with feed-forward, as run on the sbRIO.

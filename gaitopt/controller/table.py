@@ -21,7 +21,7 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt_json, read_input
 from gaitopt.core.gait import Gait
-from gaitopt.core.robot import RobotParams
+from gaitopt.core.robot import HANDS, MOTORS, RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
 
 REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
@@ -72,8 +72,8 @@ class Table:
         """A table made in memory (e.g. a steering segment): its columns are the
         :data:`REQUIRED` ones, from the arrays."""
         cols = {"t": t, **{f"{n}_{m}": a[i].astype(float) for n, a in
-                           (("phi", phi), ("enc", enc)) for i, m in enumerate("LRS")},
-                **{f"claw_{m}": claw[i].astype(float) for i, m in enumerate("LR")}}
+                           (("phi", phi), ("enc", enc)) for i, m in enumerate(MOTORS)},
+                **{f"claw_{m}": claw[i].astype(float) for i, m in enumerate(HANDS)}}
         return cls(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta,
                    columns={c: cols[c] for c in REQUIRED})
 
@@ -375,7 +375,7 @@ def check_ranges(cols: dict[str, np.ndarray], meta: dict, robot: RobotParams, wh
         if bad.any():
             fail(col, int(np.argmax(bad)), f"rad is outside {lo:.6g}..{hi:.6g} rad ({why})")
     cpr = robot.counts_per_rad
-    for m in "LRS":
+    for m in MOTORS:
         enc, phi = cols[f"enc_{m}"], cols[f"phi_{m}"]
         bad = (enc != np.round(enc)) | (np.abs(enc - phi * cpr) > 0.5 + 1e-6)
         if bad.any():

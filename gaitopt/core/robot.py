@@ -21,6 +21,12 @@ from pathlib import Path
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, read_toml_bytes
 
+#: The robot's three motors, in the order of every per-motor array and table column: the
+#: left arm, the right arm and the sprawl motor (their JSON keys and column suffixes).
+MOTORS = ("L", "R", "S")
+#: The two hands (claws), left and right.
+HANDS = ("L", "R")
+
 #: Schema: section -> key -> (attribute, unit, check, allowed-range text, to-SI factor).
 _POS = (lambda v: v > 0, "> 0")
 _NONNEG = (lambda v: v >= 0, ">= 0")

@@ -16,7 +16,7 @@ the COM as a continuous function of gait time tau:
   eq. 1) with their sensitivities. :class:`Predictor` chains the steps from rest
   (section 7 of ``shared/spec/model.md``: :func:`gaitopt.model.initial_stance_angle`);
 * between nodes the COM is the cubic Hermite interpolant of those positions and velocities
-  (:class:`Trajectory`), C1 within a step, so the derivative of a predicted sample with
+  (:class:`Prediction`), C1 within a step, so the derivative of a predicted sample with
   respect to the time offset, -d(COM)/d(tau), is exact for the interpolant and continuous;
   at a hand switch the COM is continuous (eq. 9) and its velocity jumps (eq. 11), and each
   step keeps its own velocities. Against the scipy reference the prediction is within
@@ -36,6 +36,7 @@ import numpy as np
 from gaitopt import model
 from gaitopt.model import stance
 from gaitopt.model.codegen import NumpyCaller, compiled_library
+from gaitopt.sim.core import Piece, run_strides
 
 #: RK4 steps (interpolation nodes) per step in the fit's prediction (as many as the
 #: simulation's default, 20 samples x 2 substeps).
@@ -224,8 +225,9 @@ def hermite(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass
-class Trajectory:
-    """A simulated run from rest: the COM at the RK4 nodes, interpolated in time.
+class Prediction:
+    """The model's prediction of a run from rest: the COM at the RK4 nodes of every step,
+    interpolated in time (cubic Hermite), with its parameter sensitivities.
 
     Attributes
     ----------
@@ -296,14 +298,58 @@ class Trajectory:
         if not sensitivities:
             return com, rate, None
         D = self.dY
-        dpar = (b[0][..., None, None] * D[step, :2, j] + (b[1] * h)[..., None, None] * D[step, 2:, j]
+        dpar = (b[0][..., None, None] * D[step, :2, j]
+                + (b[1] * h)[..., None, None] * D[step, 2:, j]
                 + b[2][..., None, None] * D[step, :2, j + 1]
                 + (b[3] * h)[..., None, None] * D[step, 2:, j + 1])
         return com, rate, dpar
 
 
+class SensitivityProfile:
+    """The fit's steps as an actuation profile of one climb for the stride core
+    (:class:`gaitopt.sim.core.StrideProfile`): the sinusoidal gait's stride as two compiled
+    steps (:func:`step_function`), each carrying the forward sensitivities along.
+
+    The state it carries is xs = (theta, theta_dot, vec S), the foothold (hand, vec Sh)
+    with their sensitivities; per step it gives ``Y`` (4 x nodes+1: COM and COM velocity at
+    the nodes), ``dY`` (their sensitivities, 4 x nodes+1 x k) and ``dfeet`` (the
+    sensitivities of the foothold grabbed at the step's end, 2 x k).
+    """
+
+    n = 1
+    hint = ""
+
+    def __init__(self, callers: dict[int, NumpyCaller], p: np.ndarray, k: int,
+                 nodes: int) -> None:
+        self._step, self.p, self.k, self.n1 = callers, p, k, nodes + 1
+        self._dur = np.full((1, 2), float(p[model.INDEX["tp"]]) / 2)
+
+    def durations(self, j: int) -> np.ndarray:
+        """Both steps last tp / 2, s."""
+        return self._dur
+
+    def stride(self, j: int, x: np.ndarray, hand: np.ndarray, steps: int = 2) -> Piece:
+        """Stride j (the left step, then the right one unless ``steps`` is 1)."""
+        k, n1 = self.k, self.n1
+        xs, h, Sh = x[0], hand[0, :2], hand[0, 2:]
+        Y, dY = np.full((1, 2, 4, n1), np.nan), np.full((1, 2, 4, n1, k), np.nan)
+        feet, dfeet = np.full((1, 2, 2), np.nan), np.full((1, 2, 2, k), np.nan)
+        for i, side in enumerate((model.LEFT, model.RIGHT)[:steps]):
+            y, dy, xs, h, Sh = self._step[side](xs, h, Sh, self.p)
+            xs, h, Sh = xs.ravel(), h.ravel(), Sh.ravel()
+            Y[0, i] = y
+            dY[0, i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
+            feet[0, i] = h
+            dfeet[0, i] = Sh.reshape(k, 2).T  # vec(2 x k) is column-major
+        return Piece(x=xs[None, :], hand=np.concatenate([h, Sh])[None, :], feet=feet,
+                     steps={"Y": Y, "dY": dY, "dfeet": dfeet})
+
+
 class Predictor:
     """The model's COM for one gait time span: ``steps`` steps from rest, with sensitivities.
+
+    A driver of the stride core (:func:`gaitopt.sim.core.run_strides`) with a
+    :class:`SensitivityProfile`.
 
     Parameters
     ----------
@@ -324,7 +370,7 @@ class Predictor:
         self._init = initial_state(self.names)
 
     def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None
-                 ) -> Trajectory | None:
+                 ) -> Prediction | None:
         """Simulate from rest with parameter vector p (SI) and body orientation theta_b0 (rad).
 
         ``steps`` (default: the predictor's) stance phases; returns None when the motion
@@ -335,22 +381,12 @@ class Predictor:
         th0, dth0 = self._init(theta_b0, p)
         S0 = np.vstack([np.asarray(dth0).reshape(1, k), np.zeros((1, k))])
         xs = np.concatenate([[float(th0), 0.0], S0.ravel(order="F")])
-        hand, Sh = np.zeros(2), np.zeros(2 * k)
-        n1 = self.nodes + 1
-        Y = np.empty((steps, 4, n1))
-        dY = np.empty((steps, 4, n1, k))
-        footholds, dfootholds = [hand], [Sh.reshape(k, 2).T]
-        side = model.LEFT
-        for i in range(steps):
-            y, dy, xs, hand, Sh = self._step[side](xs, hand, Sh, p)
-            Y[i] = y
-            dY[i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
-            xs, hand, Sh = xs.ravel(), hand.ravel(), Sh.ravel()
-            footholds.append(hand)
-            dfootholds.append(Sh.reshape(k, 2).T)  # vec(2 x k) is column-major
-            side = -side
-        if not (np.isfinite(Y).all() and np.isfinite(dY).all()):
+        prof = SensitivityProfile(self._step, p, k, self.nodes)
+        run = run_strides(prof, xs[None, :], np.zeros((1, 2 + 2 * k)), steps,
+                          ("Y", "dY", "dfeet"))
+        if run.errors[0]:
             return None
+        dfeet = np.concatenate([np.zeros((1, 2, k)), run.steps["dfeet"][0]])
         half = float(p[model.INDEX["tp"]]) / 2
-        return Trajectory(Y=Y, dY=dY, footholds=np.array(footholds), half=half,
-                          dfootholds=np.array(dfootholds))
+        return Prediction(Y=run.steps["Y"][0], dY=run.steps["dY"][0],
+                          footholds=run.footholds[:, 0], half=half, dfootholds=dfeet)

@@ -1,7 +1,7 @@
 """What a calibration's uncertainty means for a gait: the predicted velocity's error bars.
 
 The steady climbing velocity of a gait on the calibrated robot
-(:func:`gaitopt.simulation.steady_velocity`: foothold displacement over whole strides after
+(:func:`gaitopt.sim.sinusoid.steady_velocity`: foothold displacement over whole strides after
 the first) and its covariance J Sigma J^T, with Sigma the fit's parameter covariance
 (standard errors and correlations) and J the exact sensitivity of the velocity to the fitted
 parameters (forward AD through the simulation, :class:`gaitopt.fit.predict.Predictor`).
@@ -20,7 +20,7 @@ from gaitopt.fit.parameters import FIT_PARAMS
 from gaitopt.fit.predict import Predictor
 from gaitopt.fit.result import FitResult
 from gaitopt.model.params import param_vector
-from gaitopt.simulation import steady_velocity
+from gaitopt.sim.sinusoid import steady_velocity
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.fit.data import Run, check_run
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
-from gaitopt.fit.predict import DEFAULT_NODES, Predictor, Trajectory
+from gaitopt.fit.predict import DEFAULT_NODES, Prediction, Predictor
 from gaitopt.fit.result import FitResult, RunFit
 from gaitopt.fit.uncertainty import correlation, covariance, identifiability
 from gaitopt.model.params import param_vector
@@ -121,7 +121,7 @@ class Calibration:
         """The robot with the fitted parameters of z (InputError when out of its range)."""
         return self.robot.replace(**{a: float(v) for a, v in zip(self.attrs, z)})
 
-    def trajectories(self, z: np.ndarray, full: bool = False) -> list[Trajectory] | None:
+    def trajectories(self, z: np.ndarray, full: bool = False) -> list[Prediction] | None:
         """Each run's simulated trajectory at the parameters of z; None if one fails.
 
         Only the steps the run's samples reach at the time offset of z are simulated, or
@@ -156,7 +156,7 @@ class Calibration:
             origin = np.array([z[c["ox"]], z[c["oy"]] if "oy" in c else 0.0])
         return float(off), origin, float(z[c["rot"]]) if "rot" in c else 0.0
 
-    def run_residual(self, s: _Setup, tr: Trajectory, z: np.ndarray, jac: bool = True
+    def run_residual(self, s: _Setup, tr: Prediction, z: np.ndarray, jac: bool = True
                      ) -> tuple[np.ndarray, np.ndarray | None]:
         """Residuals (predicted - measured, m) of one run and their Jacobian in z."""
         off, origin, phi = self.nuisance(s, z)
@@ -192,7 +192,7 @@ class Calibration:
         return np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts])
 
     # ---------------------------------------------------------------- starts
-    def offset_candidates(self, s: _Setup, tr: Trajectory, count: int) -> list[float]:
+    def offset_candidates(self, s: _Setup, tr: Prediction, count: int) -> list[float]:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
@@ -230,7 +230,7 @@ class Calibration:
         return picked
 
     @staticmethod
-    def onset_seed(s: _Setup, tr: Trajectory) -> float | None:
+    def onset_seed(s: _Setup, tr: Prediction) -> float | None:
         """Offset (s) that lines up the data's first large motion with the model's.
 
         The data's noise is estimated from its second differences; a motion is large when
@@ -252,7 +252,7 @@ class Calibration:
             return None
         return float(rec.t[np.argmax(moved)] - tau[np.argmax(m_moved)])
 
-    def refine_nuisance(self, s: _Setup, tr: Trajectory, z: np.ndarray, off: float
+    def refine_nuisance(self, s: _Setup, tr: Prediction, z: np.ndarray, off: float
                         ) -> tuple[float, np.ndarray]:
         """Least-squares offset, origin and rotation of one run with the parameters held."""
         cols = [c for name, c in s.cols.items()]
@@ -340,7 +340,7 @@ class Calibration:
         return self._result(best, len(seen), t_start)
 
     # ---------------------------------------------------------------- results
-    def _run_fits(self, z: np.ndarray, trs: list[Trajectory], sd: np.ndarray) -> list[RunFit]:
+    def _run_fits(self, z: np.ndarray, trs: list[Prediction], sd: np.ndarray) -> list[RunFit]:
         out = []
         for s, tr in zip(self.setups, trs):
             rec = s.run.recording

@@ -1,8 +1,8 @@
 """The closed loop as the final check of an optimised gait.
 
-The gait is exported in memory (:func:`gaitopt.robotio.export.setpoints`) and the robot's
+The gait is exported in memory (:func:`gaitopt.export.setpoint_table.setpoints`) and the robot's
 position loop is run on it against the motor models and the climbing model
-(:func:`gaitopt.robotio.closedloop.run_closed_loop`): the climb it achieves against the
+(:func:`gaitopt.sim.closedloop.run_closed_loop`): the climb it achieves against the
 orbit's, the voltage and current the motors draw against what the optimiser planned for,
 and the tracking errors.
 
@@ -23,10 +23,9 @@ import numpy as np
 
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
-from gaitopt.core.robot import RobotParams
-from gaitopt.robotio.closedloop import ClosedLoopResult, run_closed_loop
-from gaitopt.robotio.export import setpoints
-from gaitopt.robotio.feasibility import MOTORS
+from gaitopt.core.robot import MOTORS, RobotParams
+from gaitopt.export import setpoints
+from gaitopt.sim.closedloop import ClosedLoopResult, run_closed_loop
 
 SMOOTH_S = 0.005  # s, moving-average window of the closed loop's voltage and current
 SETTLE_STRIDES = 2  # strides left out before the peaks are taken
@@ -58,7 +57,7 @@ class ClosedLoopCheck(Result):
     reached_supply : bool
         Some motor's PWM reached the supply voltage during the run.
     tracking : dict
-        :meth:`gaitopt.robotio.closedloop.ClosedLoopResult.tracking`.
+        :meth:`gaitopt.sim.closedloop.ClosedLoopResult.tracking`.
     """
 
     status: Status
@@ -155,7 +154,7 @@ def closed_loop_check(gait: Gait, robot: RobotParams, velocity_orbit: np.ndarray
     strides : int
         Strides of the gait proper (>= 3: the peaks leave out the first two).
     backlash_deg, claw_delay_s : float
-        As :func:`gaitopt.robotio.closedloop.run_closed_loop`.
+        As :func:`gaitopt.sim.closedloop.run_closed_loop`.
     check_hardware : bool
         Refuse a gait beyond the hardware limits, as ``export`` does.
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.problem import Problem
-from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.robot import MOTORS, RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
 from gaitopt.optim.compiled_nlp import compiled_nlp, solver
@@ -42,7 +42,6 @@ from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
 from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED, WARM_DUAL_OPTIONS
-from gaitopt.robotio.feasibility import MOTORS
 
 __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "Limits",
            "limits", "optimize"]

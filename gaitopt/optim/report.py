@@ -13,7 +13,7 @@ from gaitopt import model
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.optim.limits import RPM
-from gaitopt.simulation import simulate, steady_velocity
+from gaitopt.sim.sinusoid import simulate, steady_velocity
 
 
 def solved_gait(w: np.ndarray, phim_free: bool) -> Gait:

@@ -37,7 +37,7 @@ from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.problem import Problem, Scenario
 from gaitopt.core.results import Status
-from gaitopt.core.robot import RobotParams
+from gaitopt.core.robot import MOTORS, RobotParams
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import ActiveConstraint, active_constraints
 from gaitopt.optim.limits import DEG, Limits, limits
@@ -46,7 +46,6 @@ from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
 from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
 from gaitopt.optim.terms import IPOPT_OPTIONS, MIN_SPEED
-from gaitopt.robotio.feasibility import MOTORS
 
 MAX_TAN = math.tan(math.radians(89.0))  # the largest tolerance the NLP may try
 #: Robot-file names a scenario may scale: the model's physical parameters (they enter the orbit).

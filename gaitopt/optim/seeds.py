@@ -24,7 +24,7 @@ from gaitopt.model.stance import STEPS_PER_PHASE
 from gaitopt.optim.limits import DEG, Limits
 from gaitopt.optim.shooting import Transcription
 from gaitopt.optim.terms import CONVERGED
-from gaitopt.simulation import simulate, simulate_batch
+from gaitopt.sim.sinusoid import simulate, simulate_batch
 
 #: Seed distance scale per gait parameter (Am, Om, phim rad; tp s): closer seeds are duplicates.
 SEED_SCALE = {"Am": 10 * DEG, "Om": 10 * DEG, "phim": 60 * DEG, "tp": 0.3}

@@ -10,9 +10,8 @@ import numpy as np
 
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
-from gaitopt.core.results import Result, Status
+from gaitopt.core.results import Climb, Result, Status
 from gaitopt.core.robot import RobotParams
-from gaitopt.simulation import Climb
 
 SUCCESS, INFEASIBLE, FAILED = Status.SUCCESS, Status.INFEASIBLE, Status.FAILED
 

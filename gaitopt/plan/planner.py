@@ -6,7 +6,7 @@ the polyline through those positions (what ``final_foothold_m`` reports at the e
 
 The plan is built leg by leg, each leg aimed at the next target (a waypoint, then the goal),
 and checked on the simulated path of the whole schedule, transition strides included
-(:func:`gaitopt.plan.schedule.simulate_schedule`), each leg continuing from the state the
+(:func:`gaitopt.sim.schedule.simulate_schedule`), each leg continuing from the state the
 previous one left:
 
 * a leg to a waypoint climbs on the fastest gait for its heading (the gait library's warm
@@ -40,9 +40,10 @@ from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Leg, Schedule
 from gaitopt.optim.solution import SUCCESS
+from gaitopt.sim.results import ScheduleResult
+from gaitopt.sim.schedule import simulate_schedule
 
 from .library import GaitLibrary
-from .schedule import ScheduleResult, simulate_schedule
 
 #: Farthest target accepted, m (a wall, not a country).
 MAX_DISTANCE = 100.0

@@ -1,8 +1,8 @@
 """Stride-level steering: estimate where the hand grabbed, compare with the plan, re-plan.
 
-The outer loop around the robot's position loop (:func:`gaitopt.robotio.closedloop.
+The outer loop around the robot's position loop (:func:`gaitopt.sim.closedloop.
 run_closed_loop`'s ``on_switch``). Its inputs are the robot's measurements at every hand
-switch (:class:`gaitopt.robotio.sensors.SwitchReading`: encoder counts, the IMU's body
+switch (:class:`gaitopt.sim.sensors.SwitchReading`: encoder counts, the IMU's body
 orientation, the sprawl output sensor), never the model's state:
 
 1. **Estimate.** At a switch both hands hold; the new foothold is the old one plus the
@@ -40,13 +40,14 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import Leg, Schedule, Stride
+from gaitopt.export import schedule_rows
 from gaitopt.model import LEFT, RIGHT, body_pose, crank_angle, crank_slider
 from gaitopt.model.transition import resolve_schedule, stride_starts
-from gaitopt.robotio.export import schedule_rows
-from gaitopt.robotio.sensors import SwitchReading
+from gaitopt.sim.results import ScheduleResult
+from gaitopt.sim.schedule import SAMPLES, simulate_schedule
+from gaitopt.sim.sensors import SwitchReading
 
 from .library import GaitLibrary
-from .schedule import SAMPLES, ScheduleResult, simulate_schedule
 
 #: Forgetting factor of the correction estimate (per ordinary stride).
 FORGET = 0.7
@@ -511,15 +512,15 @@ def plan_table(plan: Any, robot: RobotParams, library: GaitLibrary, rate: float 
                claw_overlap: float | None = None) -> Any:
     """The setpoint table of a plan, its sidecar carrying what the steering needs.
 
-    The table is the plan's schedule through :func:`gaitopt.robotio.export.schedule_setpoints`
+    The table is the plan's schedule through :func:`gaitopt.export.setpoint_table.schedule_setpoints`
     (one table, transitions included); the sidecar's ``plan`` holds the goal, waypoints,
     tolerance, each leg's target and the gait library's settings.
 
     Returns
     -------
-    gaitopt.robotio.export.SetpointTable
+    gaitopt.export.setpoint_table.SetpointTable
     """
-    from gaitopt.robotio.export import schedule_setpoints
+    from gaitopt.export import schedule_setpoints
 
     table = schedule_setpoints(plan.schedule, robot, rate=rate, claw_overlap=claw_overlap)
     table.meta["plan"] = {

@@ -6,7 +6,7 @@ parameters not swept take their defaults (Am 0, Om -5, phim 180 deg, tp 2 s, the
 and C, theta_b0 0 deg). Every point is one forward simulation from rest
 (:func:`gaitopt.simulate`'s compiled RK4 Function, evaluated many columns at a time with
 CasADi's ``map`` in threads) and its steady velocity
-(:func:`gaitopt.simulation.steady_velocity`). A point that cannot be simulated (input outside
+(:func:`gaitopt.sim.sinusoid.steady_velocity`). A point that cannot be simulated (input outside
 the model, such as a degenerate sprawl range, or a diverged integration) is a row with
 ``success`` false and the reason, never an aborted sweep.
 

@@ -1,7 +1,7 @@
 """Evaluating sweep points: many forward simulations in one compiled, threaded call.
 
 Every point is one forward simulation from rest by the batch core
-(:func:`gaitopt.simulation.simulate_batch`, the compiled stride mapped over the chunk's
+(:func:`gaitopt.sim.sinusoid.simulate_batch`, the compiled stride mapped over the chunk's
 points in threads) and its steady velocity. A point that cannot be simulated (input outside
 the model, such as a degenerate sprawl range, or a diverged integration) gets the reason
 instead of a velocity, never an exception. :func:`evaluate_block` is the whole computation of
@@ -18,7 +18,7 @@ import numpy as np
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.model.params import param_columns
-from gaitopt.simulation import simulate_batch
+from gaitopt.sim.sinusoid import simulate_batch
 from gaitopt.sweep.grid import PARAMS
 
 _DEG = math.pi / 180

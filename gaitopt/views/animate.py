@@ -28,7 +28,8 @@ from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
 from gaitopt.core.progress import Progress
-from gaitopt.simulation import SimResult, arm_state
+from gaitopt.sim.results import SimResult
+from gaitopt.sim.sinusoid import arm_state
 from gaitopt.views.plotting import LEFT_COLOR, RIGHT_COLOR, label_wall
 from gaitopt.views.report import signed_pair
 
@@ -167,7 +168,7 @@ class Track:
 
 
 def closed_loop_track(res: Any, robot: Any, title: str | None = None) -> Track:
-    """The :class:`Track` of a closed-loop run (:class:`gaitopt.robotio.closedloop.
+    """The :class:`Track` of a closed-loop run (:class:`gaitopt.sim.closedloop.
     ClosedLoopResult`): its achieved motion at the table's ticks."""
     steer = " (steered)" if res.settings.get("steered") else ""
     return Track(t=res.t, com=res.com, theta_b=res.theta_b, uL=res.u[0], uR=res.u[1],

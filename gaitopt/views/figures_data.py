@@ -25,7 +25,8 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.simulation import SimResult, simulate
+from gaitopt.sim.results import SimResult
+from gaitopt.sim.sinusoid import simulate
 
 NAMES = ("fig3", "fig4", "fig5", "fig8", "fig9", "fig10")
 QUICK_ENV = "GAITOPT_QUICK"

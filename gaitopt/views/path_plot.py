@@ -10,7 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
-from gaitopt.plan.schedule import ScheduleResult
+from gaitopt.sim.results import ScheduleResult
 
 from .plotting import LEFT_COLOR, RIGHT_COLOR, draw_body, label_wall, wall_axes
 from .report import signed_pair
@@ -28,7 +28,7 @@ def plot_path(result: ScheduleResult, ax: Axes | None = None, *, title: str | No
     Parameters
     ----------
     result : ScheduleResult
-        The simulated schedule (:func:`gaitopt.plan.schedule.simulate_schedule`).
+        The simulated schedule (:func:`gaitopt.sim.schedule.simulate_schedule`).
     ax : matplotlib Axes, optional
         Axes to draw into; a new figure when omitted.
     title : str, optional

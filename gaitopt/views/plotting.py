@@ -8,7 +8,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from gaitopt import model
-from gaitopt.simulation import SimResult, arm_state
+from gaitopt.sim.results import SimResult
+from gaitopt.sim.sinusoid import arm_state
 from gaitopt.views.report import signed_pair
 
 LEFT_COLOR = "tab:blue"
@@ -100,7 +101,7 @@ def plot_closed_loop(res) -> Figure:
 
     Parameters
     ----------
-    res : gaitopt.robotio.closedloop.ClosedLoopResult
+    res : gaitopt.sim.closedloop.ClosedLoopResult
 
     Returns
     -------

@@ -10,8 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from gaitopt.robotio.feasibility import effort_text, grab_table
-from gaitopt.simulation import SimResult, Trajectory, arm_state
+from gaitopt.core.results import Trajectory
+from gaitopt.core.robot import HANDS, MOTORS
+from gaitopt.sim.feasibility import effort_text, grab_table
+from gaitopt.sim.results import SimResult
+from gaitopt.sim.sinusoid import arm_state
 
 
 def signed_pair(v, digits: int = 3, width: int = 0) -> str:
@@ -193,11 +196,11 @@ def controller_summary(d: dict[str, Any], status: str, message: str,
     lines.append(f"velocity ideal {signed_pair(vi, 4)} m/s, achieved "
                  f"{signed_pair(va, 4)} m/s ({100 * d['velocity_ratio']:.1f} % of ideal)")
     tr = d["tracking"]
-    for m in ("L", "R", "S"):
+    for m in MOTORS:
         e = tr[f"motor_{m}"]
         lines.append(f"motor {m}: tracking error rms {e['rms_rad']:.4f} rad, peak "
                      f"{e['peak_rad']:.4f} rad")
-    for a in ("L", "R"):
+    for a in HANDS:
         e = tr[f"arm_{a}"]
         lines.append(f"arm {a}: length error rms {e['rms_mm']:.3f} mm, peak "
                      f"{e['peak_mm']:.3f} mm")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitopt.plan.planner import Plan
-from gaitopt.plan.schedule import ScheduleResult
+from gaitopt.sim.results import ScheduleResult
 
 from .report import signed_pair, trajectory_csv
 

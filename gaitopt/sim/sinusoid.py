@@ -1,18 +1,19 @@
-"""Forward simulation of the hybrid model: stance phases chained by the reset map.
+"""Forward simulation of the sinusoidal gait (eqs. 13, 14): many gaits at once, or one with
+its trajectory.
 
-The core is :func:`simulate_batch`: many gaits (the columns of a parameter matrix) simulated
-from rest at once, returning per gait the footholds, the steady velocity, a status and a
-message. :func:`simulate` is its one-gait case, with the sampled trajectory kept. Both run
-the compiled unit of :func:`gaitopt.model.stance.stride_functions` (the start and one
-stride, compiled to C once per integrator setting) in a run-time loop over the strides, so
-the cost of building and compiling does not grow with the number of steps.
+:func:`simulate_batch` runs many gaits (the columns of a parameter matrix) from rest and
+returns per gait the footholds, the steady velocity, a status and a message;
+:func:`simulate` is its one-gait case, with the sampled trajectory kept. Both drive the
+stride core (:func:`gaitopt.sim.core.run_strides`) with a :class:`SinusoidProfile`: the
+compiled unit of :func:`gaitopt.model.stance.stride_functions` (the start and one stride,
+compiled to C once per integrator setting) bound to fixed buffers, so the cost of building
+and compiling does not grow with the number of steps.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
@@ -21,149 +22,20 @@ import numpy as np
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
-from gaitopt.core.results import Result, Status
+from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.model import stance
 from gaitopt.model.codegen import compiled_library
 from gaitopt.model.params import param_columns
+from gaitopt.sim.core import MAX_STEPS, Piece, StrideRun, run_strides
+from gaitopt.sim.results import BatchResult, SimResult
 
-#: Largest number of stance phases of one simulation (a bound on the work one call asks for).
-MAX_STEPS = 100_000
-_DEG = math.pi / 180
+__all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "column_problems", "point_problem",
+           "simulate", "simulate_batch", "simulation_unit", "steady_velocity"]
 
-
-class Climb:
-    """Speed and heading of a result's climbing ``velocity`` ((vx, vy) in m/s)."""
-
-    velocity: np.ndarray
-
-    @property
-    def speed(self) -> float:
-        """Magnitude of the velocity, m/s."""
-        return float(np.hypot(*self.velocity))
-
-    @property
-    def heading_deg(self) -> float:
-        """Direction of the velocity, atan2(vy, vx) in deg (90 = straight up, 0 = right)."""
-        return float(np.degrees(np.arctan2(self.velocity[1], self.velocity[0])))
-
-
-@dataclass
-class Trajectory:
-    """A sampled climb: what :class:`SimResult` and
-    :class:`gaitopt.plan.schedule.ScheduleResult` both hold (see their attributes).
-
-    Attributes
-    ----------
-    t : ndarray, shape (n,)
-        Sample times, s.
-    theta, theta_dot : ndarray, shape (n,)
-        Stance angle (rad) and its rate (rad/s).
-    hand : ndarray of int, shape (n,)
-        Attached hand at each sample: +1 left, -1 right.
-    com : ndarray, shape (n, 2)
-        COM position, m.
-    theta_b : ndarray, shape (n,)
-        Body orientation, rad.
-    footholds : ndarray, shape (k, 2)
-        The attached hand at the start, then the hand grabbed at every switch, m.
-    """
-
-    t: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    hand: np.ndarray
-    com: np.ndarray
-    theta_b: np.ndarray
-    footholds: np.ndarray
-
-
-@dataclass
-class SimResult(Trajectory, Climb, Result):
-    """Outcome of :func:`simulate`, in the spirit of scipy's ``OdeResult``.
-
-    Attributes
-    ----------
-    gait : Gait
-        The simulated gait parameters.
-    steps : int
-        Number of stance phases simulated (one step = one stance phase, a stride = two).
-    t : ndarray, shape (n,)
-        Sample times, s. Each step's grid includes its start, so the switch times appear
-        twice: once in the old stance and once in the new one.
-    theta, theta_dot : ndarray, shape (n,)
-        Stance angle (rad, world angle of hand -> COM) and its rate (rad/s).
-    hand : ndarray of int, shape (n,)
-        Attached hand at each sample: +1 left, -1 right (:data:`gaitopt.model.LEFT`/``RIGHT``).
-    com : ndarray, shape (n, 2)
-        COM position (x right, y up), m.
-    theta_b : ndarray, shape (n,)
-        Body orientation, rad (0 upright, positive counter-clockwise).
-    footholds : ndarray, shape (steps + 1, 2)
-        The attached hand of each step, then the hand grabbed at the end, m.
-    stride_velocity : ndarray, shape (steps // 2, 2)
-        Foothold displacement over each whole stride divided by tp, m/s.
-    velocity : ndarray, shape (2,)
-        Steady velocity over the whole strides after the first (:func:`steady_velocity`):
-        (footholds[-1] - footholds[2]) / ((steps - 2) tp / 2) for an even number of steps,
-        the last step left out for an odd one, m/s; with fewer than 4 steps, over all steps
-        (``transient_included`` is then True).
-    status : Status
-        ``"success"`` or ``"failed"``.
-    message : str
-        Human-readable outcome.
-    """
-
-    gait: Gait
-    steps: int
-    stride_velocity: np.ndarray
-    velocity: np.ndarray
-    status: Status
-    message: str
-    transient_included: bool = False
-    theta_b0: float = 0.0
-    robot: RobotParams | None = field(default=None, repr=False)
-
-
-@dataclass
-class BatchResult(Result):
-    """Outcome of :func:`simulate_batch`: one entry per gait (column), in order.
-
-    Attributes
-    ----------
-    footholds : ndarray, shape (steps + 1, n, 2)
-        Footholds of every gait, m (NaN from the step where a gait failed on).
-    velocity : ndarray, shape (n, 2)
-        Steady velocity (:func:`steady_velocity`), m/s; NaN where a gait failed.
-    statuses : list of Status
-        Per gait: ``"success"`` or ``"failed"`` (input outside the model, or diverged).
-    messages : list of str
-        Per gait: what happened ('simulated N steps', or the reason it failed).
-    status, message : Status, str
-        The whole batch: success when every gait succeeded.
-    trajectory : dict of ndarray, optional
-        With ``trajectories=True``: ``X`` (n, 2, steps (S + 1)) stance state, ``com``
-        (n, 2, steps (S + 1)) m, ``thb`` (n, steps (S + 1)) rad, on each step's S + 1
-        sample times (start included).
-    """
-
-    footholds: np.ndarray
-    velocity: np.ndarray
-    statuses: list[Status]
-    messages: list[str]
-    status: Status
-    message: str
-    steps: int
-    transient_included: bool = False
-    trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-
-    def __len__(self) -> int:
-        return len(self.statuses)
-
-    @property
-    def ok(self) -> np.ndarray:
-        """Per gait: True where it was simulated to the end."""
-        return np.array([s == Status.SUCCESS for s in self.statuses], dtype=bool)
+#: What :func:`gaitopt.sim.core.run_strides` keeps of a sampled run: stance state, COM,
+#: body orientation at each step's samples.
+TRAJECTORY = ("X", "com", "thb")
 
 
 # ------------------------------------------------------------------ the compiled unit
@@ -182,19 +54,21 @@ def simulation_unit(samples: int = stance.DEFAULT_SAMPLES,
     return start, stride
 
 
-_local = threading.local()  # runners hold buffers: one set per thread
+_local = threading.local()  # profiles hold buffers: one set per thread
 _build_lock = threading.Lock()
 
 
-class StrideRunner:
-    """The compiled start and stride of n gaits, bound once to fixed numpy buffers.
+class SinusoidProfile:
+    """The sinusoidal gait (eqs. 13, 14) of n gaits: the compiled start and stride, bound
+    once to fixed numpy buffers (a :class:`gaitopt.sim.core.StrideProfile`).
 
-    The start's outputs (initial state and the time-only tables) are bound to the very
-    arrays the stride reads, so a run is one start call and one call per stride with a few
-    small copies in between (the state and foothold carried to the next stride). CasADi's
-    buffers are column-major: with n gaits mapped side by side, an output of shape
-    (rows, n cols) is the flat array of each column's rows in turn. Not thread-safe: use one
-    runner per thread (:func:`runner` does).
+    :meth:`begin` evaluates the start: the initial state from rest and the time-only tables
+    of both stance phases, written straight into the stride's inputs, where they stay for
+    the whole run (the motion has period tp, so every stride is the same function of its
+    state and foothold). A stride is then one compiled call whose outputs are read from
+    fixed buffers. CasADi's buffers are column-major: with n gaits mapped side by side, an
+    output of shape (rows, n cols) is the flat array of each column's rows in turn. Not
+    thread-safe: use one profile per thread (:func:`profile` does).
 
     Parameters
     ----------
@@ -202,10 +76,14 @@ class StrideRunner:
         From :func:`simulation_unit`, mapped over n gaits when n > 1.
     n : int
         Number of gaits side by side.
+    method : str
+        The integrator ("rk4" or "cvodes"), for the divergence message's hint.
     """
 
-    def __init__(self, start: Any, stride: Any, n: int) -> None:
+    def __init__(self, start: Any, stride: Any, n: int, method: str = "rk4") -> None:
         self.n = n
+        self.hint = (" (fixed-step RK4 on stiff settings: try method 'cvodes')"
+                     if method == "rk4" else "")
         self._start_buf, self._start_eval = start.buffer()
         self._stride_buf, self._stride_eval = stride.buffer()
         self.arg = {stride.name_in(i): np.zeros(stride.nnz_in(i)) for i in range(stride.n_in())}
@@ -221,68 +99,52 @@ class StrideRunner:
         for i in range(stride.n_out()):
             self._stride_buf.set_res(i, memoryview(self.res[stride.name_out(i)]))
         self.per = stride.size_out(0)[1] // (2 * n)  # samples + 1
+        per = self.per
+        self._steps = {"X": self.res["X"].reshape(n, 2, per, 2),  # [gait, step, sample, comp]
+                       "com": self.res["com"].reshape(n, 2, per, 2),
+                       "thb": self.res["thb"].reshape(n, 2, per)}
+        self._feet = self.res["feet"].reshape(n, 2, 2)  # [gait, switch, component]
+        self._x2 = self.res["x2"].reshape(n, 2)
+        self._durations = np.zeros((n, 2))
 
-    def run(self, P: np.ndarray, thb0: np.ndarray, steps: int,
-            keep: bool) -> dict[str, np.ndarray]:
-        """Simulate ``steps`` steps of the n gaits; raw footholds, finiteness, trajectories."""
-        n, per = self.n, self.per
+    def begin(self, P: np.ndarray, thb0: np.ndarray) -> np.ndarray:
+        """Set the n gaits' parameter vectors P (N_PARAM, n) and initial body orientations
+        (rad); returns the initial left-stance states (n, 2), at rest (section 7)."""
         self.arg["p"][:] = P.ravel(order="F")
         self.thb0[:] = thb0
-        self.arg["hand"][:] = 0.0
         self._start_eval()
-        strides = (steps + 1) // 2
-        feet = np.empty((2 * strides + 1, n, 2))
-        feet[0] = 0.0
-        if keep:
-            X = np.empty((n, 2 * strides, per, 2))
-            com = np.empty((n, 2 * strides, per, 2))
-            thb = np.empty((n, 2 * strides, per))
-        Xv = self.res["X"].reshape(n, 2, per, 2)  # [gait, step, sample, component]
-        cv = self.res["com"].reshape(n, 2, per, 2)
-        tv = self.res["thb"].reshape(n, 2, per)
-        fv = self.res["feet"].reshape(n, 2, 2)  # [gait, switch, component]
-        x, x2, hand = self.arg["x"], self.res["x2"], self.arg["hand"].reshape(n, 2)
-        for s in range(strides):
-            self._stride_eval()
-            x[:] = x2
-            hand[:] = fv[:, 1]
-            feet[2 * s + 1:2 * s + 3] = fv.transpose(1, 0, 2)
-            if keep:
-                X[:, 2 * s:2 * s + 2] = Xv
-                com[:, 2 * s:2 * s + 2] = cv
-                thb[:, 2 * s:2 * s + 2] = tv
-        # A non-finite state inside a step propagates to its end and to the foothold grabbed
-        # there (RK4 and the reset map carry NaN and inf on), so the footholds tell which
-        # step failed; the kept samples are checked as well.
-        finite = np.isfinite(feet[1:steps + 1]).all(axis=2)  # (steps, n)
-        if keep:
-            finite &= (np.isfinite(X[:, :steps]).all(axis=(2, 3))
-                       & np.isfinite(com[:, :steps]).all(axis=(2, 3))).T
-        out = {"feet": feet[:steps + 1], "finite": finite}
-        if keep:
-            out["X"] = X[:, :steps].reshape(n, steps * per, 2).transpose(0, 2, 1)
-            out["com"] = com[:, :steps].reshape(n, steps * per, 2).transpose(0, 2, 1)
-            out["thb"] = thb[:, :steps].reshape(n, steps * per)
-        return out
+        self._durations[:] = (model.unpack(P)["tp"] / 2)[:, None]
+        return self.arg["x"].reshape(self.n, 2).copy()
+
+    def durations(self, j: int) -> np.ndarray:
+        """Both steps of every stride last tp / 2, s (n, 2)."""
+        return self._durations
+
+    def stride(self, j: int, x: np.ndarray, hand: np.ndarray, steps: int = 2) -> Piece:
+        """One compiled stride from left-stance states x (n, 2) and footholds hand (n, 2)."""
+        self.arg["x"][:] = x.ravel()
+        self.arg["hand"][:] = hand.ravel()
+        self._stride_eval()
+        return Piece(x=self._x2, hand=self._feet[:, 1], feet=self._feet, steps=self._steps)
 
 
-def runner(samples: int, substeps: int, method: str, use_compiled: bool, n: int,
-           threads: int) -> StrideRunner:
-    """The :class:`StrideRunner` of a setting for n gaits, cached per thread."""
-    cache = getattr(_local, "runners", None)
-    if cache is None:
-        cache = _local.runners = {}
+def profile(samples: int, substeps: int, method: str, use_compiled: bool, n: int,
+            threads: int) -> SinusoidProfile:
+    """The :class:`SinusoidProfile` of a setting for n gaits, cached per thread."""
+    cache_ = getattr(_local, "profiles", None)
+    if cache_ is None:
+        cache_ = _local.profiles = {}
     key = (samples, substeps, method, use_compiled, n, threads)
-    if key not in cache:
-        if len(cache) > 16:
-            cache.clear()
+    if key not in cache_:
+        if len(cache_) > 16:
+            cache_.clear()
         with _build_lock:  # building CasADi Functions is not thread-safe
             funs = simulation_unit(samples, substeps, method, use_compiled)
             if n > 1:
                 funs = tuple(f.map(n, "thread", threads) if threads > 1 else f.map(n)
                              for f in funs)
-            cache[key] = StrideRunner(*funs, n)
-    return cache[key]
+            cache_[key] = SinusoidProfile(*funs, n, method)
+    return cache_[key]
 
 
 def steady_velocity(footholds: np.ndarray, tp: float | np.ndarray) -> tuple[np.ndarray, bool]:
@@ -348,27 +210,28 @@ def column_problems(P: np.ndarray, theta_b0: np.ndarray, robot: RobotParams) -> 
     return reasons
 
 
-def diverged_message(step: int, tp: float, method: str) -> str:
-    """The message of a run whose state became non-finite in step ``step`` (1-based)."""
-    return (f"integration failed in step {step} (t = {(step - 1) * tp / 2:.3f}.."
-            f"{step * tp / 2:.3f} s): non-finite state, the motion diverged"
-            + (" (fixed-step RK4 on stiff settings: try method 'cvodes')"
-               if method == "rk4" else ""))
-
-
 def _first_line(exc: Exception) -> str:
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
     informative = [ln for ln in lines if "returned" in ln] or lines
     return informative[-1] if informative else type(exc).__name__
 
 
-# ------------------------------------------------------------------ the batch core
+def _check_settings(steps: int, method: str, samples: int, substeps: int, threads: int) -> None:
+    for name, v, lo, hi in (("steps", steps, 1, MAX_STEPS), ("samples", samples, 1, 10_000),
+                            ("substeps", substeps, 1, 10_000), ("threads", threads, 1, 256)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+            raise InputError(f"{name} must be an integer in {lo}..{hi}, got {v!r}")
+    if method not in ("rk4", "cvodes"):
+        raise InputError(f"method must be 'rk4' or 'cvodes', got {method!r}")
+
+
+# ------------------------------------------------------------------ the batch driver
 def simulate_batch(P: np.ndarray, theta_b0: np.ndarray | float = 0.0, *, steps: int = 8,
                    robot: RobotParams | None = None, method: str = "rk4",
                    samples: int = stance.DEFAULT_SAMPLES,
                    substeps: int = stance.DEFAULT_SUBSTEPS, use_compiled: bool = True,
                    threads: int = 1, trajectories: bool = False) -> BatchResult:
-    """Simulate many gaits from rest, left hand attached at the origin: the core of gaitopt.
+    """Simulate many gaits from rest, left hand attached at the origin.
 
     Parameters
     ----------
@@ -416,14 +279,16 @@ def simulate_batch(P: np.ndarray, theta_b0: np.ndarray | float = 0.0, *, steps: 
                 "com": np.full((n, 2, steps * per), np.nan),
                 "thb": np.full((n, steps * per), np.nan)}
     if len(idx):
-        sub = _run(P[:, idx], thb0[idx], steps, method, samples, substeps, use_compiled,
+        run = _run(P[:, idx], thb0[idx], steps, method, samples, substeps, use_compiled,
                    threads, trajectories)
         for j, i in enumerate(idx):
-            if sub["error"][j]:
-                reasons[i] = sub["error"][j]
-        feet[:, idx] = sub["feet"]
-        for k in traj:
-            traj[k][idx] = sub[k]
+            if run.errors[j]:
+                reasons[i] = run.errors[j]
+        feet[:, idx] = run.footholds
+        if trajectories:
+            traj["X"][idx] = _series(run.steps["X"])
+            traj["com"][idx] = _series(run.steps["com"])
+            traj["thb"][idx] = run.steps["thb"].reshape(len(idx), steps * per)
     tp = np.where(P[model.INDEX["tp"]] > 0, P[model.INDEX["tp"]], np.nan)
     velocity, transient = steady_velocity(feet, tp[:, None])
     failed = np.array([bool(r) for r in reasons], dtype=bool)
@@ -437,59 +302,45 @@ def simulate_batch(P: np.ndarray, theta_b0: np.ndarray | float = 0.0, *, steps: 
                        steps=steps, transient_included=transient, trajectory=traj)
 
 
+def _series(a: np.ndarray) -> np.ndarray:
+    """(n, steps, per, 2) per-step samples -> (n, 2, steps per) component rows."""
+    n = a.shape[0]
+    return a.reshape(n, -1, 2).transpose(0, 2, 1)
+
+
 def _run(P: np.ndarray, thb0: np.ndarray, steps: int, method: str, samples: int,
-         substeps: int, use_compiled: bool, threads: int, keep: bool) -> dict[str, Any]:
-    """The loop over strides for valid gaits; a failed evaluation retries gait by gait."""
-    try:
-        return _run_columns(P, thb0, steps, method, samples, substeps, use_compiled,
-                            threads, keep)
-    except RuntimeError as exc:
-        if P.shape[1] == 1:
-            return _failed_run(P, steps, samples, keep, f"integrator failed: {_first_line(exc)}")
-    parts = [_run(P[:, j:j + 1], thb0[j:j + 1], steps, method, samples, substeps,
-                  use_compiled, 1, keep) for j in range(P.shape[1])]
-    out = {"error": [e for p in parts for e in p["error"]],
-           "feet": np.concatenate([p["feet"] for p in parts], axis=1)}
-    for k in ("X", "com", "thb"):
-        if keep:
-            out[k] = np.concatenate([p[k] for p in parts], axis=0)
-    return out
-
-
-def _failed_run(P: np.ndarray, steps: int, samples: int, keep: bool, why: str) -> dict[str, Any]:
-    n, per = P.shape[1], samples + 1
-    feet = np.full((steps + 1, n, 2), np.nan)
-    feet[0] = 0.0  # the first foothold is the origin
-    out: dict[str, Any] = {"error": [why] * n, "feet": feet}
-    if keep:
-        out.update(X=np.full((n, 2, steps * per), np.nan), com=np.full((n, 2, steps * per), np.nan),
-                   thb=np.full((n, steps * per), np.nan))
-    return out
-
-
-def _run_columns(P: np.ndarray, thb0: np.ndarray, steps: int, method: str, samples: int,
-                 substeps: int, use_compiled: bool, threads: int,
-                 keep: bool) -> dict[str, Any]:
+         substeps: int, use_compiled: bool, threads: int, keep: bool) -> StrideRun:
+    """The stride core on valid gaits; an evaluation that throws retries gait by gait."""
     n = P.shape[1]
-    raw = runner(samples, substeps, method, use_compiled, n, threads).run(P, thb0, steps, keep)
-    feet, bad = raw["feet"], ~raw["finite"]
-    errors = [""] * n
-    tp = model.unpack(P)["tp"]
-    for j in np.flatnonzero(bad.any(axis=0)):
-        first = int(np.argmax(bad[:, j]))
-        errors[j] = diverged_message(first + 1, float(tp[j]), method)
-        feet[first + 1:, j] = np.nan
-    raw["error"] = errors
-    return raw
+    try:
+        prof = profile(samples, substeps, method, use_compiled, n, threads)
+        x0 = prof.begin(P, thb0)
+        return run_strides(prof, x0, np.zeros((n, 2)), steps, TRAJECTORY if keep else ())
+    except RuntimeError as exc:  # CVODES gives up with an exception
+        if n == 1:
+            return _failed_run(steps, samples, keep, f"integrator failed: {_first_line(exc)}")
+    parts = [_run(P[:, j:j + 1], thb0[j:j + 1], steps, method, samples, substeps,
+                  use_compiled, 1, keep) for j in range(n)]
+    return StrideRun(footholds=np.concatenate([r.footholds for r in parts], axis=1),
+                     steps={k: np.concatenate([r.steps[k] for r in parts])
+                            for k in parts[0].steps},
+                     times=np.concatenate([r.times for r in parts], axis=1),
+                     done=np.concatenate([r.done for r in parts]),
+                     errors=[e for r in parts for e in r.errors],
+                     x=np.concatenate([r.x for r in parts]),
+                     hand=np.concatenate([r.hand for r in parts]))
 
 
-def _check_settings(steps: int, method: str, samples: int, substeps: int, threads: int) -> None:
-    for name, v, lo, hi in (("steps", steps, 1, MAX_STEPS), ("samples", samples, 1, 10_000),
-                            ("substeps", substeps, 1, 10_000), ("threads", threads, 1, 256)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-            raise InputError(f"{name} must be an integer in {lo}..{hi}, got {v!r}")
-    if method not in ("rk4", "cvodes"):
-        raise InputError(f"method must be 'rk4' or 'cvodes', got {method!r}")
+def _failed_run(steps: int, samples: int, keep: bool, why: str) -> StrideRun:
+    """A one-gait run that failed before its first step."""
+    per = samples + 1
+    feet = np.full((steps + 1, 1, 2), np.nan)
+    feet[0] = 0.0  # the first foothold is the origin
+    rec = ({"X": np.full((1, steps, per, 2), np.nan), "com": np.full((1, steps, per, 2), np.nan),
+            "thb": np.full((1, steps, per), np.nan)} if keep else {})
+    return StrideRun(footholds=feet, steps=rec, times=np.full((steps + 1, 1), np.nan),
+                     done=np.zeros(1, dtype=int), errors=[why], x=np.full((1, 2), np.nan),
+                     hand=np.full((1, 2), np.nan))
 
 
 # ------------------------------------------------------------------ one gait
@@ -543,26 +394,22 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
     if problem:
         raise InputError(problem)
     P = param_columns(np.array([[gait.Am], [gait.Om], [gait.phim], [gait.tp]]), robot)
-    sub = _run(P, np.array([float(theta_b0)]), steps, method, samples, substeps,
+    run = _run(P, np.array([float(theta_b0)]), steps, method, samples, substeps,
                use_compiled, 1, True)
-    return _assemble(gait, robot, steps, float(theta_b0), samples, sub, method)
+    return _assemble(gait, robot, steps, float(theta_b0), samples, run)
 
 
 def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, samples: int,
-              sub: dict[str, Any], method: str) -> SimResult:
+              run: StrideRun) -> SimResult:
     per = samples + 1
-    error = sub["error"][0]
-    feet = sub["feet"][:, 0]
-    done = steps
-    if error:
-        finite = np.isfinite(feet).all(axis=1)
-        done = int(np.argmin(finite)) - 1 if not finite.all() else 0
-        done = max(done, 0)
+    error = run.errors[0]
+    done = int(run.done[0])
     status = Status.FAILED if error else Status.SUCCESS
     message = error or f"simulated {steps} steps"
-    footholds = feet[:done + 1]
-    n = done * per
-    X, com, thb = sub["X"][0][:, :n], sub["com"][0][:, :n].T, sub["thb"][0][:n]
+    footholds = run.footholds[:done + 1, 0]
+    X = run.steps["X"][0, :done].reshape(done * per, 2).T
+    com = run.steps["com"][0, :done].reshape(done * per, 2)
+    thb = run.steps["thb"][0, :done].ravel()
     half = gait.tp / 2
     t = (np.arange(done)[:, None] + np.linspace(0.0, 1.0, per)[None, :]) * half
     hand = np.repeat(np.where(np.arange(done) % 2 == 0, model.LEFT, model.RIGHT), per)

@@ -52,7 +52,7 @@ from gaitopt.model.transition import (
     switch_times,
     transition_motor_speeds,
 )
-from gaitopt.robotio.feasibility import check_gait
+from gaitopt.sim.feasibility import check_gait
 
 COLUMNS = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R",
            "u_L", "u_R", "theta_m", "s")
@@ -93,11 +93,6 @@ class SetpointTable:
         return buf.getvalue()
 
 
-def counts_per_rad(robot: RobotParams) -> float:
-    """Quadrature encoder counts per motor-shaft radian (:attr:`RobotParams.counts_per_rad`)."""
-    return robot.counts_per_rad
-
-
 def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | None = None,
               claw_overlap: float | None = None, check_hardware: bool = True) -> SetpointTable:
     """Sample the setpoint table of a gait (see the module docstring for its parts).
@@ -121,7 +116,7 @@ def setpoints(gait: Gait, robot: RobotParams, strides: int = 4, rate: float | No
     check_hardware : bool
         Refuse a gait that violates the robot's hardware limits (motor voltage and current
         along the orbit, claw engagement, claw closing time:
-        :func:`gaitopt.robotio.feasibility.check_gait`); False exports it anyway (e.g. to
+        :func:`gaitopt.sim.feasibility.check_gait`); False exports it anyway (e.g. to
         study the paper's gaits against assumed limits). The motor speed limits always apply.
 
     Raises
@@ -303,7 +298,7 @@ def schedule_rows(schedule: Schedule, robot: RobotParams, rate: float, overlap: 
     s[a] = s0
     phi[:, ~a] = schedule_motor_angles(schedule, robot, s[~a])
     phi += 0.0  # no -0 in the table (the home pose times a negative target)
-    cpr = counts_per_rad(robot)
+    cpr = robot.counts_per_rad
     ramp = {"position_s": position, "spin_up_s": spin, "total_s": t0,
             "description": "rest-to-rest quintic from home to the gait pose at gait time "
             f"{s0:g} s, then the gait on a clock accelerating smoothly from rest to "

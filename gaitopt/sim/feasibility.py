@@ -19,12 +19,12 @@ import numpy as np
 from gaitopt import model
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
-from gaitopt.core.robot import RobotParams
+from gaitopt.core.robot import MOTORS, RobotParams
 from gaitopt.model import stance
 from gaitopt.model.params import param_vector
-from gaitopt.simulation import SimResult, simulate
+from gaitopt.sim.results import SimResult
+from gaitopt.sim.sinusoid import simulate
 
-MOTORS = ("L", "R", "S")  # left arm, right arm, sprawl motor
 CHECK_STEPS = 20  # steps of the checking simulation: its last stride is on the orbit
 TOLERANCE = 1e-4  # relative: a gait the optimiser put on a limit is on it, not beyond
 
