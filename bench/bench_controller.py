@@ -113,7 +113,7 @@ def stats(v: list[float]) -> tuple[float, float, float]:
 def micro_inputs(table_path: Path, robot: g.RobotParams) -> dict:
     """Representative per-tick inputs of the controller (counts at the start of the gait)."""
     table = load_table(table_path, robot)
-    k = int(np.searchsorted(table.t, float(table.meta["gait_start_s"])))
+    k = int(np.searchsorted(table.t, table.sidecar.gait_start_s))
     return {"table": table, "k": k, "counts": np.floor(table.phi[:, k] * robot.counts_per_rad)}
 
 
@@ -136,10 +136,10 @@ def main() -> None:
         table = setpoints(gait, robot, strides=STRIDES)
         write_setpoints(table, table_path)
         first_export = clock() - t0
-        meta = table.meta
-        n, rate = int(meta["rows"]), float(meta["rate_hz"])
+        meta = table.sidecar
+        n, rate = meta.rows, meta.rate_hz
         sim_s = n / rate  # every tick advances 1 / rate
-        ramp = meta["ramp"]
+        ramp = meta.ramp
         size_mb = table_path.stat().st_size / 1e6
 
         # --- warm-up: graphs, compiled libraries (disk cache), callers -----------------

@@ -98,7 +98,7 @@ def main() -> None:
         open_t.append(clock() - t)
         open_ticks.append(len(res.t))
         miss_open = float(np.hypot(*(res.final_foothold - GOAL)))
-        steering = steering_for(load_table(path, robot).meta, robot, lib)
+        steering = steering_for(load_table(path, robot).sidecar, robot, lib)
         t = clock()
         res = run_closed_loop(path, robot, plant_robot=plant, backlash_deg=4.5,
                               on_switch=steering, sensors=SensorModel(seed=r))
@@ -112,7 +112,7 @@ def main() -> None:
         res = run_closed_loop(path, robot)
         same_open.append(clock() - t)
         same_open_ticks.append(len(res.t))
-        steering = steering_for(load_table(path, robot).meta, robot, lib)
+        steering = steering_for(load_table(path, robot).sidecar, robot, lib)
         t = clock()
         res = run_closed_loop(path, robot, on_switch=steering, sensors=SensorModel(seed=r))
         same_steer.append(clock() - t)

@@ -60,7 +60,7 @@ def main() -> None:
         open_miss = float(np.hypot(*(res.final_foothold - goal)))
         misses = []
         for seed in range(seeds):
-            steering = steering_for(load_table(path, robot).meta, robot, lib)
+            steering = steering_for(load_table(path, robot).sidecar, robot, lib)
             res = run_closed_loop(path, robot, plant_robot=plant, backlash_deg=4.5,
                                   on_switch=steering, sensors=SensorModel(seed=seed))
             misses.append(float(np.hypot(*(res.final_foothold - goal))))

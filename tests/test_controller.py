@@ -57,7 +57,7 @@ def test_swinging_arm_tracks_without_a_one_tick_lag(tables):
     would show."""
     res = run_closed_loop(tables["fig8_Om-5"], ROBOT)
     table = setpoints(g.Gait.from_degrees(*PAPER_GAITS["fig8_Om-5"]), ROBOT, strides=4)
-    swing = (table.data["claw_L"] == 0) & (res.t > table.meta["gait_start_s"])
+    swing = (table.data["claw_L"] == 0) & (res.t > table.sidecar.gait_start_s)
     err = (res.phi[0] - res.phi_ref[0])[swing]
     w_dt = np.gradient(res.phi_ref[0], res.t)[swing] / ROBOT.control_rate
     assert np.mean(w_dt) > 0.1, "the premise: the arm motor turns fast"

@@ -193,7 +193,7 @@ def test_cells_out_of_range_name_row_and_column(tmp_path, capsys, row, column, v
     if value is None and column.startswith("enc"):
         value = str(int(table.columns[column][row - 2]) + 2)
     if column == "phi_S" and value is None:
-        lo, hi, _ = allowed_ranges(table.meta, ROBOT)["phi_S"]
+        lo, hi, _ = allowed_ranges(table.sidecar, ROBOT)["phi_S"]
         phi = hi + 0.01
         _set_cell(a, row, "enc_S", str(round(phi * 4 * ROBOT.encoder_ppr / (2 * math.pi))))
         value = repr(phi)
@@ -210,8 +210,7 @@ def test_allowed_ranges_hold_every_exported_table():
     cpr = 4 * ROBOT.encoder_ppr / (2 * math.pi)
     for gd in ((0, -5, 180, 2.0), (15, 10, 120, 1.5), (20, 15, 200, 4.0), (0, 35, 180, 1.0)):
         t = setpoints(g.Gait.from_degrees(*gd), ROBOT, strides=2, check_hardware=False)
-        meta = dict(t.meta, csv_sha256="0" * 64)
-        for col, (lo, hi, _) in allowed_ranges(meta, ROBOT).items():
+        for col, (lo, hi, _) in allowed_ranges(t.sidecar, ROBOT).items():
             v = t.data[col]
             assert lo - 1e-6 <= v.min() and v.max() <= hi + 1e-6, (gd, col)
             assert v.min() - lo < 2 / cpr + 1e-9 and hi - v.max() < 2 / cpr + 1e-9, (gd, col)

@@ -88,7 +88,7 @@ def test_splice_refuses_a_jump(plan_csv):
     table = load_table(plan_csv, ROBOT)
     k = 3000
     seg = type(table)(t=table.t[k:], phi=table.phi[:, k:].copy(), enc=table.enc[:, k:],
-                      claw=table.claw[:, k:], rate=table.rate, meta=table.meta,
+                      claw=table.claw[:, k:], rate=table.rate, sidecar=table.sidecar,
                       columns={c: v[k:] for c, v in table.columns.items()})
     same = splice_table(table, seg)
     np.testing.assert_array_equal(same.phi, table.phi)
@@ -102,7 +102,7 @@ def test_steering_reaches_the_goal_the_open_loop_misses(plan_csv, plant_file):
     open_loop = run_closed_loop(plan_csv, ROBOT, plant_robot=plant, backlash_deg=4.5)
     miss_open = np.hypot(*(open_loop.final_foothold - GOAL))
     assert miss_open > 4 * TOL, "the premise: model error and backlash take it off course"
-    steering = steering_for(load_table(plan_csv, ROBOT).meta, ROBOT)
+    steering = steering_for(load_table(plan_csv, ROBOT).sidecar, ROBOT)
     steered = run_closed_loop(plan_csv, ROBOT, plant_robot=plant, backlash_deg=4.5,
                               on_switch=steering, sensors=SensorModel(seed=0))
     assert steered.success, steered.message
@@ -148,7 +148,7 @@ def test_final_approach_takes_no_new_gait_within_the_tolerance(plan_csv, gait_li
     """Near the goal a new gait's first stride is predicted with a correction fitted on
     another gait (seen to overshoot by more than it could gain): within the tolerance the
     final gait is kept even when the goal lies off its line; farther away it is re-picked."""
-    steering = steering_for(load_table(plan_csv, ROBOT).meta, ROBOT, gait_library)
+    steering = steering_for(load_table(plan_csv, ROBOT).sidecar, ROBOT, gait_library)
     gait, stride = gait_library.interpolate(90.0, 0.4)
     cur = steering.strides[0].end
     for dist, kept in ((0.6 * TOL, True), (2 * TOL, False)):

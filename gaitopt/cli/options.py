@@ -7,10 +7,11 @@ import math
 import re
 from typing import Any
 
-from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
+from gaitopt.controller.sidecar import MAX_ROWS
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt
 from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.schedule import MAX_STRIDES
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 #: Upper bounds of --F (N) and --C (N s/m): 200 times the paper robot's weight, and a damping
@@ -148,18 +149,19 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
                           rate=args.rate, claw_overlap=args.claw_overlap,
                           check_hardware=hardware)
     out = write_setpoints(table, path, force=args.force)
-    ramp = table.meta["ramp"]
-    pk = table.meta["peak_motor_speed_rpm"]
-    legs = len(table.meta["schedule"])
-    line = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
-            f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
+    side = table.sidecar
+    ramp = side.ramp
+    pk = side.peak_motor_speed_rpm
+    legs = side.legs
+    line = (f"wrote {out} and {out.with_suffix('.json').name}: {side.rows} rows at "
+            f"{side.rate_hz:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
-            f"{table.meta['strides']} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
+            f"{side.strides} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
             f"motor speeds arm {pk['arm']:.0f} rpm, sprawl {pk['sprawl']:.0f} rpm")
-    hw = table.meta.get("hardware_check")
+    hw = side.hardware_check
     if isinstance(hw, dict):
         V, i = hw["peak_voltage_V"], hw["peak_current_A"]
         line += (f"; peak voltage {max(V.values()):.1f} V, current {max(i.values()):.2f} A")
-    if table.meta.get("extrapolated"):
-        line += "\nextrapolated: " + "; ".join(table.meta["outside_validated"])
+    if side.extrapolated:
+        line += "\nextrapolated: " + "; ".join(side.outside_validated)
     return line

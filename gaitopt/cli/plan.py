@@ -109,9 +109,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         table = plan_table(plan, robot, library, rate=args.rate, claw_overlap=args.claw_overlap)
         out = write_setpoints(table, args.export, force=args.force)
-        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} "
-                    f"rows at {table.meta['rate_hz']:g} Hz, {table.meta['strides']} strides in "
-                    f"{len(table.meta['schedule'])} legs (the sidecar carries the plan for "
+        side = table.sidecar
+        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {side.rows} "
+                    f"rows at {side.rate_hz:g} Hz, {side.strides} strides in "
+                    f"{side.legs} legs (the sidecar carries the plan for "
                     "'gaitopt controller --steer')")
     if args.json:
         d = plan.to_dict()

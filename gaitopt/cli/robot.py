@@ -58,7 +58,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
         from gaitopt.plan.steer import steering_for
         from gaitopt.sim.schedule import simulate_schedule
 
-        meta = load_table(args.table, robot).meta  # validates the table and its sidecar
+        meta = load_table(args.table, robot).sidecar  # validates the table and its sidecar
         steering = steering_for(meta, robot)
         reference = simulate_schedule(steering.schedule, robot)
     sensors = None
@@ -77,7 +77,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
     d = res.to_dict()
     if steering is not None:
         d["steering"] = steering.summary()
-    plan_info = res.table_meta.get("plan")
+    plan_info = res.table_sidecar.plan if res.table_sidecar is not None else None
     if plan_info:
         d["goal_m"] = plan_info["goal_m"]
         d["goal_miss_m"] = math.hypot(*(np.array(d["final_foothold_m"]) - plan_info["goal_m"]))

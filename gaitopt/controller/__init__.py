@@ -7,23 +7,21 @@ simulation (:mod:`gaitopt.sim.closedloop`) runs this loop against motor models a
 climbing model.
 """
 
+from gaitopt.core.schedule import MAX_STRIDES
+
 from .loop import PositionLoop
+from .sidecar import FORMAT, MAX_ROWS, Sidecar, read_sidecar
 from .table import (
-                    FORMAT,
-                    MAX_ROWS,
-                    MAX_STRIDES,
-                    REQUIRED,
-                    Table,
-                    allowed_ranges,
-                    check_ranges,
-                    check_sidecar,
-                    load_table,
-                    parse_table,
-                    read_sidecar,
-                    splice_table,
-                    table_sha256,
+    REQUIRED,
+    Table,
+    allowed_ranges,
+    check_ranges,
+    load_table,
+    parse_table,
+    splice_table,
+    table_sha256,
 )
 
-__all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "REQUIRED", "PositionLoop", "Table",
-           "allowed_ranges", "check_ranges", "check_sidecar", "load_table", "parse_table",
+__all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "REQUIRED", "PositionLoop", "Sidecar",
+           "Table", "allowed_ranges", "check_ranges", "load_table", "parse_table",
            "read_sidecar", "splice_table", "table_sha256"]

@@ -239,14 +239,36 @@ class Sidecar:
             raise InputError(f"{where}: plan must be a JSON object {{...}}, got "
                              f"{fmt_json(plan)}")
         known = {f.name for f in dataclasses.fields(cls)} | {"format"}
-        info = {k: meta[k] for k in ("gaitopt_version", "home", "peak_motor_speed_rpm",
-                                     "motor_speed_limit_rpm", "hardware_check", "extrapolated",
-                                     "outside_validated", "columns", "units", "csv_file",
-                                     "stride_start_s") if k in meta}
+        info = {}
+        for key, kinds, what in _INFO:  # what the exporter records: typed when present
+            if key in meta:
+                v = meta[key]
+                if not isinstance(v, kinds) or (key in ("outside_validated", "stride_start_s")
+                                                and not all(_is_item(key, x) for x in v)):
+                    raise InputError(f"{where}: {key} must be {what}, got {fmt_json(v)}")
+                info[key] = v
         return cls(rate_hz=rate, rows=rows, strides=strides, gait=gait, robot=rob, ramp=ramp,
                    gait_start_s=start, claw_overlap_s=overlap, counts_per_rev=counts,
                    schedule=legs, csv_sha256=sha, plan=plan,
                    extra={k: v for k, v in meta.items() if k not in known}, **info)
+
+
+#: The exporter's informational entries: key, allowed JSON types, what they must be.
+_INFO: tuple[tuple[str, tuple[type, ...], str], ...] = (
+    ("gaitopt_version", (str,), "a string"), ("home", (dict,), "a JSON object {...}"),
+    ("peak_motor_speed_rpm", (dict,), "a JSON object {...}"),
+    ("motor_speed_limit_rpm", (dict,), "a JSON object {...}"),
+    ("hardware_check", (dict, list, type(None)), "a JSON object, a list of them or null"),
+    ("extrapolated", (bool,), "true or false"),
+    ("outside_validated", (list,), "a list of strings"),
+    ("columns", (dict,), "a JSON object {...}"), ("units", (dict,), "a JSON object {...}"),
+    ("csv_file", (str,), "a string"), ("stride_start_s", (list,), "a list of times (s)"))
+
+
+def _is_item(key: str, x: object) -> bool:
+    if key == "outside_validated":
+        return isinstance(x, str)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def read_sidecar(side: Path, robot: RobotParams) -> Sidecar:

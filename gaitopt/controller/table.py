@@ -7,10 +7,8 @@ gaitopt's model, simulation or optimiser.
 
 from __future__ import annotations
 
-import copy
 import csv
 import hashlib
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -19,16 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt_json, read_input
-from gaitopt.core.gait import Gait
+from gaitopt.core.fileio import read_input
 from gaitopt.core.robot import HANDS, MOTORS, RobotParams
-from gaitopt.core.schedule import MAX_STRIDES, Schedule
+
+from .sidecar import MAX_ROWS, Sidecar, read_sidecar
 
 REQUIRED = ("t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S", "claw_L", "claw_R")
-#: The sidecar's ``format`` entry this reader understands.
-FORMAT = "gaitopt setpoint table 1"
-#: Most rows (control ticks) in one table: 1000 s at 1 kHz, a CSV of about 200 MB.
-MAX_ROWS = 1_000_000
 #: Largest table file read (bytes): MAX_ROWS rows of 13 columns of at most ~40 characters.
 MAX_BYTES = MAX_ROWS * 512
 #: Tolerance of the angle range checks at the motor shaft, rad (1/3000 of a count at 512
@@ -52,8 +46,8 @@ class Table:
         Claw commands (left, right), 1 closed.
     rate : float
         Tick rate, Hz.
-    meta : dict
-        The JSON sidecar.
+    sidecar : Sidecar
+        The JSON sidecar, checked and typed.
     columns : dict
         Every column of the CSV as float arrays (model-side columns included).
     """
@@ -63,18 +57,18 @@ class Table:
     enc: np.ndarray
     claw: np.ndarray
     rate: float
-    meta: dict
+    sidecar: Sidecar
     columns: dict
 
     @classmethod
     def of_rows(cls, t: np.ndarray, phi: np.ndarray, enc: np.ndarray, claw: np.ndarray,
-                rate: float, meta: dict) -> Table:
+                rate: float, sidecar: Sidecar) -> Table:
         """A table made in memory (e.g. a steering segment): its columns are the
         :data:`REQUIRED` ones, from the arrays."""
         cols = {"t": t, **{f"{n}_{m}": a[i].astype(float) for n, a in
                            (("phi", phi), ("enc", enc)) for i, m in enumerate(MOTORS)},
                 **{f"claw_{m}": claw[i].astype(float) for i, m in enumerate(HANDS)}}
-        return cls(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta,
+        return cls(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), sidecar=sidecar,
                    columns={c: cols[c] for c in REQUIRED})
 
 
@@ -96,7 +90,7 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     """
     p = Path(path)
     side = p.with_suffix(".json")
-    meta = read_sidecar(side, robot)
+    sidecar = read_sidecar(side, robot)
     try:
         size = os.stat(p).st_size
     except OSError as exc:
@@ -108,25 +102,26 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     lines = raw.split(b"\n")
     if lines and lines[-1] == b"":
         lines.pop()
-    if len(lines) - 1 != meta["rows"]:
+    if len(lines) - 1 != sidecar.rows:
         raise InputError(f"setpoint table {p} has {max(len(lines) - 1, 0)} data rows, its "
-                         f"sidecar {side.name} says {meta['rows']}: the table is cut short or "
+                         f"sidecar {side.name} says {sidecar.rows}: the table is cut short or "
                          "the sidecar belongs to another table")
     digest = hashlib.sha256(raw).hexdigest()
-    if digest != meta["csv_sha256"]:
+    if digest != sidecar.csv_sha256:
         raise InputError(f"setpoint table {p} does not match its sidecar {side.name}: the "
                          f"table's sha256 is {digest[:12]}..., the sidecar's csv_sha256 "
-                         f"{meta['csv_sha256'][:12]}... (a sidecar of another export, or an "
+                         f"{str(sidecar.csv_sha256)[:12]}... (a sidecar of another export, or an "
                          "edited table)")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw[:exc.start].count(b"\n") + 1
         raise InputError(f"setpoint table {p}: row {line} is not UTF-8 text") from None
-    return parse_table(text, meta, robot, p, side)
+    return parse_table(text, sidecar, robot, p, side)
 
 
-def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<memory>",
+def parse_table(text: str, sidecar: Sidecar | dict, robot: RobotParams,
+                p: str | Path = "<memory>",
                 side: str | Path = "<memory sidecar>") -> Table:
     """Validate a setpoint table given as CSV text and its sidecar dict (what
     :func:`load_table` reads from the files; ``p`` and ``side`` name them in messages).
@@ -140,14 +135,15 @@ def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<mem
     InputError
         As :func:`load_table`.
     """
-    meta = check_sidecar(meta, robot, f"sidecar {side}", bound=False)
+    raw = sidecar.to_dict() if isinstance(sidecar, Sidecar) else sidecar
+    meta = Sidecar.from_dict(raw, robot, f"sidecar {side}", bound=False)
     try:
         rows = list(csv.reader(text.splitlines()))
     except csv.Error as exc:
         raise InputError(f"setpoint table {p}: not a CSV table ({exc})") from None
-    if len(rows) - 1 != meta["rows"]:
+    if len(rows) - 1 != meta.rows:
         raise InputError(f"setpoint table {p} has {max(len(rows) - 1, 0)} data rows, its "
-                         f"sidecar says {meta['rows']}")
+                         f"sidecar says {meta.rows}")
     if not rows:
         raise InputError(f"setpoint table {p}: empty file")
     header = [h.strip() for h in rows[0]]
@@ -175,7 +171,7 @@ def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<mem
             raise InputError(f"setpoint table {p}: row {i}, field {bad[0]} is not finite")
         data[i - 2] = vals
     cols = {h: data[:, j] for j, h in enumerate(header)}
-    rate = meta["rate_hz"]
+    rate = meta.rate_hz
     t = cols["t"]
     if abs(t[0]) > 1e-9:
         raise InputError(f"setpoint table {p}: row 2: time t = {t[0]:.6g} s must start at 0 s")
@@ -196,7 +192,8 @@ def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<mem
     phi = np.vstack([cols["phi_L"], cols["phi_R"], cols["phi_S"]])
     enc = np.vstack([cols["enc_L"], cols["enc_R"], cols["enc_S"]]).astype(np.int64)
     claw = np.vstack([cols["claw_L"], cols["claw_R"]]).astype(np.int64)
-    return Table(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta, columns=cols)
+    return Table(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), sidecar=meta,
+                 columns=cols)
 
 
 def _is_float(v: str) -> bool:
@@ -207,106 +204,7 @@ def _is_float(v: str) -> bool:
     return True
 
 
-def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool = False,
-            unit: str = "") -> float:
-    v = d.get(key)
-    kind = "an integer" if integer else "a number"
-    ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-          and lo <= v <= hi and (not integer or float(v).is_integer()))
-    if not ok:
-        u = f" {unit}" if unit else ""
-        raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
-                         f"got {fmt_json(v)}")
-    return int(v) if integer else float(v)
-
-
-def read_sidecar(side: Path, robot: RobotParams) -> dict:
-    """Read and check the JSON sidecar of a table (types, ranges, robot, the gait's limits).
-
-    Returns the sidecar as a dict whose checked entries have the right types: ``rate_hz``,
-    ``gait_start_s``, ``claw_overlap_s`` (float), ``rows``, ``strides``, ``counts_per_rev``
-    (int), ``csv_sha256`` (str), ``robot`` and ``ramp`` (dict), ``gait`` (dict of Am, Om,
-    phim in deg and tp in s).
-
-    Raises
-    ------
-    InputError
-        One line naming the sidecar and the entry.
-    """
-    raw = read_input(side, "sidecar")
-    try:
-        meta = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(f"sidecar {side}: not UTF-8 text") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    except RecursionError:
-        raise InputError(f"sidecar {side}: nested too deeply") from None
-    return check_sidecar(meta, robot, f"sidecar {side}")
-
-
-def check_sidecar(meta: object, robot: RobotParams, where: str, bound: bool = True) -> dict:
-    """Check a parsed sidecar (see :func:`read_sidecar`); returns a checked copy.
-
-    ``bound`` requires ``csv_sha256`` (a sidecar on disk must name its table's hash).
-
-    Raises
-    ------
-    InputError
-        One line naming ``where`` and the entry.
-    """
-    if not isinstance(meta, dict):
-        raise InputError(f"{where}: must be a JSON object {{...}}, got {fmt_json(meta)}")
-    if meta.get("format") != FORMAT:
-        raise InputError(f"{where}: format must be {FORMAT!r}, got {fmt_json(meta.get('format'))}")
-    meta = copy.deepcopy(meta)
-    meta["rate_hz"] = _number(meta, "rate_hz", where, 10, 1e5, unit="Hz")
-    meta["rows"] = _number(meta, "rows", where, 2, MAX_ROWS, integer=True)
-    meta["strides"] = _number(meta, "strides", where, 1, MAX_STRIDES, integer=True)
-    meta["gait_start_s"] = _number(meta, "gait_start_s", where, 0, MAX_ROWS / 10, unit="s")
-    meta["claw_overlap_s"] = _number(meta, "claw_overlap_s", where, 0, 1e3, unit="s")
-    cpr = robot.counts_per_rev
-    meta["counts_per_rev"] = _number(meta, "counts_per_rev", where, cpr, cpr, integer=True)
-    sha = meta.get("csv_sha256")
-    if (bound or sha is not None) and not (isinstance(sha, str) and len(sha) == 64
-            and all(c in "0123456789abcdef" for c in sha)):
-        raise InputError(f"{where}: csv_sha256 must be the table's SHA-256 (64 hex digits), "
-                         f"got {fmt_json(sha)}")
-    for key in ("robot", "ramp", "gait"):
-        if not isinstance(meta.get(key), dict):
-            raise InputError(f"{where}: {key} must be a JSON object {{...}}, "
-                             f"got {fmt_json(meta.get(key))}")
-    rob = meta["robot"]
-    if not isinstance(rob.get("sha256"), str) or rob.get("sha256") != robot.sha256:
-        raise InputError(f"{where}: made for robot file {fmt_json(rob.get('file'))} "
-                         f"(sha256 {str(rob.get('sha256'))[:12]}...), not for "
-                         f"{robot.source} (sha256 {robot.sha256[:12]}...)")
-    ramp = meta["ramp"]
-    ramp["spin_up_s"] = _number(ramp, "spin_up_s", f"{where}: ramp", 0, MAX_ROWS / 10, unit="s")
-    gait = meta["gait"]
-    gw = f"{where}: gait"
-    gait["Am"] = _number(gait, "Am", gw, 0, 90, unit="deg")
-    gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
-    gait["phim"] = _number(gait, "phim", gw, -1e6, 1e6, unit="deg")
-    gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
-    try:
-        Gait.from_degrees(gait["Am"], gait["Om"], gait["phim"], gait["tp"]).check_limits(robot)
-    except InputError as exc:
-        raise InputError(f"{gw}: {exc}") from None
-    if meta.get("schedule") is not None:  # a table of several legs (gaitopt export --schedule)
-        legs = meta["schedule"]
-        if not isinstance(legs, list) or not legs:
-            raise InputError(f"{where}: schedule must be a list of legs [{{...}}, ...], got "
-                             f"{fmt_json(legs)}")
-        schedule = Schedule.from_dicts(legs, f"{where}: schedule")
-        if any(leg.transition_strides is None
-               for i, leg in enumerate(schedule.legs) if schedule.needs_transition(i)):
-            raise InputError(f"{where}: schedule: every transition needs its "
-                             "transition_strides (as export writes them)")
-    return meta
-
-
-def allowed_ranges(meta: dict, robot: RobotParams) -> dict[str, tuple[float, float, str]]:
+def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, float, str]]:
     """What each motor-angle column may hold, from the sidecar's gait and ramp, rad.
 
     The table starts at home (all motor angles 0) and moves rest-to-rest to the gait's pose,
@@ -324,21 +222,21 @@ def allowed_ranges(meta: dict, robot: RobotParams) -> dict[str, tuple[float, flo
     dict
         Column -> (lowest, highest, what sets them).
     """
-    g = meta["gait"]
+    g = meta.gait
     am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
     home = robot.home_sprawl
     w = 2 * math.pi / tp
-    s_end = (meta["rows"] - 1) / meta["rate_hz"] - meta["gait_start_s"]
-    start = robot.N * (-w * meta["ramp"]["spin_up_s"] / 2 + om - home)
-    if meta.get("schedule") and len(meta["schedule"]) > 1:
+    s_end = (meta.rows - 1) / meta.rate_hz - meta.gait_start_s
+    start = robot.N * (-w * meta.ramp["spin_up_s"] / 2 + om - home)
+    if meta.schedule and len(meta.schedule) > 1:
         # Several legs: the crank turns one revolution per stride (phase 2 pi sigma, eq. 15)
         # and the offset and swing blend between the legs' (convex combinations), so the
         # sprawl stays within the widest offset +- the largest swing.
-        schedule = Schedule.from_dicts(meta["schedule"], "sidecar schedule")
+        schedule = meta.schedule_obj()
         oms = [leg.gait.Om for leg in schedule.legs]
         ams = [leg.gait.Am for leg in schedule.legs]
         n_strides = len(schedule.strides())
-        tick = 2 * math.pi / meta["rate_hz"] / min(leg.gait.tp for leg in schedule.legs)
+        tick = 2 * math.pi / meta.rate_hz / min(leg.gait.tp for leg in schedule.legs)
         arm = [0.0, start, robot.N * (2 * math.pi * n_strides + tick + max(oms) - home),
                robot.N * (min(oms) - home)]
         lo, hi = min(oms) - max(ams), max(oms) + max(ams)
@@ -352,7 +250,8 @@ def allowed_ranges(meta: dict, robot: RobotParams) -> dict[str, tuple[float, flo
             "phi_S": (*spr, spr_why)}
 
 
-def check_ranges(cols: dict[str, np.ndarray], meta: dict, robot: RobotParams, where: str) -> None:
+def check_ranges(cols: dict[str, np.ndarray], meta: Sidecar, robot: RobotParams,
+                 where: str) -> None:
     """Every cell physically possible: angles in :func:`allowed_ranges`, counts matching them.
 
     Encoder counts must be whole numbers within half a count (rounding) of the motor angle
@@ -444,4 +343,4 @@ def splice_table(table: Table, segment: Table, tol_rad: float = 1e-6,
                  phi=np.hstack([table.phi[:, :k], segment.phi]),
                  enc=np.hstack([table.enc[:, :k], segment.enc]),
                  claw=np.hstack([table.claw[:, :k], segment.claw]), rate=table.rate,
-                 meta=segment.meta, columns=cols)
+                 sidecar=segment.sidecar, columns=cols)

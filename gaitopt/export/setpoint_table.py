@@ -28,21 +28,20 @@ from __future__ import annotations
 
 import hashlib
 import io
-import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gaitopt import model
-from gaitopt.controller.table import FORMAT, MAX_ROWS, MAX_STRIDES
+from gaitopt.controller.sidecar import MAX_ROWS, Sidecar
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import atomic_path, check_output_path, fmt
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
-from gaitopt.core.schedule import Schedule, blend
+from gaitopt.core.schedule import MAX_STRIDES, Schedule, blend
 from gaitopt.core.version import __version__
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (
@@ -75,10 +74,19 @@ COLUMN_MEANING = {
 
 @dataclass
 class SetpointTable:
-    """A sampled setpoint table and its metadata (see :data:`COLUMN_MEANING` for units)."""
+    """A sampled setpoint table and its sidecar (see :data:`COLUMN_MEANING` for units).
+
+    Attributes
+    ----------
+    data : dict of ndarray
+        The table's columns (:data:`COLUMNS`).
+    sidecar : Sidecar
+        What the table is (:class:`gaitopt.controller.Sidecar`); :func:`write_setpoints`
+        adds the table's SHA-256 and file name when it writes both.
+    """
 
     data: dict[str, np.ndarray]
-    meta: dict[str, Any] = field(default_factory=dict)
+    sidecar: Sidecar
 
     def csv_text(self) -> str:
         """The table as CSV text (header row, then one row per control tick)."""
@@ -212,35 +220,25 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
               else model.peak_motor_speeds(st.start.Am, st.start.tp, robot.N, robot.Ns))
         peaks = {k: max(peaks[k], float(pk[k])) for k in peaks}
     starts = stride_starts(schedule.strides())
-    meta = {
-        "format": FORMAT,
-        "gaitopt_version": __version__,
-        "gait": gait.degrees(),
-        "strides": int(schedule.total_strides),
-        "schedule": schedule.to_dicts(),
-        "rate_hz": float(rate),
-        "rows": int(n),
-        "robot": {"name": robot.name, "file": robot.source, "sha256": robot.sha256},
-        "ramp": ramp,
-        "gait_start_s": t0,
-        "stride_start_s": (t0 + starts).tolist(),
-        "claw_overlap_s": overlap,
-        "counts_per_rev": robot.counts_per_rev,
-        "home": {"phi": [0.0, 0.0, 0.0], "theta_m_deg": math.degrees(robot.home_sprawl),
-                 "crank_L_deg": 0.0, "crank_R_deg": 180.0},
-        "peak_motor_speed_rpm": {k: v * 60 / (2 * math.pi) for k, v in peaks.items()},
-        "motor_speed_limit_rpm": {"arm": robot.arm_motor_speed_max * 60 / (2 * math.pi),
-                                  "sprawl": robot.sprawl_motor_speed_max * 60 / (2 * math.pi)},
-        "hardware_check": (None if not checks else checks[0] if len(checks) == 1 else checks),
-        "extrapolated": bool(outside),
-        "outside_validated": outside,
-        "columns": {c: COLUMN_MEANING[c] for c in COLUMNS},
-        "units": {"t": "s", "phi_L": "rad", "phi_R": "rad", "phi_S": "rad", "enc_L": "counts",
-                  "enc_R": "counts", "enc_S": "counts", "claw_L": "1 closed / 0 open",
-                  "claw_R": "1 closed / 0 open", "u_L": "m", "u_R": "m", "theta_m": "rad",
-                  "s": "s"},
-    }
-    return SetpointTable(data=data, meta=meta)
+    sidecar = Sidecar(
+        gaitopt_version=__version__, gait=gait.degrees(), strides=int(schedule.total_strides),
+        schedule=schedule.to_dicts(), rate_hz=float(rate), rows=int(n),
+        robot={"name": robot.name, "file": robot.source, "sha256": robot.sha256}, ramp=ramp,
+        gait_start_s=t0, stride_start_s=(t0 + starts).tolist(), claw_overlap_s=overlap,
+        counts_per_rev=int(robot.counts_per_rev),
+        home={"phi": [0.0, 0.0, 0.0], "theta_m_deg": math.degrees(robot.home_sprawl),
+              "crank_L_deg": 0.0, "crank_R_deg": 180.0},
+        peak_motor_speed_rpm={k: v * 60 / (2 * math.pi) for k, v in peaks.items()},
+        motor_speed_limit_rpm={"arm": robot.arm_motor_speed_max * 60 / (2 * math.pi),
+                               "sprawl": robot.sprawl_motor_speed_max * 60 / (2 * math.pi)},
+        hardware_check=(None if not checks else checks[0] if len(checks) == 1 else checks),
+        extrapolated=bool(outside), outside_validated=outside,
+        columns={c: COLUMN_MEANING[c] for c in COLUMNS},
+        units={"t": "s", "phi_L": "rad", "phi_R": "rad", "phi_S": "rad", "enc_L": "counts",
+               "enc_R": "counts", "enc_S": "counts", "claw_L": "1 closed / 0 open",
+               "claw_R": "1 closed / 0 open", "u_L": "m", "u_R": "m", "theta_m": "rad",
+               "s": "s"})
+    return SetpointTable(data=data, sidecar=sidecar)
 
 
 def schedule_rows(schedule: Schedule, robot: RobotParams, rate: float, overlap: float,
@@ -350,9 +348,10 @@ def write_setpoints(table: SetpointTable, path: str | Path, force: bool = False)
     side = check_output_path(csv.with_suffix(".json"), "sidecar", (".json",), force=force)
     text = table.csv_text()
     data = text.encode("utf-8")
-    meta = dict(table.meta, csv_sha256=hashlib.sha256(data).hexdigest(), csv_file=csv.name)
+    sidecar = table.sidecar.replace(csv_sha256=hashlib.sha256(data).hexdigest(),
+                                    csv_file=csv.name)
     with atomic_path(csv) as tmp_csv:
         tmp_csv.write_bytes(data)
     with atomic_path(side) as tmp_json:
-        tmp_json.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+        tmp_json.write_text(sidecar.to_json(), encoding="utf-8")
     return csv

@@ -174,8 +174,8 @@ def closed_loop_check(gait: Gait, robot: RobotParams, velocity_orbit: np.ndarray
                           planned_voltage_V=dict(planned_voltage_V or {}),
                           planned_current_A=dict(planned_current_A or {}),
                           supply_V=robot.voltage_max, tracking=res.tracking())
-    steady = res.t >= table.meta["gait_start_s"] + SETTLE_STRIDES * gait.tp
-    window = max(1, int(round(SMOOTH_S * table.meta["rate_hz"])))
+    steady = res.t >= table.sidecar.gait_start_s + SETTLE_STRIDES * gait.tp
+    window = max(1, int(round(SMOOTH_S * table.sidecar.rate_hz)))
     if steady.sum() > window:
         out.peak_voltage_V = _smoothed_peaks(res.voltage, steady, window)
         out.peak_current_A = _smoothed_peaks(res.current, steady, window)

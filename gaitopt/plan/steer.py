@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from gaitopt.controller import Table
+from gaitopt.controller import Sidecar, Table
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
@@ -113,7 +113,7 @@ class Steering:
         The gait library of the design robot.
     robot : RobotParams
         The robot file the controller and the plan believe (the design).
-    table_meta : dict
+    sidecar : Sidecar
         The running table's sidecar (rate, claw overlap, ramp).
     max_strides : int, optional
         Most strides the steered climb may take (default: twice the plan's plus 10).
@@ -121,13 +121,13 @@ class Steering:
 
     def __init__(self, schedule: Schedule, leg_targets: list[int], goal: Any,
                  waypoints: Any, tol: float, library: GaitLibrary, robot: RobotParams,
-                 table_meta: dict, max_strides: int | None = None) -> None:
+                 sidecar: Sidecar, max_strides: int | None = None) -> None:
         self.robot, self.lib, self.tol = robot, library, float(tol)
         self.targets = [np.asarray(w, float) for w in waypoints] + [np.asarray(goal, float)]
-        self.meta = dict(table_meta)
-        self.rate = float(table_meta["rate_hz"])
-        self.overlap = float(table_meta["claw_overlap_s"])
-        self.t0 = float(table_meta["gait_start_s"])
+        self.sidecar = sidecar
+        self.rate = sidecar.rate_hz
+        self.overlap = sidecar.claw_overlap_s
+        self.t0 = sidecar.gait_start_s
         self.schedule = resolve_schedule(schedule, robot)
         self.leg_targets = list(leg_targets)
         pred = simulate_schedule(self.schedule, robot)
@@ -486,12 +486,12 @@ class Steering:
         if len(rows["t"]) == 0:
             return None
         self.schedule, self.strides, self.pred, self.states = new, strides, pred, states
-        self.meta = dict(self.meta, schedule=new.to_dicts(), rows=int(rows["rows"]),
-                         strides=new.total_strides,
-                         stride_start_s=(self.t0 + starts).tolist())
+        self.sidecar = self.sidecar.replace(schedule=new.to_dicts(), rows=int(rows["rows"]),
+                                            strides=new.total_strides,
+                                            stride_start_s=(self.t0 + starts).tolist())
         self.log.splices.append(float(rows["t"][0]))
         return Table.of_rows(rows["t"], rows["phi"], rows["enc"], rows["claw"], self.rate,
-                             self.meta)
+                             self.sidecar)
 
 
 def _between(a: Gait, b: Gait, lam: float) -> Gait:
@@ -523,16 +523,16 @@ def plan_table(plan: Any, robot: RobotParams, library: GaitLibrary, rate: float 
     from gaitopt.export import schedule_setpoints
 
     table = schedule_setpoints(plan.schedule, robot, rate=rate, claw_overlap=claw_overlap)
-    table.meta["plan"] = {
+    table.sidecar = table.sidecar.replace(plan={
         "goal_m": plan.goal.tolist(), "waypoints_m": plan.waypoints.tolist(),
         "tol_m": plan.tol, "leg_targets": list(plan.leg_targets),
         "predicted_final_foothold_m": plan.final_foothold.tolist(), "time_s": plan.time_s,
         "library": {"headings_deg": list(library.headings), "fractions": list(library.fractions),
-                    "margin": library.margin, "key": library.key}}
+                    "margin": library.margin, "key": library.key}})
     return table
 
 
-def steering_for(table_meta: dict, robot: RobotParams,
+def steering_for(sidecar: Sidecar, robot: RobotParams,
                  library: GaitLibrary | None = None) -> Steering:
     """The :class:`Steering` of a plan's table from its sidecar (``plan``, ``schedule``).
 
@@ -544,18 +544,18 @@ def steering_for(table_meta: dict, robot: RobotParams,
     """
     from gaitopt.core.errors import InputError as _Err
 
-    info = table_meta.get("plan")
+    info = sidecar.plan
     if not isinstance(info, dict):
         raise _Err("--steer needs a plan's table: its sidecar has no 'plan' (export one with "
                    "gaitopt plan --to X Y --export FILE.csv)")
     try:
-        schedule = Schedule.from_dicts(table_meta["schedule"], "sidecar schedule")
+        schedule = sidecar.schedule_obj()
         lib_info = info["library"]
         if library is None:
             library = GaitLibrary(robot, headings_deg=tuple(lib_info["headings_deg"]),
                                   fractions=tuple(lib_info["fractions"]),
                                   margin=float(lib_info["margin"]))
         return Steering(schedule, [int(i) for i in info["leg_targets"]], info["goal_m"],
-                        info["waypoints_m"], float(info["tol_m"]), library, robot, table_meta)
+                        info["waypoints_m"], float(info["tol_m"]), library, robot, sidecar)
     except (KeyError, TypeError, ValueError) as exc:
         raise _Err(f"sidecar plan is malformed ({exc!s})") from None

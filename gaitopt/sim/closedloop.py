@@ -28,7 +28,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from gaitopt import model
-from gaitopt.controller import PositionLoop, Table, load_table, parse_table, splice_table
+from gaitopt.controller import (
+    PositionLoop,
+    Sidecar,
+    Table,
+    load_table,
+    parse_table,
+    splice_table,
+)
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Status
@@ -47,7 +54,7 @@ class InMemoryTable(Protocol):
     """A setpoint table made in memory (:class:`gaitopt.export.SetpointTable`): its CSV
     text and its sidecar, which the controller reads exactly as it would read the files."""
 
-    meta: dict[str, Any]
+    sidecar: Sidecar
 
     def csv_text(self) -> str:
         """The table as CSV text."""
@@ -90,8 +97,7 @@ class ClosedLoop:
     def __init__(self, table: Table, robot: RobotParams, plant_robot: RobotParams,
                  ideal: bool, backlash_deg: float, claw_delay_s: float) -> None:
         self.table, self.robot, self.plant_robot, self.ideal = table, robot, plant_robot, ideal
-        gd = table.meta["gait"]
-        self.gait = Gait.from_degrees(gd["Am"], gd["Om"], gd["phim"], gd["tp"])
+        self.gait = table.sidecar.gait_params
         self.wall0 = time.perf_counter()
         p = np.array(param_vector(self.gait, plant_robot))  # only the physical entries count
         self.n, self.dt = len(table.t), 1.0 / table.rate
@@ -184,7 +190,7 @@ class ClosedLoop:
         g = dict(zip(GEO, res["geo"]))
         x = self.control.arg["x"]
         psi_new = g["psi_L" if self.side == model.LEFT else "psi_R"]
-        overlap = float(self.table.meta.get("claw_overlap_s", 0.0))
+        overlap = self.table.sidecar.claw_overlap_s
         return sensors.read(
             len(self.switch_times), self.k, float(self.table.t[self.k]), int(self.side),
             np.floor(res["phi1"] * self.cpr),
@@ -215,13 +221,13 @@ class ClosedLoop:
         table, robot, gait, rec = self.table, self.robot, self.gait, self.rec
         m = self.k + 1
         fh = np.array(self.footholds)
-        legs = table.meta.get("schedule") or [None]
+        single = table.sidecar.legs == 1
         ideal_run = reference
-        if ideal_run is None and len(legs) == 1:
+        if ideal_run is None and single:
             ideal_run = simulate(gait, robot, steps=max(len(fh) - 1, 1))
-        t0 = float(table.meta.get("gait_start_s", 0.0))
-        va, vi = _velocities(fh, np.array(self.switch_times), gait, t0, len(legs) == 1,
-                             ideal_run, status)
+        t0 = table.sidecar.gait_start_s
+        va, vi = _velocities(fh, np.array(self.switch_times), gait, t0, single, ideal_run,
+                             status)
         u_ref, thm_ref = _arm_reference(table, robot, m)
         ideal_com = (np.zeros((0, 2)) if ideal_run is None
                      else ideal_run.com + (fh[0] - ideal_run.footholds[0]))
@@ -233,7 +239,7 @@ class ClosedLoop:
             switch_times=np.array(self.switch_times), velocity_achieved=va,
             velocity_ideal=vi, ideal_com=ideal_com, theta_b=rec["thb"][:m],
             attached=rec["side"][:m], splice_times=np.array(self.splices),
-            table_meta=table.meta, wall_time_s=time.perf_counter() - self.wall0,
+            table_sidecar=table.sidecar, wall_time_s=time.perf_counter() - self.wall0,
             settings=settings)
 
 
@@ -285,7 +291,7 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
     if not (math.isfinite(backlash_deg) and 0 <= backlash_deg < 30):
         raise InputError(f"backlash = {backlash_deg!r} deg must be in [0, 30) deg")
     table = _read_table(table_path, robot)
-    overlap = float(table.meta.get("claw_overlap_s", 0.0))
+    overlap = table.sidecar.claw_overlap_s
     if not (math.isfinite(claw_delay_s) and 0 <= claw_delay_s <= overlap):
         raise InputError(f"claw delay = {claw_delay_s!r} s must be in [0, claw overlap = "
                          f"{overlap:g}] s, or both hands would be open")
@@ -313,7 +319,7 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
     if status == Status.SUCCESS:
         message = f"ran {loop.n - 1} ticks at {loop.table.rate:g} Hz" + (
             f"; the steering re-planned {len(loop.splices)} times" if on_switch else "")
-    t0 = float(loop.table.meta.get("gait_start_s", 0.0))
+    t0 = loop.table.sidecar.gait_start_s
     settings = {"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,
                 "rate_hz": loop.table.rate, "gait_start_s": t0,
                 "plant_robot": {"name": plant_rob.name, "file": plant_rob.source,
@@ -327,13 +333,10 @@ def _read_table(table_path: str | Path | Table | InMemoryTable, robot: RobotPara
     """The validated table of any of :func:`run_closed_loop`'s table arguments."""
     if isinstance(table_path, Table):
         table = table_path
-    elif hasattr(table_path, "csv_text") and hasattr(table_path, "meta"):
-        table = parse_table(table_path.csv_text(), table_path.meta, robot)
+    elif hasattr(table_path, "csv_text") and hasattr(table_path, "sidecar"):
+        table = parse_table(table_path.csv_text(), table_path.sidecar, robot)
     else:
         table = load_table(table_path, robot)
-    gd = table.meta.get("gait")
-    if not (isinstance(gd, dict) and all(k in gd for k in ("Am", "Om", "phim", "tp"))):
-        raise InputError(f"sidecar of {table_path}: field gait (Am, Om, phim, tp) missing")
     return table
 
 

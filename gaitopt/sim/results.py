@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.controller.sidecar import Sidecar
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Climb, Result, Status, Trajectory
 from gaitopt.core.robot import MOTORS, RobotParams
@@ -189,7 +190,7 @@ class ClosedLoopResult(Result):
     play sits after homing), so the first motion of the sprawl motor up to the half-width
     moves no arm. ``theta_b`` is the body orientation (rad) and ``attached`` the hand on the
     wall (+1 left, -1 right) at each instant; ``splice_times`` the table times (s) from
-    which a steering loop replaced the rest of the table; ``table_meta`` the sidecar of the
+    which a steering loop replaced the rest of the table; ``table_sidecar`` the sidecar of the
     table as it ran (the last splice's).
     """
 
@@ -214,7 +215,7 @@ class ClosedLoopResult(Result):
     theta_b: np.ndarray = field(default_factory=lambda: np.zeros(0))
     attached: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     splice_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    table_meta: dict[str, Any] = field(default_factory=dict, repr=False)
+    table_sidecar: Sidecar | None = field(default=None, repr=False)
     wall_time_s: float = 0.0
     settings: dict[str, Any] = field(default_factory=dict)
 
