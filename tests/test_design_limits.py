@@ -87,19 +87,6 @@ def steady_grabs(gd, steps=20):
     return grab_table(res)[-2:]
 
 
-def test_claw_measure_orders_the_papers_vertical_gaits_as_the_robot_behaved():
-    """tp 2 s, Am 0: Om -5 deg climbed, Om 0 was 20 % slower than the model, Om +5 could not
-    climb. The grab rise speed orders them so, and the limit of the robot file separates the
-    gait that worked from the two that slid; at tp 1 s (climbed fastest) the hand falls onto
-    the wall."""
-    rise = [max(gr["rise_speed"] for gr in steady_grabs((0, om, 180, 2.0))) for om in (-5, 0, 5)]
-    assert rise[0] < rise[1] < rise[2]
-    assert rise[0] <= ROBOT.grab_rise_speed_max < rise[1]
-    assert max(gr["rise_speed"] for gr in steady_grabs((0, -5, 180, 1.0))) < 0
-    lateral = [abs(steady_grabs((0, om, 180, 2.0))[0]["velocity"][0]) for om in (-5, 0, 5)]
-    assert not lateral[0] < lateral[1] < lateral[2], "the lateral component alone does not order them"
-
-
 def test_grab_velocity_against_finite_differences_of_the_drawn_hand():
     """The grabbing hand's velocity from AD against the hand of body_pose (the drawing's
     geometry), differentiated numerically along a densely sampled run."""
@@ -137,12 +124,20 @@ def test_sensitivity_predicts_a_re_solve(vertical):
     assert act.unit == "V" and act.bound == pytest.approx(21.6)
 
 
-def test_current_limit_is_active_and_slows_the_gait(vertical):
-    low = ROBOT.replace(current_max=2.4)
+def test_current_limits_are_active_and_slow_the_gait(vertical):
+    """The peak current against current_peak_max, and the RMS over a stride against the
+    continuous rating current_rms_max; the export's independent simulation agrees."""
+    low = ROBOT.replace(current_peak_max=2.4)
     sol = GaitOptimizer(low).solve(Problem(heading_deg=90))
     assert sol.success and "arm_motor_current" in names(sol)
     assert max(sol.peak_current_A.values()) == pytest.approx(2.4, rel=1e-6)
     assert sol.gait.tp > vertical.gait.tp and sol.speed < vertical.speed
+    rms = check_gait(vertical.gait, ROBOT).rms_current_A["L"]
+    low = ROBOT.replace(current_rms_max=0.97 * rms)
+    sol = GaitOptimizer(low).solve(Problem(heading_deg=90))
+    assert sol.success and "motor_rms_current" in names(sol) and sol.speed < vertical.speed
+    checked = check_gait(sol.gait, low)
+    assert checked.rms_current_A["L"] == pytest.approx(low.current_rms_max, rel=2e-3)
 
 
 def test_sprawl_motor_voltage_limits_the_diagonal(opt):
@@ -152,17 +147,19 @@ def test_sprawl_motor_voltage_limits_the_diagonal(opt):
     assert sol.speed < kin.speed
 
 
-def test_claw_limit_is_active_and_keeps_the_grabs_below_it(opt):
+def test_claw_limit_is_active_and_keeps_the_grabs_clean(opt):
+    """The optimiser designs grabs that hold at once: the hook speed at most the catch speed."""
     problem = Problem(heading_deg=90, tp_s=(1.4, 2.0))
     sol = opt.solve(problem)
     assert sol.success and "claw_grab" in names(sol)
-    assert max(gr["rise_speed"] for gr in sol.grabs) == pytest.approx(
-        ROBOT.grab_rise_speed_max, abs=1e-6)
-    loose = GaitOptimizer(ROBOT.replace(grab_rise_speed_max=0.08)).solve(problem)
+    assert max(gr["hook_speed"] for gr in sol.grabs) == pytest.approx(
+        ROBOT.claw_catch_speed, abs=1e-6)
+    assert max(gr["slip_m"] for gr in sol.grabs) == pytest.approx(0, abs=1e-6)
+    loose = GaitOptimizer(ROBOT.replace(claw_catch_speed=0.08)).solve(problem)
     assert loose.speed > sol.speed
     checked = check_gait(sol.gait, ROBOT)  # the export's independent simulation agrees
-    assert checked.ok and max(gr["rise_speed"] for gr in checked.grabs) == pytest.approx(
-        ROBOT.grab_rise_speed_max, abs=1e-4)
+    assert checked.ok and max(gr["hook_speed"] for gr in checked.grabs) == pytest.approx(
+        ROBOT.claw_catch_speed, abs=1e-4)
 
 
 def test_claw_close_time_bounds_the_step():
@@ -196,7 +193,7 @@ def test_default_gait_runs_in_the_closed_loop(vertical):
 
 def test_export_refuses_gaits_beyond_the_hardware_limits(tmp_path, capsys):
     out = tmp_path / "x.csv"
-    for argv, needle in ((["--Om", "5", "--tp", "2"], "claw.grab_rise_speed_max"),
+    for argv, needle in ((["--Om", "5", "--tp", "2"], "claw.min_headway"),
                          (["--tp", "0.55"], "voltage_margin")):
         code, stdout, err = run(capsys, "export", *argv, "-o", str(out))
         assert code == 2 and stdout == "" and len(err.strip().splitlines()) == 1, err
@@ -220,7 +217,7 @@ def test_simulate_reports_grabs_and_extrapolation(capsys):
     obj = json.loads(out)
     assert code == 0 and obj["extrapolated"] is True and "tp" in obj["outside_validated"][0]
     assert len(obj["grabs"]) == obj["steps"]
-    assert {"hand", "t_s", "rise_speed", "speed"} <= set(obj["grabs"][0])
+    assert {"hand", "t_s", "hook_speed", "slip_m", "rise_speed", "speed"} <= set(obj["grabs"][0])
     code, out, err = run(capsys, "simulate", "--tp", "1.5")
     assert "extrapolated" not in out and "claw engagement" in out
     code, out, err = run(capsys, "simulate", "--tp", "0.8")
@@ -258,7 +255,7 @@ BAD_ROBOT = {
     "validated not a pair": ("tp_s = [1.0, 2.0]", "tp_s = 1.0", "validated.tp_s"),
     "validated reversed": ("tp_s = [1.0, 2.0]", "tp_s = [2.0, 1.0]", "validated.tp_s"),
     "margin above 1": ("voltage_margin = 0.9", "voltage_margin = 1.2", "voltage_margin"),
-    "current zero": ("current_max = 3.0", "current_max = 0", "current_max"),
+    "current zero": ("current_peak_max = 5.0", "current_peak_max = 0", "current_peak_max"),
 }
 
 

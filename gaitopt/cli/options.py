@@ -158,10 +158,18 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
             f"{side.strides} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
             f"motor speeds arm {pk['arm']:.0f} rpm, sprawl {pk['sprawl']:.0f} rpm")
-    hw = side.hardware_check
-    if isinstance(hw, dict):
+    checks = side.hardware_check if isinstance(side.hardware_check, list) else [
+        side.hardware_check]
+    for k, hw in enumerate(c for c in checks if isinstance(c, dict)):
         V, i = hw["peak_voltage_V"], hw["peak_current_A"]
-        line += (f"; peak voltage {max(V.values()):.1f} V, current {max(i.values()):.2f} A")
+        leg = f" (leg {k + 1})" if len(checks) > 1 else ""
+        line += (f"; peak voltage{leg} {max(V.values()):.1f} V, current {max(i.values()):.2f} A"
+                 f" (RMS {max(hw['rms_current_A'].values()):.2f} A)")
+        if hw.get("slipping"):
+            line += (f"\nslipping grabs{leg}: the claws slide before they hold ("
+                     + ", ".join(f"{g['hand']} {1e3 * g['slip_m']:.0f} mm" for g in hw["grabs"])
+                     + f" per grab); the climb keeps {100 * hw['headway_kept']:.0f} % of the "
+                     "model's along its heading (claw.min_headway)")
     if side.extrapolated:
         line += "\nextrapolated: " + "; ".join(side.outside_validated)
     return line

@@ -35,6 +35,11 @@ def register(sub: Any) -> None:
                      help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
     sim.add_argument("--method", choices=("rk4", "cvodes"), default="rk4",
                      help="integrator: compiled fixed-step RK4 (default) or CVODES rtol 1e-10")
+    sim.add_argument("--claw-slip", action="store_true",
+                     help="slipping grabs: a hand that meets the wall moving away from the body "
+                     "along its arm faster than the claws' catch speed (m/s) slides back "
+                     "before its hooks hold (the robot file's [claw]; the reported velocity "
+                     "is then the slipping climb's, with the slide of every grab)")
     add_robot_options(sim)
     out = sim.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -58,6 +63,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} must be a finite angle in (-90, 90) "
                          "deg")
     if args.schedule:
+        if args.claw_slip:
+            raise InputError("--claw-slip applies to one gait, not to --schedule")
         return _simulate_schedule(args, plot, csv)
     if args.steps is None:
         args.steps = 8
@@ -68,13 +75,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not -90 < args.theta_b0 < 90:
         raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} deg must be in (-90, 90) deg")
     result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
-                      method=args.method)
+                      method=args.method, claw_slip=args.claw_slip)
+    clean = (simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
+                      method=args.method) if args.claw_slip and result.success else None)
     if result.success:
         if plot is not None:
             write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130, format="png"))
         if csv is not None:
             write_text_atomic(csv, sim_csv(result))
-    print(dumps(sim_dict(result)) if args.json else sim_summary(result))
+    print(dumps(sim_dict(result, clean)) if args.json else sim_summary(result, clean))
     if not result.success:
         print(f"gaitopt simulate: {result.message}", file=sys.stderr)
         return EXIT_FAILED

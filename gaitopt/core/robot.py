@@ -58,13 +58,23 @@ SCHEMA: dict[str, dict[str, tuple]] = {
               "kt": ("kt", "N m/A", *_POS, 1.0), "ke": ("ke", "V s/rad", *_POS, 1.0),
               "inertia": ("motor_inertia", "kg m^2", *_POS, 1.0),
               "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0),
-              "current_max": ("current_max", "A", *_POS, 1.0)},
+              "current_rms_max": ("current_rms_max", "A", *_POS, 1.0),
+              "current_peak_max": ("current_peak_max", "A", *_POS, 1.0)},
     "controller": {"rate_hz": ("control_rate", "Hz", *_POS, 1.0),
                    "kp": ("kp", "V/rad", *_NONNEG, 1.0), "kd": ("kd", "V s/rad", *_NONNEG, 1.0),
                    "ki": ("ki", "V/(rad s)", *_NONNEG, 1.0),
                    "claw_overlap_s": ("claw_overlap", "s", *_NONNEG, 1.0)},
     "claw": {"close_time_s": ("claw_close_time", "s", *_NONNEG, 1.0),
-             "grab_rise_speed_max": ("grab_rise_speed_max", "m/s", *_ANY, 1.0)},
+             "catch_speed": ("claw_catch_speed", "m/s", *_NONNEG, 1.0),
+             "slip_time_s": ("claw_slip_time", "s", *_NONNEG, 1.0),
+             "min_headway": ("claw_min_headway", "", lambda v: 0 <= v <= 1, "in [0, 1]", 1.0)},
+}
+#: Keys of earlier robot files and what replaced them (named in the unknown-key message).
+RENAMED = {
+    "motor.current_max": "motor.current_rms_max (A, the continuous rating, against the RMS "
+                         "current over a stride) and motor.current_peak_max (A)",
+    "claw.grab_rise_speed_max": "claw.catch_speed (m/s, along the arm), claw.slip_time_s (s) "
+                                "and claw.min_headway (the slipping-grab model, docs/model.md)",
 }
 #: Range keys ([lower, upper] in the file): section -> key -> (attribute, unit, to-SI factor).
 RANGES: dict[str, dict[str, tuple]] = {
@@ -83,9 +93,12 @@ class RobotParams:
     resistance (F in N, C in N s/m) with the Coulomb regularisation eps (m/s), gravity g,
     the drive ratios N and Ns with the encoder resolution and the home sprawl, the assumed
     limits (with ``voltage_margin``, the share of the supply the optimiser may plan for), the
-    assumed DC-motor constants (with ``current_max``, A), the assumed controller settings,
-    the claws (servo ``claw_close_time``, s; ``grab_rise_speed_max``, m/s, the largest upward
-    speed of the grabbing hand at a switch at which the claws still engage) and the ranges
+    assumed DC-motor constants (with ``current_rms_max``, A, the continuous rating against
+    the RMS current over a stride, and ``current_peak_max``, A), the assumed controller
+    settings, the claws (servo ``claw_close_time``, s; the slipping-grab model of
+    :mod:`gaitopt.model.claw`: ``claw_catch_speed``, m/s, ``claw_slip_time``, s, and
+    ``claw_min_headway``, the share of a gait's climb it must keep with slipping grabs) and
+    the ranges
     in which the model was validated on the robot (``validated_tp`` s, ``validated_Am``,
     ``validated_Om`` rad; pairs). ``name``, ``source`` and ``sha256`` identify the file.
     """
@@ -121,14 +134,17 @@ class RobotParams:
     ke: float
     motor_inertia: float
     motor_friction: float
-    current_max: float
+    current_rms_max: float
+    current_peak_max: float
     control_rate: float
     kp: float
     kd: float
     ki: float
     claw_overlap: float
     claw_close_time: float
-    grab_rise_speed_max: float
+    claw_catch_speed: float
+    claw_slip_time: float
+    claw_min_headway: float
     validated_tp: tuple[float, float]
     validated_Am: tuple[float, float]
     validated_Om: tuple[float, float]
@@ -266,6 +282,10 @@ def _parse(p: Path) -> RobotParams:
         sec = data.get(section)
         if not isinstance(sec, dict):
             raise InputError(f"robot file {p}: missing section [{section}]")
+        for key in sec:
+            if f"{section}.{key}" in RENAMED:
+                raise InputError(f"robot file {p}: {section}.{key} was replaced in gaitopt 0.2 "
+                                 f"by {RENAMED[f'{section}.{key}']}")
         check_keys(sec, list(keys), f"robot file {p}", section)
         for key, (attr, unit, _check, _allowed, factor) in keys.items():
             if key not in sec:

@@ -13,7 +13,7 @@ This package's namespace collects the equations, so ``from gaitopt import model`
 ``model.kinematics()`` or ``model.reset_map(model.LEFT)`` finds each of them.
 """
 
-from .claw import grab_velocity, grabs
+from .claw import claw_slip, grab_velocity, grabs
 from .drive import (
                     CRANK_HOME,
                     MOTOR_NAMES,
@@ -69,7 +69,7 @@ from .params import (
 )
 from .reset import reset_map, switch_geometry, switch_state
 
-__all__ = ["grab_velocity", "grabs", "CRANK_HOME", "crank_angle", "MOTOR_NAMES",
+__all__ = ["claw_slip", "grab_velocity", "grabs", "CRANK_HOME", "crank_angle", "MOTOR_NAMES",
            "armature_current", "motor_angles",
            "motor_drive_torque", "motor_effort", "motor_vector", "steady_voltage_current",
            "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",

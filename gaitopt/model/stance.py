@@ -170,7 +170,7 @@ def rk4_core(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS) -
 
 @cache
 def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUBSTEPS,
-                     method: str = "rk4") -> tuple[ca.Function, ca.Function]:
+                     method: str = "rk4", slip: bool = False) -> tuple[ca.Function, ca.Function]:
     """The compiled unit of a simulation: its start and one stride (two steps).
 
     A run of any number of steps is the start followed by a run-time loop over strides, so
@@ -192,6 +192,11 @@ def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUB
         (each step's start included), the left-stance state after the stride, and the
         footholds grabbed at the two switches (m). Each step is its side's integrator
         followed by the reset map (eqs. 9-12).
+
+        With ``slip`` the stride takes one more input, ``claw`` = (catch speed m/s, slip
+        time s), and gives one more output, ``slip`` (2 x 2: per switch the slide s in m
+        and the hook speed in m/s): after each reset map the new foothold slides by
+        -s e_arm (:mod:`gaitopt.model.claw`: the grab's slip event).
     """
     if method not in ("rk4", "cvodes"):
         raise ValueError(f"method must be 'rk4' or 'cvodes', got {method!r}")
@@ -203,6 +208,8 @@ def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUB
             for side in (model.LEFT, model.RIGHT)]
     x0 = ca.vertcat(model.initial_stance_angle()(0, thb0, p), 0)
     tag = f"{method}_{samples}x{substeps}"
+    if slip:
+        tag = "slip_" + tag
     start = ca.Function(f"sim_start_{tag}", [p, thb0], [x0, *tabs[0], *tabs[1]],
                         ["p", "thb0"], ["x0", "cL", "kL", "cR", "kR"])
 
@@ -222,20 +229,30 @@ def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUB
 
         def integrate(side: int, xx: ca.MX) -> ca.MX:
             return integ[side](xx, ca.vertcat(p, ta[side], half))
+    claw = ca.MX.sym("claw", 2)  # catch speed m/s, slip time s (with slip)
     x, hand = x_in, hand_in
-    xs, coms, thbs, feet = [], [], [], []
+    xs, coms, thbs, feet, slips = [], [], [], [], []
     for side in (model.LEFT, model.RIGHT):
         X = ca.horzcat(x, integrate(side, x))
         r, psi, thm = (kins[side][i, :] for i in range(3))  # the attached arm at the samples
         coms.append(ca.repmat(hand, 1, samples + 1)
                     + ca.repmat(r, 2, 1) * ca.vertcat(ca.cos(X[0, :]), ca.sin(X[0, :])))
         thbs.append(model.body_angle(side, X[0, :], psi, thm))  # section 3
-        x, hand = model.reset_map(side)(ta[side] + half, X[:, -1], hand, p)  # (9)-(12)
+        ts = ta[side] + half
+        x, hand = model.reset_map(side)(ts, X[:, -1], hand, p)  # (9)-(12)
+        if slip:  # the grab's slip event: the new foothold slides back along its arm
+            g = model.grab_velocity()(x=X[:, -1], side=side, t=ts, p=p)
+            s = model.claw_slip(g["hook"], claw[0], claw[1])
+            hand = hand - s * g["e_arm"]
+            slips.append(ca.vertcat(s, g["hook"]))
         xs.append(X), feet.append(hand)
-    stride = ca.Function(
-        f"sim_stride_{tag}",
-        [x_in, hand_in, p, coefs[model.LEFT], kins[model.LEFT], coefs[model.RIGHT],
-         kins[model.RIGHT]],
-        [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs), x, ca.horzcat(*feet)],
-        ["x", "hand", "p", "cL", "kL", "cR", "kR"], ["X", "com", "thb", "x2", "feet"])
+    ins = [x_in, hand_in, p, coefs[model.LEFT], kins[model.LEFT], coefs[model.RIGHT],
+           kins[model.RIGHT]]
+    names_in = ["x", "hand", "p", "cL", "kL", "cR", "kR"]
+    outs = [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs), x, ca.horzcat(*feet)]
+    names_out = ["X", "com", "thb", "x2", "feet"]
+    if slip:
+        ins, names_in = ins + [claw], names_in + ["claw"]
+        outs, names_out = outs + [ca.horzcat(*slips)], names_out + ["slip"]
+    stride = ca.Function(f"sim_stride_{tag}", ins, outs, names_in, names_out)
     return start, stride

@@ -46,8 +46,10 @@ class Limits:
     hardware : bool
         The hardware limits are enforced: motor voltage and current along the orbit, the
         claws' engagement at each grab (and the claw closing time, in the tp bound).
-    grab_rise_max : float
-        Largest upward speed of the grabbing hand at a switch, m/s.
+    grab_hook_max : float
+        Largest hook speed of the grabbing hand at a switch (its velocity along its arm,
+        away from the body: :mod:`gaitopt.model.claw`), m/s: the claws' catch speed, so that
+        every grab of an optimised gait holds at once.
     by : dict of str
         Which limit sets each gait bound: keys ``"<name>_lo"``/``"<name>_hi"`` (e.g.
         ``"tp_lo"``), values the limit's name (e.g. ``"arm motor speed"``, ``"tp_min"``,
@@ -62,7 +64,7 @@ class Limits:
     arm_speed_max: float
     sprawl_speed_max: float
     hardware: bool = True
-    grab_rise_max: float = math.inf
+    grab_hook_max: float = math.inf
     by: dict[str, str] = field(default_factory=dict, compare=False)
 
     def gait_bounds(self, name: str) -> tuple[float, float]:
@@ -133,4 +135,4 @@ def limits(problem: Problem, robot: RobotParams) -> Limits:
                   tp=bounds["tp"], sprawl=(spr_lo, spr_hi),
                   arm_speed_max=robot.arm_motor_speed_max,
                   sprawl_speed_max=robot.sprawl_motor_speed_max, hardware=hw,
-                  grab_rise_max=robot.grab_rise_speed_max if hw else math.inf, by=by)
+                  grab_hook_max=robot.claw_catch_speed if hw else math.inf, by=by)

@@ -50,7 +50,7 @@ __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "
 #: Outputs of the report of a solution (``gait_report``): constraint rows, stride velocity
 #: (m/s), motor voltage (V) and current (A) at every sample (3 x P), the grabbing hand's
 #: velocity, rise and speed at both switches (m/s) and the Floquet matrix of the stride map.
-REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "floquet")
+REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "hook", "floquet")
 #: What a progress bar says while the gait NLP compiles.
 COMPILING = "compiling the gait NLP to C (once per machine and robot)"
 
@@ -108,7 +108,7 @@ class GaitOptimizer:
         _, floquet, _ = stride_map(self.nodes)(tr.XL[:, 0], tr.w, tr.phys)
         report = ca.Function("gait_report", [tr.z, par["all"]],
                              [g, tr.velocity, eff["V"], eff["i"], grab["v"], grab["rise"],
-                              grab["speed"], floquet], ["z", "p"], list(REPORT))
+                              grab["speed"], grab["hook"], floquet], ["z", "p"], list(REPORT))
         built = None
         if self.compiled:
             built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._on_compile)
@@ -323,7 +323,8 @@ class GaitOptimizer:
         V, i = np.abs(out["V"]), np.abs(out["i"])
         sol.peak_voltage_V = dict(zip(MOTORS, V.max(axis=1).tolist()))
         sol.peak_current_A = dict(zip(MOTORS, i.max(axis=1).tolist()))
-        sol.grabs = grab_list(sol.gait.tp, out["rise"], out["speed"], out["grab_v"])
+        sol.grabs = grab_list(sol.gait.tp, out["rise"], out["speed"], out["hook"], self.robot,
+                              out["grab_v"])
         sol.outside_validated = sol.gait.outside_validated(rob)
         b = run.bounds
         sol.active_constraints = active_constraints(

@@ -46,15 +46,19 @@ def peak_motor_speed_rpm(gait: Gait, robot: RobotParams) -> dict[str, float]:
     return {k: float(v) * RPM for k, v in peaks.items()}
 
 
-def grab_list(tp: float, rise: Any, speed: Any,
+def grab_list(tp: float, rise: Any, speed: Any, hook: Any, robot: RobotParams,
               velocity: np.ndarray | None = None) -> list[dict[str, Any]]:
     """The two grabs of a stride (right hand at tp/2, left at tp) as the solutions list them:
-    ``hand``, ``t_s`` (s), ``rise_speed`` and ``speed`` (m/s), and ``velocity`` (m/s, one
-    column per grab) when given."""
-    rise, speed = np.ravel(rise), np.ravel(speed)
+    ``hand``, ``t_s`` (s), ``hook_speed`` (m/s), ``slip_m`` (the slide of the robot file's
+    slipping-grab model, m: 0 for an optimised gait, whose grabs hold at once),
+    ``rise_speed`` and ``speed`` (m/s), and ``velocity`` (m/s, one column per grab) when
+    given."""
+    rise, speed, hook = np.ravel(rise), np.ravel(speed), np.ravel(hook)
+    slip = model.claw_slip(hook, robot.claw_catch_speed, robot.claw_slip_time)
     out = []
     for k, (hand, t) in enumerate((("R", tp / 2), ("L", tp))):
-        g = {"hand": hand, "t_s": t, "rise_speed": float(rise[k]), "speed": float(speed[k])}
+        g = {"hand": hand, "t_s": t, "hook_speed": float(hook[k]), "slip_m": float(slip[k]),
+             "rise_speed": float(rise[k]), "speed": float(speed[k])}
         if velocity is not None:
             g["velocity"] = np.asarray(velocity)[:, k].tolist()
         out.append(g)

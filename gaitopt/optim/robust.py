@@ -126,7 +126,8 @@ class RobustNLP:
         self.effort = ca.Function("effort", [z, par], [e["V"] for e in eff]
                                   + [e["i"] for e in eff]).expand()
         self.grabs = ca.Function("grabs", [z, par], [gr["rise"] for gr in grab]
-                                 + [gr["speed"] for gr in grab]).expand()
+                                 + [gr["speed"] for gr in grab]
+                                 + [gr["hook"] for gr in grab]).expand()
         self.n_z = z.numel()
 
     @property
@@ -330,7 +331,7 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
             floquet_multipliers=mult, stable=bool(np.all(np.abs(mult) < 1)),
             peak_voltage_V=dict(zip(MOTORS, eff[k].max(axis=1).tolist())),
             peak_current_A=dict(zip(MOTORS, eff[K + k].max(axis=1).tolist())),
-            grabs=grab_list(tp, gr[k], gr[K + k])))
+            grabs=grab_list(tp, gr[k], gr[K + k], gr[2 * K + k], nlp.robot)))
     along = np.array([sc.velocity @ d for sc in sol.scenarios])
     errors = [abs((sc.heading_deg - problem.heading_deg + 180) % 360 - 180)
               for sc in sol.scenarios]
@@ -352,7 +353,7 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
     sol.peak_voltage_V = {m: max(sc.peak_voltage_V[m] for sc in sol.scenarios) for m in MOTORS}
     sol.peak_current_A = {m: max(sc.peak_current_A[m] for sc in sol.scenarios) for m in MOTORS}
     sol.grabs = max((sc.grabs for sc in sol.scenarios),
-                    key=lambda gs: max(x["rise_speed"] for x in gs))
+                    key=lambda gs: max(x["hook_speed"] for x in gs))
     sol.outside_validated = sol.gait.outside_validated(rob)
     b = run.bounds
     act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], nlp.rows, nlp.blocks, run.z,

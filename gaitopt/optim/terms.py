@@ -192,17 +192,27 @@ class Context:
 
     def grabs(self) -> dict[str, Any]:
         """The grabbing hand at the two switches (:func:`gaitopt.model.grab_velocity`):
-        ``v`` (2 x 2, m/s, one column per grab), ``rise`` and ``speed`` (1 x 2, m/s)."""
+        ``v`` (2 x 2, m/s, one column per grab), ``rise``, ``speed`` and ``hook`` (1 x 2,
+        m/s; the hook speed: along the arm, away from the body)."""
         if "grab" not in self._cache:
             tr = self.stride
-            v, rise, speed = model.grab_velocity().map(2)(
+            v, rise, speed, hook, _ = model.grab_velocity().map(2)(
                 tr.switch_states, tr.switch_sides, tr.switch_times, self.p)
-            self._cache["grab"] = {"v": v, "rise": rise, "speed": speed}
+            self._cache["grab"] = {"v": v, "rise": rise, "speed": speed, "hook": hook}
         return self._cache["grab"]
 
-    def grab_rise(self) -> Any:
-        """Upward speed of the grabbing hand at the two switches (1 x 2, m/s)."""
-        return self.grabs()["rise"]
+    def grab_hook(self) -> Any:
+        """Hook speed of the grabbing hand at the two switches (1 x 2, m/s)."""
+        return self.grabs()["hook"]
+
+    def rms_current(self) -> Any:
+        """RMS current of each motor over the stride (3 x 1, A): the trapezoidal mean of
+        i^2 over each phase's RK4 steps (both phases last tp / 2)."""
+        i2 = self.effort()["i"] ** 2
+        n = i2.shape[1] // 2  # samples per phase, both ends included
+        per_phase = [(ca.sum2(i2[:, k * n:(k + 1) * n])
+                      - (i2[:, k * n] + i2[:, (k + 1) * n - 1]) / 2) / (n - 1) for k in (0, 1)]
+        return ca.sqrt((per_phase[0] + per_phase[1]) / 2)
 
     @property
     def along(self) -> Any:
@@ -271,14 +281,18 @@ BLOCKS: tuple[Block, ...] = (
     Block("sprawl_motor_voltage", "sprawl motor voltage", "V", _volts,
           lambda c: c.effort()["V_sprawl"] / _volts(c.robot), _hardware, symmetric=True,
           per_scenario=True),
-    Block("arm_motor_current", "arm motor current", "A", lambda r: r.current_max,
-          lambda c: c.effort()["i_arm"] / c.robot.current_max, _hardware, symmetric=True,
-          per_scenario=True),
-    Block("sprawl_motor_current", "sprawl motor current", "A", lambda r: r.current_max,
-          lambda c: c.effort()["i_sprawl"] / c.robot.current_max, _hardware, symmetric=True,
-          per_scenario=True),
-    Block("claw_grab", "grab rise speed", "m/s", lambda r: 1.0, lambda c: c.grab_rise(),
-          lambda lim: (-INF, lim.grab_rise_max), per_scenario=True),
+    Block("arm_motor_current", "arm motor peak current", "A", lambda r: r.current_peak_max,
+          lambda c: c.effort()["i_arm"] / c.robot.current_peak_max, _hardware,
+          symmetric=True, per_scenario=True),
+    Block("sprawl_motor_current", "sprawl motor peak current", "A",
+          lambda r: r.current_peak_max,
+          lambda c: c.effort()["i_sprawl"] / c.robot.current_peak_max, _hardware,
+          symmetric=True, per_scenario=True),
+    Block("motor_rms_current", "motor RMS current", "A", lambda r: r.current_rms_max,
+          lambda c: c.rms_current() / c.robot.current_rms_max,
+          lambda lim: (-INF, 1.0) if lim.hardware else (-INF, INF), per_scenario=True),
+    Block("claw_grab", "grab hook speed", "m/s", lambda r: 1.0, lambda c: c.grab_hook(),
+          lambda lim: (-INF, lim.grab_hook_max), per_scenario=True),
 )
 
 

@@ -46,6 +46,10 @@ class SimResult(Trajectory, Climb, Result):
         ``"success"`` or ``"failed"``.
     message : str
         Human-readable outcome.
+    slips : ndarray, shape (steps, 2), optional
+        With slipping grabs (``simulate(..., claw_slip=True)``): for the grab at the end of
+        every step, the slide of the new foothold back along its arm (m) and the hook speed
+        with which the hand met the wall (m/s, :mod:`gaitopt.model.claw`).
     """
 
     gait: Gait
@@ -57,6 +61,7 @@ class SimResult(Trajectory, Climb, Result):
     transient_included: bool = False
     theta_b0: float = 0.0
     robot: RobotParams | None = field(default=None, repr=False)
+    slips: np.ndarray | None = None
 
 
 @dataclass
@@ -191,7 +196,8 @@ class ClosedLoopResult(Result):
     moves no arm. ``theta_b`` is the body orientation (rad) and ``attached`` the hand on the
     wall (+1 left, -1 right) at each instant; ``splice_times`` the table times (s) from
     which a steering loop replaced the rest of the table; ``table_sidecar`` the sidecar of the
-    table as it ran (the last splice's).
+    table as it ran (the last splice's); ``failed_grabs`` the grabs that did not hold
+    (:class:`gaitopt.sim.closedloop.FailedGrab` as dicts) and ``grab_attempts`` all grabs.
     """
 
     status: Status
@@ -218,6 +224,8 @@ class ClosedLoopResult(Result):
     table_sidecar: Sidecar | None = field(default=None, repr=False)
     wall_time_s: float = 0.0
     settings: dict[str, Any] = field(default_factory=dict)
+    failed_grabs: list[dict[str, Any]] = field(default_factory=list)
+    grab_attempts: int = 0
 
     @property
     def final_foothold(self) -> np.ndarray:
@@ -255,5 +263,9 @@ class ClosedLoopResult(Result):
                 "final_foothold_m": self.final_foothold.tolist(),
                 "footholds_m": self.footholds.tolist(),
                 "replans": len(self.splice_times), "settings": self.settings,
+                "grabs": {"attempts": self.grab_attempts,
+                          "failed": len(self.failed_grabs),
+                          "recovered": sum(1 for ev in self.failed_grabs if ev["recovered"]),
+                          "events": self.failed_grabs},
                 "units": {"velocity": "m/s", "motor": "rad at the motor shaft",
                           "arm": "mm", "sprawl": "deg"}}

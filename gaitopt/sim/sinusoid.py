@@ -42,15 +42,18 @@ TRAJECTORY = ("X", "com", "thb")
 @cache
 def simulation_unit(samples: int = stance.DEFAULT_SAMPLES,
                     substeps: int = stance.DEFAULT_SUBSTEPS, method: str = "rk4",
-                    use_compiled: bool = True) -> tuple[Any, Any]:
+                    use_compiled: bool = True, slip: bool = False) -> tuple[Any, Any]:
     """The start and stride Functions of a simulation, compiled to C for RK4 (one library).
 
     Built once per process and setting; the library is cached on disk
     (:func:`gaitopt.model.codegen.compiled_library`). CVODES runs in CasADi's evaluator.
+    ``slip``: the stride with the claws' slip event after each grab
+    (:func:`gaitopt.model.stance.stride_functions`).
     """
-    start, stride = stance.stride_functions(samples, substeps, method)
+    start, stride = stance.stride_functions(samples, substeps, method, slip)
     if use_compiled and method == "rk4":
-        start, stride = compiled_library(f"sim_{method}_{samples}x{substeps}", [start, stride])
+        name = f"sim_{'slip_' if slip else ''}{method}_{samples}x{substeps}"
+        start, stride = compiled_library(name, [start, stride])
     return start, stride
 
 
@@ -103,13 +106,21 @@ class SinusoidProfile:
         self._steps = {"X": self.res["X"].reshape(n, 2, per, 2),  # [gait, step, sample, comp]
                        "com": self.res["com"].reshape(n, 2, per, 2),
                        "thb": self.res["thb"].reshape(n, 2, per)}
+        if "slip" in self.res:  # [gait, switch, (slide m, hook speed m/s)]
+            self._steps["slip"] = self.res["slip"].reshape(n, 2, 2)
         self._feet = self.res["feet"].reshape(n, 2, 2)  # [gait, switch, component]
         self._x2 = self.res["x2"].reshape(n, 2)
         self._durations = np.zeros((n, 2))
 
-    def begin(self, P: np.ndarray, thb0: np.ndarray) -> np.ndarray:
+    def begin(self, P: np.ndarray, thb0: np.ndarray,
+              claw: tuple[float, float] | None = None) -> np.ndarray:
         """Set the n gaits' parameter vectors P (N_PARAM, n) and initial body orientations
-        (rad); returns the initial left-stance states (n, 2), at rest (section 7)."""
+        (rad), and with a slipping stride the claws' (catch speed m/s, slip time s); returns
+        the initial left-stance states (n, 2), at rest (section 7)."""
+        if "claw" in self.arg:
+            if claw is None:
+                raise ValueError("a slipping stride needs the claws' catch speed and slip time")
+            self.arg["claw"][:] = np.tile(np.asarray(claw, dtype=float), self.n)
         self.arg["p"][:] = P.ravel(order="F")
         self.thb0[:] = thb0
         self._start_eval()
@@ -129,17 +140,17 @@ class SinusoidProfile:
 
 
 def profile(samples: int, substeps: int, method: str, use_compiled: bool, n: int,
-            threads: int) -> SinusoidProfile:
+            threads: int, slip: bool = False) -> SinusoidProfile:
     """The :class:`SinusoidProfile` of a setting for n gaits, cached per thread."""
     cache_ = getattr(_local, "profiles", None)
     if cache_ is None:
         cache_ = _local.profiles = {}
-    key = (samples, substeps, method, use_compiled, n, threads)
+    key = (samples, substeps, method, use_compiled, n, threads, slip)
     if key not in cache_:
         if len(cache_) > 16:
             cache_.clear()
         with _build_lock:  # building CasADi Functions is not thread-safe
-            funs = simulation_unit(samples, substeps, method, use_compiled)
+            funs = simulation_unit(samples, substeps, method, use_compiled, slip)
             if n > 1:
                 funs = tuple(f.map(n, "thread", threads) if threads > 1 else f.map(n)
                              for f in funs)
@@ -309,18 +320,21 @@ def _series(a: np.ndarray) -> np.ndarray:
 
 
 def _run(P: np.ndarray, thb0: np.ndarray, steps: int, method: str, samples: int,
-         substeps: int, use_compiled: bool, threads: int, keep: bool) -> StrideRun:
-    """The stride core on valid gaits; an evaluation that throws retries gait by gait."""
+         substeps: int, use_compiled: bool, threads: int, keep: bool,
+         claw: tuple[float, float] | None = None) -> StrideRun:
+    """The stride core on valid gaits; an evaluation that throws retries gait by gait.
+    ``claw`` = (catch speed m/s, slip time s): the stride with the claws' slip event."""
     n = P.shape[1]
+    record = (TRAJECTORY if keep else ()) + (("slip",) if claw is not None else ())
     try:
-        prof = profile(samples, substeps, method, use_compiled, n, threads)
-        x0 = prof.begin(P, thb0)
-        return run_strides(prof, x0, np.zeros((n, 2)), steps, TRAJECTORY if keep else ())
+        prof = profile(samples, substeps, method, use_compiled, n, threads, claw is not None)
+        x0 = prof.begin(P, thb0, claw)
+        return run_strides(prof, x0, np.zeros((n, 2)), steps, record)
     except RuntimeError as exc:  # CVODES gives up with an exception
         if n == 1:
             return _failed_run(steps, samples, keep, f"integrator failed: {_first_line(exc)}")
     parts = [_run(P[:, j:j + 1], thb0[j:j + 1], steps, method, samples, substeps,
-                  use_compiled, 1, keep) for j in range(n)]
+                  use_compiled, 1, keep, claw) for j in range(n)]
     return StrideRun(footholds=np.concatenate([r.footholds for r in parts], axis=1),
                      steps={k: np.concatenate([r.steps[k] for r in parts])
                             for k in parts[0].steps},
@@ -347,7 +361,7 @@ def _failed_run(steps: int, samples: int, keep: bool, why: str) -> StrideRun:
 def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
              theta_b0: float = 0.0, method: str = "rk4",
              samples: int = stance.DEFAULT_SAMPLES, substeps: int = stance.DEFAULT_SUBSTEPS,
-             use_compiled: bool = True) -> SimResult:
+             use_compiled: bool = True, claw_slip: bool = False) -> SimResult:
     """Simulate a gait from rest, left hand attached at the origin.
 
     The one-gait case of :func:`simulate_batch`, with the sampled trajectory.
@@ -371,6 +385,11 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
         RK4 steps per sample interval (>= 1).
     use_compiled : bool
         Compile the RK4 stride to C (cached on disk); False evaluates it in CasADi.
+    claw_slip : bool
+        Slipping grabs: a grab whose hand meets the wall faster than the claws' catch
+        speed along its arm slides back before it holds (the robot file's ``[claw]``,
+        :mod:`gaitopt.model.claw`); the result's ``slips`` gives every grab's slide. Off:
+        every grab holds where the hand meets the wall (the paper's model).
 
     Returns
     -------
@@ -394,8 +413,9 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
     if problem:
         raise InputError(problem)
     P = param_columns(np.array([[gait.Am], [gait.Om], [gait.phim], [gait.tp]]), robot)
+    claw = (robot.claw_catch_speed, robot.claw_slip_time) if claw_slip else None
     run = _run(P, np.array([float(theta_b0)]), steps, method, samples, substeps,
-               use_compiled, 1, True)
+               use_compiled, 1, True, claw)
     return _assemble(gait, robot, steps, float(theta_b0), samples, run)
 
 
@@ -421,7 +441,8 @@ def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, sampl
         velocity, transient = np.full(2, np.nan), False
     strides = done // 2
     stride_v = (footholds[2:2 * strides + 1:2] - footholds[0:2 * strides - 1:2]) / gait.tp
-    return SimResult(gait=gait, steps=steps, t=t.ravel(), theta=X[0], theta_dot=X[1],
+    slips = run.steps["slip"][0, :done] if "slip" in run.steps else None
+    return SimResult(slips=slips, gait=gait, steps=steps, t=t.ravel(), theta=X[0], theta_dot=X[1],
                      hand=hand, com=com, theta_b=thb, footholds=footholds,
                      stride_velocity=stride_v.reshape(-1, 2), velocity=velocity, status=status,
                      message=message, transient_included=transient, theta_b0=theta_b0,

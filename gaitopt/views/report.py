@@ -51,10 +51,16 @@ def dumps(obj: dict[str, Any]) -> str:
     return json.dumps(_clean(obj), allow_nan=False)
 
 
-def sim_dict(result: SimResult) -> dict[str, Any]:
-    """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s."""
+def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any]:
+    """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s.
+
+    A run with slipping grabs (``result.slips``) adds ``claw_slip`` true, ``slips`` (per grab:
+    ``step``, ``hand``, ``t_s``, ``slip_m``, ``hook_speed``), ``slip_total_m`` and, with
+    ``clean`` (the same run with clean grabs), ``clean_velocity`` and ``headway_kept`` (the
+    share of the clean climb along its heading that the slipping one keeps).
+    """
     rob = result.robot
-    return {
+    d = {
         "status": result.status,
         "message": result.message,
         "gait": result.gait.degrees(),
@@ -72,13 +78,36 @@ def sim_dict(result: SimResult) -> dict[str, Any]:
         "outside_validated": result.gait.outside_validated(rob),
         "units": {"footholds": "m", "velocity": "m/s", "speed": "m/s", "heading_deg": "deg",
                   "gait": "Am, Om, phim in deg; tp in s",
-                  "grabs": "t_s in s; rise_speed (claw engagement: upward speed of the "
-                           "grabbing hand), speed, velocity in m/s"},
+                  "grabs": "t_s in s; hook_speed (claw engagement: the grabbing hand's "
+                           "velocity along its arm, away from the body), rise_speed, speed, "
+                           "velocity in m/s; slip_m (the claw model's slide) in m"},
+        "claw_slip": result.slips is not None,
     }
+    if result.slips is not None:
+        d["slips"] = slip_list(result)
+        d["slip_total_m"] = float(result.slips[:, 0].sum())
+        if clean is not None and clean.success:
+            v = clean.velocity
+            d["clean_velocity"] = v.tolist()
+            d["headway_kept"] = (float(np.dot(result.velocity, v) / np.dot(v, v))
+                                 if np.dot(v, v) > 0 else None)
+    return d
 
 
-def sim_summary(result: SimResult) -> str:
-    """A short human-readable summary with a per-stride table."""
+def slip_list(result: SimResult) -> list[dict[str, Any]]:
+    """The grabs of a run with slipping grabs: ``step`` (1-based step that ends), ``hand``
+    that grabs, ``t_s`` (s), ``slip_m`` (the slide, m) and ``hook_speed`` (m/s)."""
+    if result.slips is None:
+        return []
+    half = result.gait.tp / 2
+    return [{"step": k + 1, "hand": "R" if k % 2 == 0 else "L", "t_s": (k + 1) * half,
+             "slip_m": float(s), "hook_speed": float(h)}
+            for k, (s, h) in enumerate(result.slips)]
+
+
+def sim_summary(result: SimResult, clean: SimResult | None = None) -> str:
+    """A short human-readable summary with a per-stride table (and, with slipping grabs,
+    the climb they cost against ``clean``)."""
     gd = result.gait.degrees()
     rob = result.robot
     lines = [f"gait: Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
@@ -103,17 +132,27 @@ def sim_summary(result: SimResult) -> str:
         for i, (sx, sy) in enumerate(result.stride_velocity, start=1):
             lines.append(f"{i:>6} {sx:>+10.4f} {sy:>+10.4f} {math.hypot(sx, sy):>12.4f}"
                          f" {math.degrees(math.atan2(sy, sx)):>14.1f}")
+    if result.slips is not None and clean is not None and clean.success:
+        v = clean.velocity
+        kept = float(np.dot(result.velocity, v) / np.dot(v, v)) if np.dot(v, v) > 0 else 1.0
+        lines.append(f"slipping grabs: {1e3 * result.slips[:, 0].sum():.1f} mm of slides in "
+                     f"{len(result.slips)} grabs; the climb keeps {100 * kept:.1f} % of the clean "
+                     f"grabs' (vx {v[0]:+.4f}, vy {v[1]:+.4f} m/s) along its heading")
     grabs = grab_table(result)
     if grabs:
-        lim = rob.grab_rise_speed_max
-        lines.append(f"claw engagement per grab (rise speed: upward speed of the grabbing hand "
-                     f"at the switch; limit {lim:+g} m/s, claw.grab_rise_speed_max)")
-        lines.append(f"{'':>8} {'hand':>5} {'t (s)':>8} {'rise (m/s)':>11} "
-                     f"{'hand speed (m/s)':>17}")
+        lim = rob.claw_catch_speed
+        lines.append(f"claw engagement per grab (hook speed: the grabbing hand's velocity along "
+                     f"its arm, away from the body; the hooks catch up to {lim:g} m/s, "
+                     "claw.catch_speed)")
+        lines.append(f"{'':>8} {'hand':>5} {'t (s)':>8} {'hook (m/s)':>11} {'slide (mm)':>11} "
+                     f"{'rise (m/s)':>11}")
         for gr in grabs:
-            flag = "  > limit: the claws may slide" if gr["rise_speed"] > lim else ""
+            flag = "  slides before the hooks hold" if gr["slip_m"] > 0 else ""
             lines.append(f"{'grab ' + str(gr['step']):>8} {gr['hand']:>5} {gr['t_s']:>8.3f} "
-                         f"{gr['rise_speed']:>+11.4f} {gr['speed']:>17.4f}{flag}")
+                         f"{gr['hook_speed']:>+11.4f} {1e3 * gr['slip_m']:>11.1f} "
+                         f"{gr['rise_speed']:>+11.4f}{flag}")
+        if result.slips is None and any(g["slip_m"] > 0 for g in grabs):
+            lines.append("(clean grabs simulated; --claw-slip applies the slides)")
     return "\n".join(lines)
 
 
@@ -209,6 +248,13 @@ def controller_summary(d: dict[str, Any], status: str, message: str,
     lines.append(f"peak voltage {d['peak_voltage_V']:.2f} V, peak current "
                  f"{d['peak_current_A']:.2f} A; {d['switches']} hand switches; wall time "
                  f"{d['wall_time_s']:.2f} s")
+    g = d.get("grabs") or {}
+    for ev in g.get("events", []):
+        what = (f"re-grabbed at t = {ev['regrab_t_s']:.3f} s ({ev['time_lost_s']:.2f} s and "
+                f"{1e3 * ev['height_lost_m']:.0f} mm of COM height lost)" if ev["recovered"]
+                else "not recovered")
+        lines.append(f"grab {ev['attempt']} ({ev['hand']} hand, t = {ev['t_s']:.3f} s) failed: "
+                     f"{what}")
     line = f"final foothold {signed_pair(d['final_foothold_m'], 3)} m"
     if "goal_m" in d:
         line += (f", {d['goal_miss_m']:.3f} m from the plan's goal "
