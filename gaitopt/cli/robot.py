@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import fmt
 from gaitopt.core.robot import load_robot
 
 from .options import (
@@ -53,14 +54,28 @@ def cmd_controller(args: argparse.Namespace) -> int:
             raise InputError("--imu-noise-deg applies to --steer only")
         if args.ideal:
             raise InputError("--steer needs the motors' achieved motion: drop --ideal")
-    if args.steer:
+    failures = _grab_failures(args)
+    if args.recover and args.ideal:
+        raise InputError("--recover needs the motors' achieved motion: drop --ideal")
+    if args.steer or failures is not None:
         from gaitopt.controller import load_table
+
+        side = load_table(args.table, robot).sidecar  # validates the table and its sidecar
+        grabs = 2 * side.strides  # two switches a stride
+        if failures is not None and any(n > grabs for n in failures.nth):
+            raise InputError(f"--fail-grab {max(failures.nth)}: the table has {grabs} grabs "
+                             f"({side.strides} strides); give 1..{grabs}")
+    if args.steer:
         from gaitopt.plan.steer import steering_for
         from gaitopt.sim.schedule import simulate_schedule
 
-        meta = load_table(args.table, robot).sidecar  # validates the table and its sidecar
-        steering = steering_for(meta, robot)
+        steering = steering_for(side, robot)
         reference = simulate_schedule(steering.schedule, robot)
+    recovery = None
+    if args.recover:
+        from gaitopt.plan.recovery import Recovery
+
+        recovery = Recovery(robot, steering)
     sensors = None
     if args.steer:
         from gaitopt.sim.sensors import SensorModel
@@ -69,7 +84,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
                                  else {"imu_sigma_deg": args.imu_noise_deg}))
     res = run_closed_loop(args.table, robot, ideal=args.ideal, backlash_deg=args.backlash_deg,
                           claw_delay_s=args.claw_delay, plant_robot=plant, on_switch=steering,
-                          sensors=sensors, reference=reference)
+                          sensors=sensors, reference=reference, grab_failures=failures,
+                          on_failed_grab=recovery)
     if plot is not None and len(res.t) > 1:
         from gaitopt.views.plotting import plot_closed_loop
 
@@ -81,6 +97,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
     if plan_info:
         d["goal_m"] = plan_info["goal_m"]
         d["goal_miss_m"] = math.hypot(*(np.array(d["final_foothold_m"]) - plan_info["goal_m"]))
+    if recovery is not None and recovery.refused:
+        d["grabs"]["not_recovered"] = recovery.refused
     d["outside_validated"] = res.gait.outside_validated(robot)
     d["extrapolated"] = bool(d["outside_validated"])
     if args.json:
@@ -95,6 +113,21 @@ def cmd_controller(args: argparse.Namespace) -> int:
         print(f"gaitopt controller: {res.message}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _grab_failures(args: argparse.Namespace) -> object | None:
+    """The :class:`gaitopt.sim.closedloop.GrabFailures` of the controller's options, or None."""
+    nth = tuple(args.fail_grab or ())
+    p = args.fail_grab_prob
+    if any(n < 1 for n in nth):
+        raise InputError(f"--fail-grab {min(nth)}: a grab number is a whole number >= 1")
+    if not (math.isfinite(p) and 0 <= p <= 1):
+        raise InputError(f"--fail-grab-prob {fmt(p)} must be a probability in [0, 1]")
+    if not nth and p == 0:
+        return None
+    from gaitopt.sim.closedloop import GrabFailures
+
+    return GrabFailures(nth=nth, prob=p, seed=args.fail_seed)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -136,6 +169,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "grabbed (IMU body orientation, encoders, sprawl output sensor, through the "
                     "arm kinematics), compare with the plan and re-plan the rest with the gait "
                     "library, splicing the new setpoints in at the next stride")
+    fg = co.add_argument_group("failed grabs")
+    fg.add_argument("--fail-grab", type=int, action="append", metavar="N",
+                    help="the N-th grab (1-based, 1..2 x strides) does not hold: its claws "
+                    "close on nothing (repeat the option for several)")
+    fg.add_argument("--fail-grab-prob", type=float, default=0.0, metavar="P",
+                    help="every grab fails with probability P in [0, 1] (default 0)")
+    fg.add_argument("--fail-seed", type=int, default=0, metavar="S",
+                    help="seed of the --fail-grab-prob draws (default 0)")
+    fg.add_argument("--recover", action="store_true",
+                    help="recover from a failed grab: keep the holding hand closed, sense the "
+                    "failure with the claw servo's position, bring the failed arm round again "
+                    "and re-grab a stride later (then --steer re-plans the rest); without "
+                    "it a failed grab makes the robot fall (exit 1)")
     co.add_argument("--imu-noise-deg", type=float, metavar="DEG", help="IMU orientation noise "
                     "per sample for --steer, deg (default 0.5; the estimate averages it over "
                     "the double support)")

@@ -94,6 +94,7 @@ class SteeringLog:
     corrections: list[complex] = field(default_factory=list)
     replan_times_s: list[float] = field(default_factory=list)
     splices: list[float] = field(default_factory=list)
+    repeats: list[int] = field(default_factory=list)
 
 
 class Steering:
@@ -190,12 +191,39 @@ class Steering:
         self.log.replan_times_s.append(time.perf_counter() - t_start)
         return segment
 
+    def repeat(self, k: int, ev: Any, new: Schedule, sidecar: Sidecar) -> None:
+        """A grab of stride k (0-based) failed and the stride is played again
+        (:mod:`gaitopt.plan.recovery`): the plan gets the stride twice (``new``), the
+        predictions a stride that goes nowhere, and the measured footholds an entry for the
+        stride end that did not happen.
+
+        A right hand that failed at mid-stride (an odd table switch) leaves the left hand
+        where the stride started, which is then that stride's end exactly; a left hand that
+        failed at the stride's end leaves no left foothold there, so the entry is the
+        predicted one (its stride, with zero predicted displacement, adds nothing to the
+        fitted correction).
+        """
+        mid = ev.switch % 2 == 1
+        dup = self.pred[k] if mid else self.pred[min(k + 1, len(self.pred) - 1)]
+        self.pred = np.vstack([self.pred[:k + 1], dup[None, :], self.pred[k + 1:]])
+        i = min(k + 1, len(self.states) - 1)
+        self.states = np.vstack([self.states[:k + 1], self.states[i:i + 1], self.states[k + 1:]])
+        self.schedule, self.strides, self.sidecar = new, new.strides(), sidecar
+        self.max_strides += 1
+        if mid:
+            self.stride_pos.append(self.stride_pos[-1].copy())
+        else:
+            step = self.pred[k + 1] - self.pred[k]
+            self.stride_pos.append(self.stride_pos[-1] + _vec(self.correction * complex(*step)))
+        self.log.repeats.append(k)
+
     def summary(self) -> dict[str, Any]:
         """What the steering did: re-plans and their times (ms), the last estimate (m), the
         correction (scale, rotation deg)."""
         c = self.correction
         times = np.array(self.log.replan_times_s) * 1e3
         return {"replans": len(self.log.splices), "strides_planned": len(self.strides),
+                "strides_repeated": len(self.log.repeats),
                 "replan_ms_median": float(np.median(times)) if len(times) else None,
                 "replan_ms_max": float(np.max(times)) if len(times) else None,
                 "estimated_final_foothold_m": self.stride_pos[-1].tolist(),

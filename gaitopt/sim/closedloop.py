@@ -15,6 +15,14 @@ the running loop: :meth:`~ClosedLoop.tick`, :meth:`~ClosedLoop.hand_switch`,
 :meth:`~ClosedLoop.splice` and :meth:`~ClosedLoop.report`; :func:`run_closed_loop` drives
 it. With ``ideal=True`` the motors follow the table exactly (infinite bandwidth): the check
 that the loop reproduces the open-loop model.
+
+**Failed grabs.** A grab can fail (:class:`GrabFailures`: the N-th grab, or each with a
+probability): its claws close on nothing, no hand switch happens, and the body stays on the
+holding hand. Without recovery the table opens that hand ``claw_overlap_s`` later and the
+robot falls (a failed result saying where and when). With an ``on_failed_grab`` recovery
+(:mod:`gaitopt.plan.recovery`) the controller keeps the holding hand closed, senses the
+failure with the claw servo's position (:data:`DETECTION`), and splices in the recovery
+segment the callback returns: the failed arm goes round again and re-grabs a stride later.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -47,7 +56,105 @@ from gaitopt.sim.results import ClosedLoopResult
 from gaitopt.sim.sensors import SensorModel, SwitchReading
 from gaitopt.sim.sinusoid import simulate, steady_velocity
 
-__all__ = ["ClosedLoop", "ClosedLoopResult", "InMemoryTable", "run_closed_loop"]
+__all__ = ["DETECTION", "ClosedLoop", "ClosedLoopResult", "FailedGrab", "GrabFailures",
+           "InMemoryTable", "run_closed_loop"]
+
+#: How the robot senses a failed grab (assumed): each claw's servo reports its position (the
+#: potentiometer of the Hitec HS-645MG, read by the sbRIO). Claws that close on the wall stall
+#: at the contact angle; claws whose hooks found nothing run on to the end stop, about 10 deg
+#: further. Read with 2 deg (1 sigma) of noise against that 10 deg margin, a miss is told
+#: from a grab once the servo has had its closing time (``[claw] close_time_s``) plus one
+#: tick; mistaking one for the other (5 sigma) is not simulated.
+DETECTION = "claw servo position: end stop (nothing gripped) vs stall at the wall, after " \
+            "close_time_s + 1 tick; 2 deg noise against a 10 deg margin"
+
+
+@dataclass
+class FailedGrab:
+    """A grab whose claws did not hold (SI units; table times).
+
+    Attributes
+    ----------
+    attempt : int
+        The grab attempt, 1-based (every closing of a swinging hand's claws counts).
+    switch : int
+        The table's hand switch it was, 1-based (the table's schedule: odd the right hand
+        grabs at mid-stride, even the left at a stride's end).
+    hand, holder : str
+        The hand that failed and the one still holding (``"L"``/``"R"``).
+    tick, t : int, float
+        Table row and time of the grab, s.
+    com : ndarray, shape (2,)
+        The COM at the grab, m.
+    detected_t : float or None
+        When the controller sensed the failure (with recovery), s.
+    recovered : bool
+        The failed hand re-grabbed.
+    regrab_t : float or None
+        When it re-grabbed, s.
+    height_lost_m : float or None
+        How much lower the COM was at the re-grab than at the failed grab, m (>= 0).
+    """
+
+    attempt: int
+    switch: int
+    hand: str
+    holder: str
+    tick: int
+    t: float
+    com: np.ndarray
+    detected_t: float | None = None
+    recovered: bool = False
+    regrab_t: float | None = None
+    height_lost_m: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (m, s)."""
+        return {"attempt": self.attempt, "switch": self.switch, "hand": self.hand,
+                "holder": self.holder, "t_s": self.t, "com_m": self.com.tolist(),
+                "detected_t_s": self.detected_t, "recovered": self.recovered,
+                "regrab_t_s": self.regrab_t,
+                "time_lost_s": (None if self.regrab_t is None else self.regrab_t - self.t),
+                "height_lost_m": self.height_lost_m}
+
+
+@dataclass
+class GrabFailures:
+    """Which grab attempts fail: the listed ones (1-based), and each with probability ``prob``.
+
+    Parameters
+    ----------
+    nth : tuple of int
+        Grab attempts that fail.
+    prob : float
+        Probability that any other grab fails, in [0, 1].
+    seed : int
+        Seed of the random draws (the same seed fails the same grabs).
+    """
+
+    nth: tuple[int, ...] = ()
+    prob: float = 0.0
+    seed: int = 0
+    _rng: np.random.Generator = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1
+                   for n in self.nth):
+            raise InputError(f"failing grabs {list(self.nth)!r} must be whole numbers >= 1")
+        if not (isinstance(self.prob, (int, float)) and math.isfinite(self.prob)
+                and 0 <= self.prob <= 1):
+            raise InputError(f"grab failure probability {self.prob!r} must be in [0, 1]")
+        self._rng = np.random.default_rng(self.seed)
+
+    def fails(self, attempt: int) -> bool:
+        """Whether grab ``attempt`` (1-based) fails (one random draw per attempt)."""
+        draw = bool(self.prob > 0 and self._rng.random() < self.prob)
+        return attempt in self.nth or draw
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as a plain dict."""
+        return {"nth": list(self.nth), "prob": self.prob, "seed": self.seed}
+
 
 
 class InMemoryTable(Protocol):
@@ -137,6 +244,11 @@ class ClosedLoop:
         self.prev_claw = self.claws[0]
         self.new = 1  # index of the swinging hand (right while the left one holds)
         self.k = 0  # the last instant reached
+        self.attempts = 0  # grab attempts so far
+        self.failed: list[FailedGrab] = []
+        self.pending: FailedGrab | None = None  # a failed grab the robot has not sensed yet
+        self.detect_ticks = int(math.ceil(plant_robot.claw_close_time * table.rate)) + 1
+        self.skipped = 0  # the table's switches that a recovery skipped (two per recovery)
 
     # -------------------------------------------------------------- one tick
     def tick(self) -> str:
@@ -168,6 +280,29 @@ class ClosedLoop:
         """Whether the swinging hand's claws close at this instant."""
         return bool(claw[self.new] == 1 and self.prev_claw[self.new] == 0)
 
+    @property
+    def holder(self) -> int:
+        """Index (0 left, 1 right) of the hand on the wall."""
+        return 1 - self.new
+
+    def fail_grab(self) -> FailedGrab:
+        """The swinging hand's claws close on nothing: no switch; the body stays put."""
+        names = ("L", "R")
+        ev = FailedGrab(attempt=self.attempts, switch=len(self.switch_times) + self.skipped + 1,
+                        hand=names[self.new], holder=names[self.holder], tick=self.k,
+                        t=float(self.table.t[self.k]), com=self.rec["com"][self.k].copy())
+        self.failed.append(ev)
+        self.pending = ev
+        return ev
+
+    def regrabbed(self) -> None:
+        """The hand that failed has now grabbed: the recovery is complete."""
+        for ev in self.failed:
+            if ev.detected_t is not None and not ev.recovered and ev.hand == ("L", "R")[
+                    self.holder]:
+                ev.recovered, ev.regrab_t = True, float(self.table.t[self.k])
+                ev.height_lost_m = max(0.0, float(ev.com[1] - self.rec["com"][self.k][1]))
+
     # -------------------------------------------------------------- hand switch
     def hand_switch(self) -> None:
         """The swinging hand grips: the reset map (eqs. 9-12) with the achieved geometry."""
@@ -185,14 +320,18 @@ class ClosedLoop:
         arg["x"][:], arg["c0"][:], arg["side"][:], arg["hand"][:] = x, c0, self.side, self.hand
 
     def reading(self, sensors: SensorModel) -> SwitchReading:
-        """What the robot's sensors read at the switch just made (:class:`SensorModel`)."""
+        """What the robot's sensors read at the switch just made (:class:`SensorModel`).
+
+        Its ``index`` counts the table's switches, those a recovery skipped included, so an
+        outer loop that follows the table's strides stays in step with it.
+        """
         res, pr = self.control.res, self.plant_robot
         g = dict(zip(GEO, res["geo"]))
         x = self.control.arg["x"]
         psi_new = g["psi_L" if self.side == model.LEFT else "psi_R"]
         overlap = self.table.sidecar.claw_overlap_s
         return sensors.read(
-            len(self.switch_times), self.k, float(self.table.t[self.k]), int(self.side),
+            len(self.switch_times) + self.skipped, self.k, float(self.table.t[self.k]), int(self.side),
             np.floor(res["phi1"] * self.cpr),
             model.body_angle(self.side, x[0], psi_new, g["theta_m"]), g["theta_m"],
             pr.home_sprawl + res["phi1"][2] / pr.Ns,
@@ -248,7 +387,9 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
                     claw_delay_s: float = 0.0, plant_robot: RobotParams | None = None,
                     on_switch: Callable[[SwitchReading], Any] | None = None,
                     sensors: SensorModel | None = None,
-                    reference: Any = None) -> ClosedLoopResult:
+                    reference: Any = None, grab_failures: GrabFailures | None = None,
+                    on_failed_grab: Callable[[FailedGrab, Table], Table | None] | None = None
+                    ) -> ClosedLoopResult:
     """Run the position loop on a setpoint table, closed with the motors and the model.
 
     Parameters
@@ -256,7 +397,7 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
     table_path : str, Path, Table or an in-memory table
         Setpoint table CSV (with its JSON sidecar) from :mod:`gaitopt.export`, a validated
         :class:`gaitopt.controller.Table`, or a table in memory
-        (:func:`gaitopt.export.setpoint_table`): the controller then reads its CSV text and
+        (:func:`gaitopt.export.setpoints`): the controller then reads its CSV text and
         sidecar exactly as it would read the files.
     robot : RobotParams
         The controller's robot file: the one the table was made for (its gains and motor
@@ -282,6 +423,14 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
         The open-loop path to compare with (``com`` (n, 2) and ``footholds`` (k, 2), m,
         e.g. a :class:`gaitopt.sim.results.ScheduleResult`); default: the simulation of
         the table's gait when it has one leg, none for a schedule.
+    grab_failures : GrabFailures, optional
+        Grabs that do not hold (default: every grab holds).
+    on_failed_grab : callable, optional
+        The recovery: with it the controller keeps the holding hand closed while a grab is
+        unconfirmed, and once it senses a failed grab (:data:`DETECTION`) it calls
+        ``on_failed_grab(event, table)``, which returns the table segment to splice in from
+        the next tick (the failed arm brought round again), or None (no recovery: the hand
+        lets go as the table says). Without it a failed grab lets the robot fall.
 
     Raises
     ------
@@ -304,29 +453,73 @@ def run_closed_loop(table_path: str | Path | Table | InMemoryTable, robot: Robot
         if why:
             status, message = Status.FAILED, why
             break
-        claw = loop.claw()
-        if loop.grips(claw):  # it grips: switch hands (eqs. 9-12)
-            loop.hand_switch()
-            if on_switch is not None:
-                segment = on_switch(loop.reading(sensors))
-                if segment is not None:
-                    loop.splice(segment)
-        elif claw[0] == 0 and claw[1] == 0:
-            status = Status.FAILED
-            message = f"both hands open at t = {loop.table.t[loop.k]:.3f} s"
+        why = _claws(loop, on_switch, sensors, grab_failures, on_failed_grab)
+        if why:
+            status, message = Status.FAILED, why
             break
-        loop.prev_claw = claw
     if status == Status.SUCCESS:
         message = f"ran {loop.n - 1} ticks at {loop.table.rate:g} Hz" + (
             f"; the steering re-planned {len(loop.splices)} times" if on_switch else "")
+        if loop.failed:
+            message += (f"; {len(loop.failed)} grab(s) failed, "
+                        f"{sum(ev.recovered for ev in loop.failed)} recovered")
     t0 = loop.table.sidecar.gait_start_s
     settings = {"ideal": ideal, "backlash_deg": backlash_deg, "claw_delay_s": claw_delay_s,
                 "rate_hz": loop.table.rate, "gait_start_s": t0,
                 "plant_robot": {"name": plant_rob.name, "file": plant_rob.source,
                                 "F": plant_rob.F, "C": plant_rob.C},
                 "steered": on_switch is not None,
-                "sensors": sensors.to_dict() if on_switch is not None else None}
-    return loop.report(status, message, reference, settings)
+                "sensors": sensors.to_dict() if on_switch is not None else None,
+                "grab_failures": None if grab_failures is None else grab_failures.to_dict(),
+                "recover": on_failed_grab is not None,
+                "failure_detection": DETECTION if on_failed_grab is not None else None}
+    result = loop.report(status, message, reference, settings)
+    result.failed_grabs = [ev.to_dict() for ev in loop.failed]
+    result.grab_attempts = loop.attempts
+    return result
+
+
+def _claws(loop: ClosedLoop, on_switch: Callable[[SwitchReading], Any] | None,
+           sensors: SensorModel, failures: GrabFailures | None,
+           recover: Callable[[FailedGrab, Table], Table | None] | None) -> str:
+    """The claws at the instant reached: a grab (or a failed one), a recovery, a fall; '' or
+    why the run ends."""
+    ev = loop.pending
+    hold = ev is not None and recover is not None  # unconfirmed grab: keep holding
+    if hold and loop.k >= ev.tick + loop.detect_ticks:
+        ev.detected_t = float(loop.table.t[loop.k])  # the servo says: nothing gripped
+        loop.pending = None
+        segment = recover(ev, loop.table)  # the table from the next tick on
+        if segment is not None:
+            loop.splice(segment)
+            loop.skipped += 2  # the repeated stride's table switches
+    claw = loop.claw().copy()
+    if hold:
+        claw[loop.holder] = 1
+    if loop.grips(claw):
+        loop.attempts += 1
+        if failures is not None and failures.fails(loop.attempts):
+            loop.fail_grab()
+        else:  # it grips: switch hands (eqs. 9-12)
+            loop.hand_switch()
+            loop.regrabbed()
+            if on_switch is not None:
+                segment = on_switch(loop.reading(sensors))
+                if segment is not None:
+                    loop.splice(segment)
+    elif claw[loop.holder] == 0:
+        t = float(loop.table.t[loop.k])
+        loop.prev_claw = claw
+        names = ("left", "right")
+        ev = loop.failed[-1] if loop.failed and not loop.failed[-1].recovered else None
+        cause = (f"grab {ev.attempt} ({names[('L', 'R').index(ev.hand)]} hand, t = {ev.t:.3f} s) "
+                 f"did not hold and " if ev is not None else "")
+        where = np.array(loop.footholds[-1])
+        return (f"{cause}the {names[loop.holder]} hand opened at t = {t:.3f} s with no other "
+                f"hand on the wall: the robot fell from its foothold ({where[0]:+.3f}, "
+                f"{where[1]:+.3f}) m")
+    loop.prev_claw = claw
+    return ""
 
 
 def _read_table(table_path: str | Path | Table | InMemoryTable, robot: RobotParams) -> Table:
