@@ -145,8 +145,9 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
             failed.append(1)
             raise RuntimeError("simulated evaluation error")
 
-    def failing(samples, substeps, method, use_compiled, n, threads):
-        return Boom() if n > 1 else real(samples, substeps, method, use_compiled, n, threads)
+    def failing(samples, substeps, method, use_compiled, n, threads, slip=False):
+        return (Boom() if n > 1
+                else real(samples, substeps, method, use_compiled, n, threads, slip))
 
     monkeypatch.setattr(simulation, "profile", failing)
     res = sw.sweep(grid)
