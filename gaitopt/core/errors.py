@@ -12,3 +12,13 @@ class OutputError(InputError):
     no temporary file is left behind. A subclass of :class:`InputError`, so the command line
     reports it like bad input (one line, exit status 2).
     """
+
+
+class DeviceError(OSError):
+    """Writing into a device or FIFO failed (``/dev/full``: no space left; a device's I/O
+    error): an operating-system error, which the command line reports as one line and exit
+    status 1. Nothing beside the device was created and the device was not replaced.
+
+    ``strerror`` is the whole one-line message: ``"cannot write '/dev/full': No space left
+    on device"``.
+    """

@@ -1,11 +1,25 @@
-"""Atomic file output: a file is either absent, the old one, or complete, never half-written."""
+"""File output: a file is either absent, the old one, or complete, never half-written.
+
+A regular file is written to a hidden temporary beside it, flushed, then renamed over it
+(:func:`atomic_path`). A path that exists and is not a regular file (a device such as
+``/dev/null``, ``/dev/stdout`` or ``/dev/full``, a FIFO, a terminal; :func:`is_device`) is
+written into directly instead: nothing is created beside it and it is never replaced, so
+writing to ``/dev/null`` as root leaves ``/dev/null`` a device. Writing into a device
+replaces no file, so it needs no ``--force``; its errors (``/dev/full``: no space left) are
+:class:`~gaitopt.core.errors.DeviceError`, an operating-system error (exit status 1).
+
+The writes of one command can be made all or nothing with :func:`output_group`.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import json
 import os
+import stat
+import sys
 import tempfile
 import time
 import tomllib
@@ -13,7 +27,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from gaitopt.core.errors import InputError, OutputError
+from gaitopt.core.errors import DeviceError, InputError, OutputError
 
 
 def read_input(path: str | Path, label: str) -> bytes:
@@ -92,18 +106,60 @@ def fmt_json(v: object) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def is_device(path: str | Path) -> bool:
+    """Whether ``path`` is written into rather than replaced: it exists and is neither a
+    regular file nor a folder (followed through symbolic links: a device such as
+    ``/dev/null``, ``/dev/stdout`` or ``/dev/full``, a terminal, a FIFO, a socket), or it is
+    this process's standard output or error (``/dev/stdout`` when the shell redirected it to
+    a file). See the module docstring."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        return True
+    return _std_stream(st) is not None
+
+
+def is_stdout(path: str | Path | None) -> bool:
+    """Whether ``path`` is this process's standard output (``/dev/stdout``, ``/dev/fd/1``,
+    the file or pipe it goes to)."""
+    if path is None:
+        return False
+    try:
+        return _std_stream(os.stat(path)) == 1
+    except (OSError, ValueError):
+        return False
+
+
+def _std_stream(st: os.stat_result) -> int | None:
+    """1 or 2 when ``st`` is this process's standard output or error, else None."""
+    for fd in (1, 2):
+        with contextlib.suppress(OSError, ValueError):
+            if os.path.samestat(st, os.fstat(fd)):
+                return fd
+    return None
+
+
 def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],
                       force: bool = True) -> Path:
     """Validate an output path before any work is done.
+
+    A device or FIFO (:func:`is_device`) is accepted whatever its name and without
+    ``force`` (writing into it replaces no file) when it can be opened for writing.
 
     Raises
     ------
     InputError
         When the suffix is not one of ``suffixes``, the folder does not exist (or is a
         file) or cannot be written to, the target is a folder, or the file exists and
-        ``force`` is False.
+        ``force`` is False; for a device, when it is not writable.
     """
     p = Path(path)
+    if is_device(p):
+        if not os.access(p, os.W_OK):
+            raise InputError(f"{option} {str(p)!r} is not writable")
+        return p
     if p.suffix.lower() not in suffixes:
         raise InputError(f"{option} {str(p)!r}: file name must end in {' or '.join(suffixes)}")
     parent = p.parent
@@ -119,6 +175,66 @@ def check_output_path(path: str | Path, option: str, suffixes: tuple[str, ...],
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InputError(f"{option} {str(p)!r}: folder {str(parent)!r} is not writable")
     return p
+
+
+def device_error(path: str | Path, exc: OSError) -> OSError:
+    """The one-line :class:`DeviceError` for an OS error while writing into device ``path``
+    (a broken pipe stays a :class:`BrokenPipeError`: a reader that quit early)."""
+    if isinstance(exc, BrokenPipeError):
+        return exc
+    reason = exc.strerror or type(exc).__name__
+    return DeviceError(exc.errno or errno.EIO, f"cannot write {str(path)!r}: {reason}")
+
+
+def open_device(path: str | Path) -> int:
+    """A file descriptor open for writing into device ``path`` (see :func:`is_device`).
+
+    When ``path`` is this process's standard output or error (``/dev/stdout``,
+    ``/dev/fd/1``, or a file they were redirected to), the descriptor shares its offset, so
+    the bytes follow what was printed before instead of overwriting it; the Python stream
+    is flushed first. The path is never created or truncated.
+
+    Raises
+    ------
+    DeviceError
+        When it cannot be opened.
+    """
+    try:
+        st = os.stat(path)
+        fd = _std_stream(st)
+        if fd is not None:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                (sys.stdout if fd == 1 else sys.stderr).flush()
+            return os.dup(fd)
+        return os.open(path, os.O_WRONLY | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise device_error(path, exc) from None
+
+
+def write_fd(fd: int, data: bytes, path: str | Path) -> None:
+    """Write all of ``data`` to ``fd`` (a device's, for messages named ``path``).
+
+    Raises
+    ------
+    DeviceError
+        On a write error (``/dev/full``: no space left on device).
+    """
+    view = memoryview(data)
+    try:
+        while view:
+            view = view[os.write(fd, view):]
+    except OSError as exc:
+        raise device_error(path, exc) from None
+
+
+def _copy_into_device(tmp: str, target: Path) -> None:
+    fd = open_device(target)
+    try:
+        with open(tmp, "rb") as src:
+            while chunk := src.read(1 << 20):
+                write_fd(fd, chunk, target)
+    finally:
+        os.close(fd)
 
 
 #: Age (s) after which a hidden temporary left beside a target by a killed writer is removed.
@@ -162,44 +278,134 @@ def output_error(path: str | Path, exc: OSError) -> OutputError:
     return OutputError(f"cannot write {str(path)!r}: {reason}")
 
 
-@contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success it replaces ``path`` atomically.
+class _Pending:
+    """A written temporary waiting for the end of an :func:`output_group`."""
 
-    The temporary is flushed to disk before the move, so after a crash the target is the
-    old file or the new one, never a mix. On any error the temporary is removed and the old
-    target left as it was; an OS error (read-only folder, full disk, a folder in the way)
-    becomes an :class:`OutputError` naming the path and the reason. Stale temporaries of
-    earlier killed writers to the same target are removed first
+    def __init__(self, tmp: str, target: Path, device: bool) -> None:
+        self.tmp, self.target, self.device = tmp, target, device
+
+    def commit(self) -> None:
+        if self.device:
+            _copy_into_device(self.tmp, self.target)
+            return
+        try:
+            if self.target.is_dir():
+                raise IsADirectoryError(errno.EISDIR, "it is a folder")
+            os.replace(self.tmp, self.target)
+        except OSError as exc:
+            raise output_error(self.target, exc) from None
+
+    def discard(self) -> None:
+        with contextlib.suppress(OSError):
+            os.unlink(self.tmp)
+
+
+_GROUP: contextvars.ContextVar[list[_Pending] | None] = contextvars.ContextVar(
+    "gaitopt_output_group", default=None)
+
+
+@contextlib.contextmanager
+def output_group() -> Iterator[None]:
+    """Make the file writes inside the block all or nothing.
+
+    Every :func:`atomic_path` inside the block writes its temporary as usual but moves it
+    into place only when the block ends without an error: first the devices (written into,
+    so a full ``/dev/full`` fails before any file changed), then the files, in the order
+    they were written (a setpoint table before its sidecar). An error inside the block
+    leaves every target as it was and removes the temporaries. A group inside a group joins
+    the outer one.
+
+    Raises
+    ------
+    OutputError, DeviceError
+        When a file cannot be moved into place or a device written.
+    """
+    if _GROUP.get() is not None:
+        yield
+        return
+    pending: list[_Pending] = []
+    token = _GROUP.set(pending)
+    try:
+        yield
+        _GROUP.reset(token)
+        token = None
+        for item in [p for p in pending if p.device] + [p for p in pending if not p.device]:
+            item.commit()
+            pending.remove(item)
+            item.discard()  # a device's temporary (a file's is moved already)
+    finally:
+        if token is not None:
+            _GROUP.reset(token)
+        for item in pending:
+            item.discard()
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path to write; on success it replaces ``path`` atomically.
+
+    The temporary (beside ``path``) is flushed to disk before the move, so after a crash the
+    target is the old file or the new one, never a mix. On any error the temporary is
+    removed and the old target left as it was; an OS error (read-only folder, full disk, a
+    folder in the way) becomes an :class:`OutputError` naming the path and the reason. Stale
+    temporaries of earlier killed writers to the same target are removed first
     (:func:`remove_stale_temporaries`).
+
+    When ``path`` is a device or FIFO (:func:`is_device`) the temporary is made in the
+    system's temporary folder instead, and on success its bytes are written into the device
+    (:func:`open_device`); the device is never replaced and nothing is created beside it.
+    Inside an :func:`output_group` the move (or the device write) waits for the group's end.
+
+    Parameters
+    ----------
+    path : str or Path
+        The target.
+    suffix : str, optional
+        Suffix of the temporary (default: the target's), for writers that choose the
+        format by the name (a device's name has no suffix).
 
     Raises
     ------
     OutputError
         When the temporary cannot be created, written or moved into place.
+    DeviceError
+        When the device cannot be written (``/dev/full``: no space left on device).
     """
     target = Path(path)
-    remove_stale_temporaries(target)
+    device = is_device(target)
+    suffix = target.suffix if suffix is None else suffix
     try:
-        fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(target), suffix=target.suffix,
-                                   dir=target.parent)
+        if device:
+            fd, tmp = tempfile.mkstemp(prefix="gaitopt-", suffix=suffix)
+        else:
+            remove_stale_temporaries(target)
+            fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(target), suffix=suffix,
+                                       dir=target.parent)
     except OSError as exc:
         raise output_error(target, exc) from None
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
+    handed_over = False
     try:
         try:
             yield Path(tmp)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
-            _fsync(tmp)
-            if target.is_dir():
-                raise IsADirectoryError(errno.EISDIR, "it is a folder")
-            os.replace(tmp, target)
+            item = _Pending(tmp, target, device)
+            if not device:
+                os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+                _fsync(tmp)
+            group = _GROUP.get()
+            if group is not None:
+                group.append(item)
+                handed_over = True
+            else:
+                item.commit()
+        except (DeviceError, BrokenPipeError, OutputError):
+            raise
         except OSError as exc:
             raise output_error(target, exc) from None
     finally:
-        if os.path.exists(tmp):
+        if not handed_over and os.path.exists(tmp):
             os.unlink(tmp)
 
 
@@ -211,15 +417,19 @@ def _fsync(path: str) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> None:
-    """Call ``writer(tmp_path)`` and move the result to ``path`` atomically.
+def write_atomic(path: str | Path, writer: Callable[[Path], None],
+                 suffix: str | None = None) -> None:
+    """Call ``writer(tmp_path)`` and move the result to ``path`` atomically (into it, for a
+    device; ``suffix``: of the temporary, see :func:`atomic_path`).
 
     Raises
     ------
     OutputError
         When the file cannot be written (see :func:`atomic_path`).
+    DeviceError
+        When a device cannot be written.
     """
-    with atomic_path(path) as tmp:
+    with atomic_path(path, suffix=suffix) as tmp:
         writer(tmp)
 
 

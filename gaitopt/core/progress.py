@@ -19,11 +19,16 @@ class Progress:
         Text shown beside the bar.
     enabled : bool, optional
         Force the bar on or off; default: on when stderr is a TTY.
+    estimate_s : float, optional
+        An estimate of the whole work's time, s, shown beside the bar (``est. 3.9 h``) from
+        the start, before the measured rate gives an eta.
     """
 
-    def __init__(self, total: int, label: str = "", enabled: bool | None = None) -> None:
+    def __init__(self, total: int, label: str = "", enabled: bool | None = None,
+                 estimate_s: float | None = None) -> None:
         self.total = max(int(total), 1)
         self.label = label
+        self.estimate_s = estimate_s
         self.done = 0
         self.enabled = sys.stderr.isatty() if enabled is None else enabled
         self._t0 = time.perf_counter()
@@ -45,21 +50,37 @@ class Progress:
         elapsed = now - self._t0
         eta = elapsed / frac - elapsed if frac > 0 else float("nan")
         bar = "#" * int(width * frac) + "." * (width - int(width * frac))
+        est = f" (est. {duration(self.estimate_s)})" if self.estimate_s is not None else ""
         sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {self.label:<28.28} "
-                         f"{elapsed:5.1f} s, eta {eta:5.1f} s")
+                         f"{elapsed:5.1f} s, eta {duration(eta) if frac > 0 else '?'}{est}")
         sys.stderr.flush()
 
     def close(self) -> None:
         """Clear the bar's line."""
         if self.enabled:
-            sys.stderr.write("\r" + " " * 100 + "\r")
+            sys.stderr.write("\r" + " " * 110 + "\r")
             sys.stderr.flush()
 
     def __enter__(self) -> Progress:
+        if self.enabled and self.estimate_s is not None:
+            self._draw(time.perf_counter())  # the estimate shows before the first update
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def duration(seconds: float) -> str:
+    """A duration for people: ``"5.0 s"``, ``"12 min"``, ``"3.9 h"``, ``"2.1 days"``."""
+    if not seconds == seconds:  # NaN
+        return "?"
+    if seconds < 90:
+        return f"{seconds:.1f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
 
 
 def terminal_progress(done: int, total: int, text: str) -> None:

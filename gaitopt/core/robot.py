@@ -4,7 +4,8 @@ The schema is fixed: every key below is required and an unknown key is an error,
 in a robot file cannot silently fall back to a default. Angles are given in degrees in the
 file and stored in radians; speeds in rpm in the file and stored in rad/s. :data:`SCHEMA`
 holds the scalar keys, :data:`RANGES` the ``[lower, upper]`` pairs (the ``[validated]``
-table: where the model was checked against the real robot).
+table: where the model was checked against the real robot), :data:`PHYSICAL` the physical
+range of every value, checked on load (and by :meth:`RobotParams.replace`).
 """
 
 from __future__ import annotations
@@ -19,47 +20,117 @@ from importlib import resources
 from pathlib import Path
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, read_toml_bytes
+from gaitopt.core.fileio import check_keys, fmt, read_toml_bytes
 
-#: Schema: section -> key -> (attribute, unit, check, allowed-range text, to-SI factor).
-_POS = (lambda v: v > 0, "> 0")
-_NONNEG = (lambda v: v >= 0, ">= 0")
-_ANY = (lambda v: True, "finite")
+#: The physical range of every robot-file value, in the file's unit: section -> key ->
+#: (lower, upper). Generous on purpose: a climbing robot ten times larger or smaller than the
+#: paper's (a thousand times the mass) loads; a value outside is no robot (``m = 1e300``,
+#: ``voltage_max = 1e300``) and is refused on load, naming the file and the key. The bounds
+#: are inclusive except those in :data:`OPEN_BOUNDS`. They are stated in the shipped robot
+#: file's comments and in docs/cli.md.
+PHYSICAL: dict[str, dict[str, tuple[float, float]]] = {
+    "body": {"m": (1e-3, 1e4), "Rg": (1e-4, 10.0), "a": (1e-4, 10.0),
+             "alpha_deg": (-90.0, 90.0), "width": (1e-4, 10.0), "length": (1e-4, 10.0)},
+    "arm": {"ln": (0.0, 10.0), "l1": (1e-4, 10.0), "l2": (1e-4, 10.0)},
+    # F: 200 times the paper robot's weight; C: a damping time m / C of 5 ns for it, up to
+    # which CVODES still integrates (fixed-step RK4 fails from a few hundred N s/m, saying so)
+    "resistance": {"F": (0.0, 1e4), "C": (0.0, 1e9), "eps": (1e-6, 1.0)},
+    "environment": {"g": (0.1, 100.0)},
+    "drive": {"N": (0.01, 1e5), "Ns": (0.01, 1e5), "encoder_ppr": (1.0, 1e6),
+              "home_sprawl_deg": (-180.0, 180.0)},
+    "limits": {"sprawl_min_deg": (-180.0, 180.0), "sprawl_max_deg": (-180.0, 180.0),
+               "arm_motor_speed_max_rpm": (1.0, 1e5), "sprawl_motor_speed_max_rpm": (1.0, 1e5),
+               # the model's range of the period (gaitopt.core.gait.TP_MIN, TP_MAX)
+               "tp_min": (0.1, 20.0), "tp_max": (0.1, 20.0), "voltage_margin": (0.0, 1.0)},
+    "motor": {"voltage_max": (0.1, 1000.0), "resistance": (1e-3, 1e4), "kt": (1e-5, 100.0),
+              "ke": (1e-5, 100.0), "inertia": (1e-10, 10.0), "friction": (0.0, 1.0),
+              "current_max": (1e-3, 1000.0)},
+    "controller": {"rate_hz": (10.0, 1e5), "kp": (0.0, 1e5), "kd": (0.0, 1e4),
+                   "ki": (0.0, 1e6), "claw_overlap_s": (0.0, 10.0)},
+    "claw": {"close_time_s": (0.0, 10.0), "grab_rise_speed_max": (-10.0, 10.0)},
+    "validated": {"tp_s": (0.1, 20.0), "Am_deg": (0.0, 90.0), "Om_deg": (-180.0, 180.0)},
+}
+#: Bounds of :data:`PHYSICAL` that are excluded: (section.key, "lower" or "upper").
+OPEN_BOUNDS: frozenset[tuple[str, str]] = frozenset({
+    ("body.alpha_deg", "lower"), ("body.alpha_deg", "upper"),
+    ("limits.voltage_margin", "lower")})
+
+
+def physical_range(section: str, key: str) -> tuple[float, float]:
+    """The physical range (lower, upper) of a robot-file value, in the file's unit."""
+    return PHYSICAL[section][key]
+
+
+def range_text(section: str, key: str, unit: str = "") -> str:
+    """``"in [0.001, 10000] kg"``: the physical range of a robot-file value, for messages."""
+    lo, hi = PHYSICAL[section][key]
+    left = "(" if (f"{section}.{key}", "lower") in OPEN_BOUNDS else "["
+    right = ")" if (f"{section}.{key}", "upper") in OPEN_BOUNDS else "]"
+    return f"in {left}{fmt(lo)}, {fmt(hi)}{right}" + (f" {unit}" if unit else "")
+
+
+def in_range(section: str, key: str, v: float) -> bool:
+    """Whether ``v`` (file unit) is a finite number in the physical range of the value."""
+    lo, hi = PHYSICAL[section][key]
+    name = f"{section}.{key}"
+    return (math.isfinite(v) and (lo < v if (name, "lower") in OPEN_BOUNDS else lo <= v)
+            and (v < hi if (name, "upper") in OPEN_BOUNDS else v <= hi))
+
+
+def resistance_problem(name: str, value: float, shown: str | None = None) -> str:
+    """Why ``value`` cannot be the resistance ``name`` ("F", N, or "C", N s/m), or ''.
+
+    The one check of a resistance given apart from a robot file (``--F``, ``--C``, a
+    sweep's grid values): the robot file's physical range (:data:`PHYSICAL`). ``shown``
+    names it in the message (default: ``name``).
+    """
+    unit = _UNITS["resistance"][name][1]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"{shown or name} must be a number ({unit}), got {fmt(value)}"
+    if in_range("resistance", name, float(value)):
+        return ""
+    return (f"{shown or name} = {fmt(value)} {unit} must be a number "
+            f"{range_text('resistance', name, unit)} (resistance.{name}'s physical range)")
+
+
 _DEG = math.pi / 180
 _RPM = 2 * math.pi / 60
-SCHEMA: dict[str, dict[str, tuple]] = {
-    "body": {"m": ("m", "kg", *_POS, 1.0), "Rg": ("Rg", "m", *_POS, 1.0),
-             "a": ("a", "m", *_POS, 1.0),
-             "alpha_deg": ("alpha", "deg", lambda v: -90 < v < 90, "in (-90, 90)", _DEG),
-             "width": ("width", "m", *_POS, 1.0), "length": ("length", "m", *_POS, 1.0)},
-    "arm": {"ln": ("ln", "m", *_NONNEG, 1.0), "l1": ("l1", "m", *_POS, 1.0),
-            "l2": ("l2", "m", *_POS, 1.0)},
-    "resistance": {"F": ("F", "N", *_NONNEG, 1.0), "C": ("C", "N s/m", *_NONNEG, 1.0),
-                   "eps": ("eps", "m/s", *_POS, 1.0)},
-    "environment": {"g": ("g", "m/s^2", *_POS, 1.0)},
-    "drive": {"N": ("N", "", *_POS, 1.0), "Ns": ("Ns", "", *_POS, 1.0),
-              "encoder_ppr": ("encoder_ppr", "pulses/rev", *_POS, 1.0),
-              "home_sprawl_deg": ("home_sprawl", "deg", *_ANY, _DEG)},
-    "limits": {"sprawl_min_deg": ("sprawl_min", "deg", *_ANY, _DEG),
-               "sprawl_max_deg": ("sprawl_max", "deg", *_ANY, _DEG),
-               "arm_motor_speed_max_rpm": ("arm_motor_speed_max", "rpm", *_POS, _RPM),
-               "sprawl_motor_speed_max_rpm": ("sprawl_motor_speed_max", "rpm", *_POS, _RPM),
-               "tp_min": ("tp_min", "s", *_POS, 1.0), "tp_max": ("tp_max", "s", *_POS, 1.0),
-               "voltage_margin": ("voltage_margin", "", lambda v: 0 < v <= 1, "in (0, 1]",
-                                  1.0)},
-    "motor": {"voltage_max": ("voltage_max", "V", *_POS, 1.0),
-              "resistance": ("motor_resistance", "ohm", *_POS, 1.0),
-              "kt": ("kt", "N m/A", *_POS, 1.0), "ke": ("ke", "V s/rad", *_POS, 1.0),
-              "inertia": ("motor_inertia", "kg m^2", *_POS, 1.0),
-              "friction": ("motor_friction", "N m s/rad", *_NONNEG, 1.0),
-              "current_max": ("current_max", "A", *_POS, 1.0)},
-    "controller": {"rate_hz": ("control_rate", "Hz", *_POS, 1.0),
-                   "kp": ("kp", "V/rad", *_NONNEG, 1.0), "kd": ("kd", "V s/rad", *_NONNEG, 1.0),
-                   "ki": ("ki", "V/(rad s)", *_NONNEG, 1.0),
-                   "claw_overlap_s": ("claw_overlap", "s", *_NONNEG, 1.0)},
-    "claw": {"close_time_s": ("claw_close_time", "s", *_NONNEG, 1.0),
-             "grab_rise_speed_max": ("grab_rise_speed_max", "m/s", *_ANY, 1.0)},
+
+
+def _entry(section: str, key: str, attr: str, unit: str, factor: float = 1.0) -> tuple:
+    """A :data:`SCHEMA` entry: (attribute, unit, check, allowed-range text, to-SI factor)."""
+    return (attr, unit, lambda v: in_range(section, key, v), range_text(section, key), factor)
+
+
+#: Schema: section -> key -> (attribute, unit, check, allowed-range text, to-SI factor).
+_UNITS: dict[str, dict[str, tuple]] = {
+    "body": {"m": ("m", "kg"), "Rg": ("Rg", "m"), "a": ("a", "m"),
+             "alpha_deg": ("alpha", "deg", _DEG), "width": ("width", "m"),
+             "length": ("length", "m")},
+    "arm": {"ln": ("ln", "m"), "l1": ("l1", "m"), "l2": ("l2", "m")},
+    "resistance": {"F": ("F", "N"), "C": ("C", "N s/m"), "eps": ("eps", "m/s")},
+    "environment": {"g": ("g", "m/s^2")},
+    "drive": {"N": ("N", ""), "Ns": ("Ns", ""), "encoder_ppr": ("encoder_ppr", "pulses/rev"),
+              "home_sprawl_deg": ("home_sprawl", "deg", _DEG)},
+    "limits": {"sprawl_min_deg": ("sprawl_min", "deg", _DEG),
+               "sprawl_max_deg": ("sprawl_max", "deg", _DEG),
+               "arm_motor_speed_max_rpm": ("arm_motor_speed_max", "rpm", _RPM),
+               "sprawl_motor_speed_max_rpm": ("sprawl_motor_speed_max", "rpm", _RPM),
+               "tp_min": ("tp_min", "s"), "tp_max": ("tp_max", "s"),
+               "voltage_margin": ("voltage_margin", "")},
+    "motor": {"voltage_max": ("voltage_max", "V"), "resistance": ("motor_resistance", "ohm"),
+              "kt": ("kt", "N m/A"), "ke": ("ke", "V s/rad"),
+              "inertia": ("motor_inertia", "kg m^2"),
+              "friction": ("motor_friction", "N m s/rad"), "current_max": ("current_max", "A")},
+    "controller": {"rate_hz": ("control_rate", "Hz"), "kp": ("kp", "V/rad"),
+                   "kd": ("kd", "V s/rad"), "ki": ("ki", "V/(rad s)"),
+                   "claw_overlap_s": ("claw_overlap", "s")},
+    "claw": {"close_time_s": ("claw_close_time", "s"),
+             "grab_rise_speed_max": ("grab_rise_speed_max", "m/s")},
 }
+SCHEMA: dict[str, dict[str, tuple]] = {
+    section: {key: _entry(section, key, *spec) for key, spec in keys.items()}
+    for section, keys in _UNITS.items()}
 #: Range keys ([lower, upper] in the file): section -> key -> (attribute, unit, to-SI factor).
 RANGES: dict[str, dict[str, tuple]] = {
     "validated": {"tp_s": ("validated_tp", "s", 1.0), "Am_deg": ("validated_Am", "deg", _DEG),
@@ -130,7 +201,7 @@ class RobotParams:
     sha256: str = ""
 
     def __post_init__(self) -> None:
-        _validate(self, self.source)
+        _validate(self, "robot" if self.source.startswith("<") else f"robot file {self.source}")
 
     def replace(self, **changes: float) -> RobotParams:
         """Copy with some attributes changed (SI units), validated again.
@@ -144,7 +215,12 @@ class RobotParams:
         for key in changes:
             if key not in names:
                 raise InputError(f"unknown robot parameter {key!r}; allowed: {sorted(names)}")
-        return dataclasses.replace(self, **changes)
+        try:
+            return dataclasses.replace(self, **changes)
+        except InputError as exc:  # the changed value is at fault, not the file
+            text = str(exc).split(": ", 1)[-1]
+            raise InputError(f"robot {self.name} with {', '.join(changes)} replaced: "
+                             f"{text}") from None
 
     @property
     def counts_per_rev(self) -> float:
@@ -166,27 +242,40 @@ class RobotParams:
 
 
 def _validate(rp: RobotParams, where: str) -> None:
+    ppr = rp.encoder_ppr
+    if isinstance(ppr, (int, float)) and math.isfinite(ppr) and not float(ppr).is_integer():
+        raise InputError(f"{where}: drive.encoder_ppr = {fmt(ppr)} must be a whole number of "
+                         "pulses/rev (a positive integer)")
     for section, keys in SCHEMA.items():
         for key, (attr, unit, check, allowed, factor) in keys.items():
             v = getattr(rp, attr)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"{where}: {section}.{key} must be a number ({unit or 'ratio'}), "
+                                 f"got {fmt(v)}")
             shown = v / factor
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and check(shown)):
+            if not check(shown):
                 u = f" {unit}" if unit else ""
-                raise InputError(f"{where}: {section}.{key} = {shown:.6g} must be {allowed}{u}")
-    if not float(rp.encoder_ppr).is_integer():
-        raise InputError(f"{where}: drive.encoder_ppr = {rp.encoder_ppr:.6g} must be a whole "
-                         "number of pulses/rev (a positive integer)")
+                raise InputError(f"{where}: {section}.{key} = {fmt(shown)}{u} must be "
+                                 f"{allowed}{u} (a physical robot's range)")
     for section, keys in RANGES.items():
         for key, (attr, unit, factor) in keys.items():
             v = getattr(rp, attr)
             ok = (isinstance(v, tuple) and len(v) == 2
-                  and all(isinstance(x, (int, float)) and math.isfinite(x) for x in v)
-                  and v[0] <= v[1])
+                  and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                          and math.isfinite(x) for x in v) and v[0] <= v[1])
             if not ok:
-                raise InputError(f"{where}: {section}.{key} = {repr(v)[:40]} must be a pair [lower, "
+                shown = (f"[{', '.join(fmt(x) for x in v)}]" if isinstance(v, tuple)
+                         else fmt(v))
+                raise InputError(f"{where}: {section}.{key} = {shown} must be a pair [lower, "
                                  f"upper] of finite numbers ({unit}) with lower <= upper")
+            for x in v:
+                if not in_range(section, key, x / factor):
+                    raise InputError(f"{where}: {section}.{key} = [{fmt(v[0] / factor)}, "
+                                     f"{fmt(v[1] / factor)}] {unit}: both must be "
+                                     f"{range_text(section, key, unit)} (a physical robot's "
+                                     "range)")
     if rp.l2 <= rp.l1:
-        raise InputError(f"{where}: arm.l2 = {rp.l2:.6g} m must be > arm.l1 = {rp.l1:.6g} m "
+        raise InputError(f"{where}: arm.l2 = {fmt(rp.l2)} m must be > arm.l1 = {fmt(rp.l1)} m "
                          "(otherwise the crank-slider cannot close)")
     if rp.sprawl_min >= rp.sprawl_max:
         raise InputError(f"{where}: limits.sprawl_min_deg must be < limits.sprawl_max_deg")
@@ -261,14 +350,20 @@ def _parse(p: Path) -> RobotParams:
         if not isinstance(sec, dict):
             raise InputError(f"robot file {p}: missing section [{section}]")
         check_keys(sec, list(keys), f"robot file {p}", section)
-        for key, (attr, unit, _check, _allowed, factor) in keys.items():
+        for key, (attr, unit, _check, allowed, factor) in keys.items():
             if key not in sec:
-                raise InputError(f"robot file {p}: missing key {section}.{key} ({unit or 'number'})")
+                raise InputError(f"robot file {p}: missing key {section}.{key} "
+                                 f"({unit or 'number'})")
             v = sec[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"robot file {p}: {section}.{key} must be a number, got "
-                                 f"{repr(v)[:40]}")
-            values[attr] = float(v) * factor
+                                 f"{fmt(v)}")
+            try:
+                values[attr] = float(v) * factor
+            except OverflowError:  # an integer beyond any float
+                raise InputError(f"robot file {p}: {section}.{key} = {fmt(v)} must be "
+                                 f"{allowed}{f' {unit}' if unit else ''} (a physical robot's "
+                                 "range)") from None
     for section, keys in RANGES.items():
         sec = data.get(section)
         if not isinstance(sec, dict):
@@ -278,8 +373,15 @@ def _parse(p: Path) -> RobotParams:
             v = sec.get(key)
             if not (isinstance(v, list) and len(v) == 2 and all(
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                shown = (f"[{', '.join(fmt(x) for x in v)}]" if isinstance(v, list)
+                         else fmt(v))
                 raise InputError(f"robot file {p}: {section}.{key} must be a pair [lower, "
-                                 f"upper] ({unit}), got {v!r}")
-            values[attr] = (float(v[0]) * factor, float(v[1]) * factor)
+                                 f"upper] ({unit}), got {shown}")
+            try:
+                values[attr] = (float(v[0]) * factor, float(v[1]) * factor)
+            except OverflowError:
+                raise InputError(f"robot file {p}: {section}.{key} = [{fmt(v[0])}, "
+                                 f"{fmt(v[1])}]: both must be "
+                                 f"{range_text(section, key, unit)}") from None
     return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
                        **values)  # type: ignore[arg-type]
