@@ -13,7 +13,7 @@ from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
 from gaitopt.views.figures_data import NAMES, QUICK_ENV
 
-from .options import EXIT_FAILED, EXIT_OK, add_gait_options
+from .options import EXIT_FAILED, EXIT_OK, add_gait_options, report_stream
 
 #: Most stance phases per simulation of ``gaitopt figure`` (a figure runs up to a few hundred
 #: simulations).
@@ -41,7 +41,8 @@ def _register_figure(subparsers: Any) -> None:
                    "paper's robot)")
     p.add_argument("--steps", type=int, default=8, help="stance phases per simulation, at "
                    f"most {MAX_FIGURE_STEPS} (default 8; >= 6 for fig4, >= 4 otherwise)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file (a "
+                   "device or FIFO such as /dev/null is written into without it)")
     p.add_argument("--quick", action="store_true", default=None,
                    help=f"coarse grids (also set by {QUICK_ENV}=1)")
     p.add_argument("--dpi", type=int, default=120, help="resolution, 50..600 (default 120)")
@@ -60,7 +61,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     from gaitopt.views.figures import write_figure
 
     write_figure(args.name, out, robot, args.steps, args.quick, args.dpi)
-    print(f"wrote {out}")
+    print(f"wrote {out}", file=report_stream(True, out))
     return EXIT_OK
 
 
@@ -79,7 +80,8 @@ def _register_animate(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.gif",
                    help="animation to write: .gif, or .mp4 (needs ffmpeg on PATH); at most "
                    f"{MAX_FRAMES} frames (steps x tp / 2 x fps)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file (a "
+                   "device or FIFO such as /dev/null is written into without it)")
     p.set_defaults(func=_cmd_animate)
 
 
@@ -106,5 +108,6 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         print(f"gaitopt animate: {result.message}", file=sys.stderr)
         return EXIT_FAILED
     write_animation(result, out, fps=args.fps)
-    print(f"wrote {out} ({len(frame_times(result, args.fps))} frames at {args.fps:g} fps)")
+    print(f"wrote {out} ({len(frame_times(result, args.fps))} frames at {args.fps:g} fps)",
+          file=report_stream(True, out))
     return EXIT_OK

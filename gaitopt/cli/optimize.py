@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt, write_atomic
+from gaitopt.core.fileio import check_output_path, fmt, output_group, write_atomic
 from gaitopt.core.problem import MAX_STARTS
 
 from .options import (
@@ -18,6 +18,7 @@ from .options import (
     add_export_options,
     add_robot_options,
     export_table,
+    report_stream,
     robot_from_args,
 )
 
@@ -140,31 +141,33 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     problem = _problem_from_args(args)
     check_reachable(problem, robot, args)
     sol = optimize(problem, robot, progress=terminal_progress)
-    if sol.gait is not None and plot is not None and sol.status != FAILED:
-        res = simulate(sol.gait, robot, steps=8)
-        title = (f"{'optimised' if sol.success else 'closest reachable'} gait for "
-                 f"{problem.target_text}")
-        write_atomic(plot, lambda tmp: plot_climb(res, title=title + "\n" + _gait_line(sol))
-                     .savefig(tmp, dpi=130, format="png"))
     exported = None
-    if args.export and sol.success:
-        exported = export_table(sol.gait, robot, args, args.export)
+    with output_group():  # the plot and the table (and its sidecar), or none of them
+        if sol.gait is not None and plot is not None and sol.status != FAILED:
+            res = simulate(sol.gait, robot, steps=8)
+            title = (f"{'optimised' if sol.success else 'closest reachable'} gait for "
+                     f"{problem.target_text}")
+            write_atomic(plot, lambda tmp: plot_climb(res, title=title + "\n" + _gait_line(sol))
+                         .savefig(tmp, dpi=130, format="png"))
+        if args.export and sol.success:
+            exported = export_table(sol.gait, robot, args, args.export)
     check = None
     if args.closed_loop and sol.gait is not None and sol.status != FAILED:
         from gaitopt.optim.check import closed_loop_check
 
         check = closed_loop_check(sol.gait, robot, sol.velocity, sol.peak_voltage_V,
                                   sol.peak_current_A, check_hardware=False)
+    report = report_stream(True, plot, args.export if exported else None)
     if args.json:
         d = sol.to_dict()
         d["export"] = exported
         if args.closed_loop:
             d["closed_loop"] = check.to_dict() if check is not None else None
-        print(dumps(d))
+        print(dumps(d), file=report)
     else:
         robust = f"\n{sol.robust_text()}" if hasattr(sol, "robust_text") else ""
         print(opt_summary(sol) + robust + (f"\n{exported}" if exported else "")
-              + (f"\n{check.text()}" if check is not None else ""))
+              + (f"\n{check.text()}" if check is not None else ""), file=report)
     if check is not None and not check.success:
         print(f"gaitopt optimize: closed loop: {check.message}", file=sys.stderr)
         return EXIT_FAILED

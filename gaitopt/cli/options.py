@@ -5,17 +5,21 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
+from pathlib import Path
 from typing import Any
 
 from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt
-from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.fileio import check_output_path, fmt, is_device, is_stdout, write_text_atomic
+from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
-#: Upper bounds of --F (N) and --C (N s/m): 200 times the paper robot's weight, and a damping
-#: time m / C of 5 ns; beyond them even the CVODES reference integrator fails.
-MAX_F, MAX_C = 1e4, 1e9
+#: Upper bounds of --F (N) and --C (N s/m): the robot file's physical ranges of
+#: resistance.F and resistance.C (200 times the paper robot's weight, and a damping time m / C
+#: of 5 ns; beyond them even the CVODES reference integrator fails), which the sweep's grid
+#: values meet too.
+MAX_F, MAX_C = physical_range("resistance", "F")[1], physical_range("resistance", "C")[1]
 
 #: What each exit status of the ``gaitopt`` command means (``gaitopt --help`` and the
 #: documentation's CLI reference are generated from this).
@@ -50,15 +54,22 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
 
 
+def report_stream(written: bool, *outputs: str | Path | None) -> Any:
+    """Where a command prints its report: stderr when it has ``written`` its outputs and one of
+    them is the standard output (``--csv /dev/stdout``: the data stays clean for a pipe),
+    else stdout (a failed command wrote nothing and keeps stderr to its one line)."""
+    return sys.stderr if written and any(is_stdout(o) for o in outputs) else sys.stdout
+
+
 def add_robot_options(p: argparse.ArgumentParser) -> None:
     """Add the ``robot`` option group: ``--robot FILE``, ``--F`` (N) and ``--C`` (N s/m)."""
     g = p.add_argument_group("robot")
     g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
                    "robot, robot/ko2016.toml)")
     g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N, "
-                   "0..1e4 (default: the robot file's, 2.5 N)")
+                   f"0..{MAX_F:g} (default: the robot file's, 2.5 N)")
     g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
-                   "N s/m, 0..1e9 (default: the robot file's, 17.5 N s/m)")
+                   f"N s/m, 0..{MAX_C:g} (default: the robot file's, 17.5 N s/m)")
 
 
 def add_gait_options(p: argparse.ArgumentParser) -> None:
@@ -79,11 +90,12 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
     """The robot of ``--robot`` with the ``--F`` and ``--C`` overrides (InputError if bad)."""
     robot = load_robot(args.robot)
     changes = {}
-    for name, unit, hi in (("F", "N", MAX_F), ("C", "N s/m", MAX_C)):
+    for name in ("F", "C"):
         v = getattr(args, name)
         if v is not None:
-            if not (math.isfinite(v) and 0 <= v <= hi):
-                raise InputError(f"--{name} = {fmt(v)} must be a number in 0..{hi:g} {unit}")
+            problem = resistance_problem(name, v, shown=f"--{name}")
+            if problem:
+                raise InputError(problem)
             changes[name] = float(v)
     return robot.replace(**changes) if changes else robot
 
@@ -112,7 +124,8 @@ def add_export_options(p: argparse.ArgumentParser, gait: bool = True,
                        "(motor voltage and current, claw engagement, claw closing time: "
                        "assumed values of the robot file); the motor speed limits always apply")
     g.add_argument("--force", action="store_true", help="overwrite existing files (the table, "
-                   "its sidecar and --plot)")
+                   "its sidecar and --plot); a device or FIFO (/dev/null, /dev/stdout) is "
+                   "written into without it, the table only (no sidecar beside a device)")
 
 
 def check_export_args(args: argparse.Namespace) -> None:
@@ -128,10 +141,26 @@ def check_export_args(args: argparse.Namespace) -> None:
                          "number >= 0 s (and below tp/2)")
 
 
+def write_table(table: Any, path: str | Path, force: bool) -> str:
+    """Write a setpoint table and its sidecar (``path`` .csv and .json); returns "wrote ...".
+
+    A device or FIFO (``/dev/null``, ``/dev/stdout``; :func:`gaitopt.core.fileio.is_device`)
+    gets the table only, written into it: a sidecar cannot sit beside a device (a controller
+    needs the pair of files, so export to a file for the robot).
+    """
+    if is_device(path):
+        write_text_atomic(path, table.csv_text())
+        return f"wrote the table into {path} (a device: no sidecar)"
+    from gaitopt.robotio.export import write_setpoints
+
+    out = write_setpoints(table, path, force=force)
+    return f"wrote {out} and {out.with_suffix('.json').name}"
+
+
 def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
     """Write the setpoint table of ``gait`` (or of ``schedule``, a
     :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
-    from gaitopt.robotio.export import schedule_setpoints, setpoints, write_setpoints
+    from gaitopt.robotio.export import schedule_setpoints, setpoints
 
     option = {"optimize": "--export"}.get(args.command, "-o")
     check_output_path(path, option, (".csv",), force=args.force)
@@ -147,11 +176,11 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
         table = setpoints(gait, robot, strides=4 if args.strides is None else args.strides,
                           rate=args.rate, claw_overlap=args.claw_overlap,
                           check_hardware=hardware)
-    out = write_setpoints(table, path, force=args.force)
+    wrote = write_table(table, path, force=args.force)
     ramp = table.meta["ramp"]
     pk = table.meta["peak_motor_speed_rpm"]
     legs = len(table.meta["schedule"])
-    line = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} rows at "
+    line = (f"{wrote}: {table.meta['rows']} rows at "
             f"{table.meta['rate_hz']:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
             f"{table.meta['strides']} strides{f' in {legs} legs' if legs > 1 else ''}; peak "

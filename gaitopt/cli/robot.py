@@ -18,6 +18,7 @@ from .options import (
     add_gait_options,
     add_robot_options,
     export_table,
+    report_stream,
     robot_from_args,
 )
 
@@ -30,10 +31,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.schedule:
         from gaitopt.core.schedule import load_schedule
 
-        print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)))
+        print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)),
+              file=report_stream(True, args.output))
         return EXIT_OK
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
-    print(export_table(gait, robot, args, args.output))
+    print(export_table(gait, robot, args, args.output), file=report_stream(True, args.output))
     return EXIT_OK
 
 
@@ -84,13 +86,14 @@ def cmd_controller(args: argparse.Namespace) -> int:
     d["outside_validated"] = res.gait.outside_validated(robot)
     d["extrapolated"] = bool(d["outside_validated"])
     if args.json:
-        print(dumps(d))
+        print(dumps(d), file=report_stream(res.success, plot))
     else:
         from gaitopt.views.report import controller_summary
 
         replan_ms = (1e3 * float(np.median(steering.log.replan_times_s))
                      if steering is not None and steering.log.replan_times_s else None)
-        print(controller_summary(d, str(res.status), res.message, replan_ms))
+        print(controller_summary(d, str(res.status), res.message, replan_ms),
+              file=report_stream(res.success, plot))
     if not res.success:
         print(f"gaitopt controller: {res.message}", file=sys.stderr)
         return EXIT_FAILED
@@ -143,5 +146,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
                     "ideal vs achieved COM trajectory, as a PNG")
-    co.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
+    co.add_argument("--force", action="store_true", help="overwrite an existing --plot file (a "
+                    "device or FIFO such as /dev/null is written into without it)")
     co.set_defaults(func=cmd_controller)

@@ -8,10 +8,23 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt, write_atomic, write_text_atomic
+from gaitopt.core.fileio import (
+    check_output_path,
+    fmt,
+    output_group,
+    write_atomic,
+    write_text_atomic,
+)
 from gaitopt.core.gait import Gait
 
-from .options import EXIT_FAILED, EXIT_OK, add_gait_options, add_robot_options, robot_from_args
+from .options import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_gait_options,
+    add_robot_options,
+    report_stream,
+    robot_from_args,
+)
 
 #: Most stance phases one ``gaitopt simulate`` runs (about a second of work; the library
 #: allows gaitopt.simulation.MAX_STEPS).
@@ -41,7 +54,9 @@ def register(sub: Any) -> None:
     out.add_argument("--plot", metavar="FILE.png", help="write the COM trajectory, footholds "
                      "and body poses as a PNG")
     out.add_argument("--csv", metavar="FILE.csv", help="write the sampled trajectory as CSV")
-    out.add_argument("--force", action="store_true", help="overwrite existing --plot/--csv files")
+    out.add_argument("--force", action="store_true", help="overwrite existing --plot/--csv "
+                     "files (a device or FIFO such as /dev/null or /dev/stdout is written into "
+                     "without it)")
     sim.set_defaults(func=cmd_simulate)
 
 
@@ -70,11 +85,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
                       method=args.method)
     if result.success:
-        if plot is not None:
-            write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130, format="png"))
-        if csv is not None:
-            write_text_atomic(csv, sim_csv(result))
-    print(dumps(sim_dict(result)) if args.json else sim_summary(result))
+        with output_group():  # both files or neither (a device first: /dev/full fails early)
+            if plot is not None:
+                write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130,
+                                                                         format="png"))
+            if csv is not None:
+                write_text_atomic(csv, sim_csv(result))
+    print(dumps(sim_dict(result)) if args.json else sim_summary(result),
+          file=report_stream(result.success, plot, csv))
     if not result.success:
         print(f"gaitopt simulate: {result.message}", file=sys.stderr)
         return EXIT_FAILED
@@ -99,14 +117,16 @@ def _simulate_schedule(args: argparse.Namespace, plot, csv) -> int:
     schedule = load_schedule(args.schedule)
     result = simulate_schedule(schedule, robot, theta_b0=math.radians(args.theta_b0))
     if result.success:
-        if plot is not None:
-            from gaitopt.views.path_plot import plot_path
+        with output_group():
+            if plot is not None:
+                from gaitopt.views.path_plot import plot_path
 
-            write_atomic(plot, lambda tmp: plot_path(result).savefig(tmp, dpi=130,
-                                                                     format="png"))
-        if csv is not None:
-            write_text_atomic(csv, schedule_csv(result))
-    print(dumps(result.to_dict()) if args.json else schedule_summary(result))
+                write_atomic(plot, lambda tmp: plot_path(result).savefig(tmp, dpi=130,
+                                                                         format="png"))
+            if csv is not None:
+                write_text_atomic(csv, schedule_csv(result))
+    print(dumps(result.to_dict()) if args.json else schedule_summary(result),
+          file=report_stream(result.success, plot, csv))
     if not result.success:
         print(f"gaitopt simulate: {result.message}", file=sys.stderr)
         return EXIT_FAILED

@@ -6,7 +6,7 @@ import re
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.fileio import check_output_path, is_device, write_atomic
 from gaitopt.core.robot import load_robot
 from gaitopt.sweep.evaluate import default_threads
 from gaitopt.sweep.grid import (
@@ -21,6 +21,8 @@ from gaitopt.sweep.record import record_path
 from gaitopt.sweep.run import NO_DASK, check_settings, sweep_to_csv
 from gaitopt.sweep.table import CHUNK_SIZE
 from gaitopt.views.sweep_plot import plot_sweep
+
+from .options import report_stream
 
 # ------------------------------------------------------------------------ command line
 _FLAGS = (("--Am", "Am", "DEG", "sprawl swing amplitude, deg (default 0 deg)"),
@@ -69,7 +71,9 @@ def register(subparsers: Any) -> None:
                     "the rows already in the output CSV (refused when they were made with "
                     "other settings: robot file, steps, F/C defaults, grid)")
     og.add_argument("--force", action="store_true", help="overwrite an existing output CSV "
-                    "(and its settings record and --plot)")
+                    "(and its settings record and --plot); a device or FIFO (/dev/null, "
+                    "/dev/stdout) is written into without it, rows only (no settings "
+                    "record, no --resume)")
     og.add_argument("--dask", metavar="ADDRESS", help="run the chunks on the dask.distributed "
                     "scheduler at ADDRESS (e.g. tcp://host:8786; needs gaitopt[dask])")
     og.add_argument("--chunk-size", type=int, default=CHUNK_SIZE, metavar="N",
@@ -99,8 +103,9 @@ def cmd_sweep(args: Any) -> int:
     if args.resume and args.force:
         raise InputError("--resume and --force cannot be combined")
     out = check_output_path(args.output, "-o", (".csv",), force=args.force or args.resume)
-    check_output_path(record_path(out), "settings record", (".json",),
-                      force=args.force or args.resume)
+    if not is_device(out):  # a device or FIFO gets the rows only (no record beside it)
+        check_output_path(record_path(out), "settings record", (".json",),
+                          force=args.force or args.resume)
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force or args.resume)
             if args.plot else None)
     client = None
@@ -129,5 +134,6 @@ def cmd_sweep(args: Any) -> int:
           f"{' (zipped)' if grid.zip and len(grid.swept) > 1 else ''}, {steps} steps each; "
           f"{len(result) - failed} succeeded, {failed} failed"
           + (f"; {kept} rows kept from the existing file" if args.resume else "")
-          + f"; wrote {out}" + (f" and {plot}" if plot is not None else ""))
+          + f"; wrote {out}" + (f" and {plot}" if plot is not None else ""),
+          file=report_stream(True, out, plot))
     return 0

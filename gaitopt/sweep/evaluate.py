@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 from gaitopt.core.results import Status
-from gaitopt.core.robot import RobotParams
+from gaitopt.core.robot import RobotParams, resistance_problem
 from gaitopt.model.params import param_columns
 from gaitopt.simulation import simulate_batch
 from gaitopt.sweep.grid import PARAMS
@@ -54,12 +54,22 @@ def evaluate_block(block: np.ndarray, robot: RobotParams, steps: int = 8,
     velocity : ndarray, shape (n, 2)
         Steady velocity (vx, vy) in m/s; NaN where the point failed.
     reasons : list of str
-        Why each point failed, '' where it succeeded.
+        Why each point failed, '' where it succeeded: an input the single-gait commands
+        refuse (the same message: F or C outside the robot file's physical range, tp outside
+        the model's, a degenerate sprawl range...) or a diverged integration.
     """
     block = np.asarray(block, dtype=float).reshape(len(PARAMS), -1)
     Am, Om, phim, tp, F, C, thb0 = block
+    # the resistance's physical range, as for simulate --F/--C and a robot file: a point
+    # outside it fails with that reason (simulated, cheaply, at the robot's own F and C)
+    why = [resistance_problem("F", f) or resistance_problem("C", c)
+           for f, c in zip(F.tolist(), C.tolist())]
+    bad = np.array([bool(w) for w in why], dtype=bool)
+    F, C = np.where(bad, robot.F, F), np.where(bad, robot.C, C)
     P = param_columns(np.vstack([Am * _DEG, Om * _DEG, phim * _DEG, tp]), robot,
                       {"F": F, "C": C})
     res = simulate_batch(P, thb0 * _DEG, steps=steps, robot=robot, threads=threads)
-    reasons = ["" if s == Status.SUCCESS else m for s, m in zip(res.statuses, res.messages)]
-    return res.velocity, reasons
+    velocity = np.where(bad[:, None], np.nan, res.velocity)
+    reasons = [w or ("" if s == Status.SUCCESS else m)
+               for w, s, m in zip(why, res.statuses, res.messages)]
+    return velocity, reasons

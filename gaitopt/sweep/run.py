@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,16 @@ from typing import Any
 import numpy as np
 
 from gaitopt.core.errors import InputError, OutputError
-from gaitopt.core.fileio import check_output_path, fmt, output_error, write_text_atomic
+from gaitopt.core.fileio import (
+    check_output_path,
+    fmt,
+    is_device,
+    open_device,
+    output_error,
+    write_fd,
+    write_text_atomic,
+)
+from gaitopt.core.progress import duration
 from gaitopt.core.robot import RobotParams, load_robot
 
 from .evaluate import default_threads, evaluate_block
@@ -75,6 +85,40 @@ def _chunks(grid: Grid, robot: RobotParams, steps: int, start: int, chunk_size: 
             nxt += 1
 
 
+#: Seconds per stance phase of one sweep point on one thread: the compiled RK4 stride mapped
+#: over a chunk (7-15 us measured on the 2-core development machine under load; the
+#: benchmark's 10,000 gaits x 8 steps in 0.67 s on one thread is 8.4 us, BENCHMARKS.md).
+POINT_STEP_S = 1.2e-5
+#: A sweep whose estimate exceeds this (s) says so before it starts.
+LONG_SWEEP_S = 3600.0
+
+
+class LongSweepWarning(UserWarning):
+    """A sweep is estimated to take more than :data:`LONG_SWEEP_S` (an hour)."""
+
+
+def estimate_seconds(points: int, steps: int, threads: int) -> float:
+    """Estimated time of ``points`` sweep points of ``steps`` steps on ``threads`` threads, s
+    (:data:`POINT_STEP_S` per point and step on one thread; no more threads than CPUs)."""
+    return points * steps * POINT_STEP_S / max(1, min(int(threads), default_threads()))
+
+
+def announce_estimate(points: int, steps: int, threads: int, dask_client: Any = None
+                      ) -> float | None:
+    """The estimated time of a local sweep (s; None on dask, whose size is unknown); above
+    :data:`LONG_SWEEP_S` a :class:`LongSweepWarning` says so before the work starts."""
+    if dask_client is not None:
+        return None
+    est = estimate_seconds(points, steps, threads)
+    if est > LONG_SWEEP_S:
+        warnings.warn(f"gaitopt sweep: {points} points x {steps} steps are estimated to take "
+                      f"about {duration(est)} on {min(int(threads), default_threads())} "
+                      f"thread(s) ({POINT_STEP_S:g} s per point and step on one thread); "
+                      "Ctrl-C stops it and --resume (resume=True) continues it from the rows "
+                      "written", LongSweepWarning, stacklevel=3)
+    return est
+
+
 NO_DASK = ("dask is not installed: the --dask option (dask_client) needs dask.distributed, "
             "pip install 'gaitopt[dask]'")
 
@@ -121,7 +165,8 @@ def sweep(grid: Mapping[str, object] | Grid, robot: RobotParams | None = None, s
     check_settings(steps, chunk_size, threads)
     velocity = np.full((len(g), 2), np.nan)
     reasons = [""] * len(g)
-    with Progress(len(g), "sweep", enabled=progress) as bar:
+    estimate = announce_estimate(len(g), steps, threads, dask_client)
+    with Progress(len(g), "sweep", enabled=progress, estimate_s=estimate) as bar:
         for i0, i1, _, v, r in _chunks(g, robot, steps, 0, chunk_size, threads, dask_client):
             velocity[i0:i1], reasons[i0:i1] = v, r
             bar.update(i1 - i0)
@@ -145,6 +190,33 @@ def _check_failed_rows(path: Path, grid: Grid, robot: RobotParams, steps: int,
                 raise InputError(f"--resume: row {i + 1} (line {i + 2}) of {str(path)!r}: its "
                                  "failure reason is not this sweep's: the file is damaged or "
                                  "was made with other settings")
+
+
+def _sweep_into_device(p: Path, g: Grid, robot: RobotParams, steps: int, chunk_size: int,
+                       threads: int, dask_client: Any, progress: bool | None,
+                       on_chunk: Callable[[int, int], None] | None) -> SweepResult:
+    """A sweep written into a device or FIFO (``-o /dev/stdout``): opened once, the header
+    and the rows chunk by chunk, no settings record (nothing can sit beside a device) and
+    so no resume."""
+    from gaitopt.core.progress import Progress
+
+    velocity = np.full((len(g), 2), np.nan)
+    reasons = [""] * len(g)
+    estimate = announce_estimate(len(g), steps, threads, dask_client)
+    fd = open_device(p)
+    try:
+        write_fd(fd, HEADER.encode("utf-8"), p)
+        with Progress(len(g), "sweep", enabled=progress, estimate_s=estimate) as bar:
+            for i0, i1, block, v, r in _chunks(g, robot, steps, 0, chunk_size, threads,
+                                               dask_client):
+                write_fd(fd, format_rows(block, v, r).encode("utf-8"), p)
+                velocity[i0:i1], reasons[i0:i1] = v, r
+                bar.update(i1 - i0)
+                if on_chunk is not None:
+                    on_chunk(i1, len(g))
+    finally:
+        os.close(fd)
+    return SweepResult(g, velocity, reasons, steps, robot)
 
 
 def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
@@ -200,6 +272,12 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     threads = default_threads() if threads is None else threads
     check_settings(steps, chunk_size, threads)
     p = check_output_path(path, "-o", (".csv",), force=force or resume)
+    if is_device(p):
+        if resume:
+            raise InputError(f"--resume: -o {str(p)!r} is a device or FIFO, not a sweep file "
+                             "to continue")
+        return _sweep_into_device(p, g, robot, steps, chunk_size, threads, dask_client,
+                                  progress, on_chunk), 0
     check_output_path(record_path(p), "settings record", (".json",), force=force or resume)
     current = fingerprint(g, robot, steps)
     velocity = np.full((len(g), 2), np.nan)
@@ -227,12 +305,13 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     else:
         write_text_atomic(p, HEADER)  # the header first, then the record: see sweep.record
         write_record(p, current)
+    estimate = announce_estimate(len(g) - kept, steps, threads, dask_client)
     try:
         fd = os.open(p, os.O_WRONLY | os.O_APPEND)
     except OSError as exc:
         raise output_error(p, exc) from None
     try:
-        with Progress(len(g), "sweep", enabled=progress) as bar:
+        with Progress(len(g), "sweep", enabled=progress, estimate_s=estimate) as bar:
             bar.update(kept)
             for i0, i1, block, v, r in _chunks(g, robot, steps, kept, chunk_size, threads,
                                                dask_client):

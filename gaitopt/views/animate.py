@@ -317,7 +317,8 @@ class ClimbAnimation:
                         progress(i + 1, len(self))
 
         with rc_context({"animation.ffmpeg_path": ffmpeg or "ffmpeg"}):
-            write_atomic(out, run)
+            # the writer picks the format by the temporary's name (a device's has no suffix)
+            write_atomic(out, run, suffix=".gif" if ffmpeg is None else ".mp4")
         return out
 
 
