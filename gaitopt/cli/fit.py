@@ -8,9 +8,9 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.fileio import check_output_path, fmt, output_group, write_atomic
 
-from .options import EXIT_FAILED, EXIT_OK, add_robot_options, robot_from_args
+from .options import EXIT_FAILED, EXIT_OK, add_robot_options, report_stream, robot_from_args
 
 _GAIT = (("Am", "deg", "sprawl swing amplitude"), ("Om", "deg", "sprawl offset"),
          ("phim", "deg", "phase between sprawl and arm length"),
@@ -19,6 +19,7 @@ _GAIT = (("Am", "deg", "sprawl swing amplitude"), ("Om", "deg", "sprawl offset")
 
 def register(sub: Any) -> None:
     """Add the ``fit`` subcommand."""
+    from gaitopt.fit.data import MAX_FIT_STEPS, MAX_ITER, MAX_STARTS
     from gaitopt.fit.parameters import FIT_PARAMS
 
     fp = sub.add_parser(
@@ -27,7 +28,10 @@ def register(sub: Any) -> None:
         "trajectories by nonlinear least squares with exact CasADi sensitivities, estimating "
         "each run's time offset and origin; print the values with standard errors and "
         "correlations, and optionally write a calibrated robot file. A recording is a CSV "
-        "with header t,x,y (s, m; x right, y up the wall, any origin and clock).")
+        "with header t,x,y (s, m; x right, y up the wall, any origin and clock), spanning at "
+        f"most {MAX_FIT_STEPS} steps (tp / 2 each, two strides before the gait's start "
+        "included); one denser than 160 samples per stride is averaged down to that (what "
+        "the model resolves), saying so.")
     fp.add_argument("csv", nargs="?", metavar="CLIMB.csv",
                     help="one recorded climb (give its gait with --Am --Om --phim --tp)")
     fp.add_argument("--runs", metavar="RUNS.toml", help="several runs: [[run]] tables with "
@@ -53,9 +57,11 @@ def register(sub: Any) -> None:
                     help="known recording coordinates of the first left-hand foothold, m "
                     "(default: estimated)")
     fg.add_argument("--starts", type=int, default=4, metavar="N",
-                    help="fits started from the best time offsets of a scan, >= 1 (default 4)")
+                    help=f"fits started from the best time offsets of a scan, 1..{MAX_STARTS} "
+                    "(default 4)")
     fg.add_argument("--max-iter", type=int, default=100, metavar="N",
-                    help="Levenberg-Marquardt iterations per start, >= 1 (default 100)")
+                    help=f"Levenberg-Marquardt iterations per start, 1..{MAX_ITER} (default "
+                    "100)")
     add_robot_options(fp)
     oo = fp.add_argument_group("output")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
@@ -63,7 +69,8 @@ def register(sub: Any) -> None:
                     "the residuals over time as a PNG")
     oo.add_argument("-o", "--output", metavar="FITTED.toml", help="write the calibrated robot "
                     "file (only when the fit succeeds)")
-    oo.add_argument("--force", action="store_true", help="overwrite existing files (the -o robot file, --plot)")
+    oo.add_argument("--force", action="store_true", help="overwrite existing files (the -o "
+                    "robot file, --plot; a device such as /dev/null is written into without it)")
     fp.set_defaults(func=cmd_fit)
 
 
@@ -92,11 +99,12 @@ def _runs_from_args(args: argparse.Namespace, robot):
     for name in ("theta_b0", "time_offset"):
         v = getattr(args, name)
         if v is not None and not math.isfinite(v):
-            raise InputError(f"--{name.replace('_', '-')} must be a finite number, got {v}")
+            raise InputError(f"--{name.replace('_', '-')} must be a finite number, got {fmt(v)}")
     if args.origin is not None and not all(math.isfinite(v) for v in args.origin):
-        raise InputError(f"--origin must be two finite numbers (m), got {args.origin}")
+        raise InputError("--origin must be two finite numbers (m), got "
+                         + " ".join(fmt(v) for v in args.origin))
     if not -90 < args.theta_b0 < 90:
-        raise InputError(f"--theta-b0 = {args.theta_b0:g} deg must be in (-90, 90) deg")
+        raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} deg must be in (-90, 90) deg")
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     run = Run(recording=read_recording(args.csv), gait=gait,
               theta_b0=math.radians(args.theta_b0), time_offset=args.time_offset,
@@ -119,24 +127,33 @@ def cmd_fit(args: argparse.Namespace) -> int:
             if args.plot else None)
     out = check_output_path(args.output, "-o", (".toml",), force=args.force) \
         if args.output else None
-    for name in ("starts", "max_iter"):
-        if getattr(args, name) < 1:
-            raise InputError(f"--{name.replace('_', '-')} = {getattr(args, name)} must be an "
-                             "integer >= 1")
+    from gaitopt.fit.data import MAX_ITER, MAX_STARTS
+
+    for name, hi in (("starts", MAX_STARTS), ("max_iter", MAX_ITER)):
+        if not 1 <= getattr(args, name) <= hi:
+            raise InputError(f"--{name.replace('_', '-')} = {fmt(getattr(args, name))} must be "
+                             f"an integer in 1..{hi}")
     robot = robot_from_args(args)
     runs = _runs_from_args(args, robot)
     result = fit(runs, robot, params=params, method=args.method, fit_rotation=args.fit_rotation,
                  starts=args.starts, max_iter=args.max_iter, progress=terminal_progress)
     if result.success:
-        if out is not None:
-            write_robot_file(result, out, force=args.force)
-        if plot is not None:
-            from gaitopt.views.fit_plot import plot_fit
+        with output_group():  # both files or neither
+            if out is not None:
+                write_robot_file(result, out, force=args.force)
+            if plot is not None:
+                from gaitopt.views.fit_plot import plot_fit
 
-            write_atomic(plot, lambda tmp: plot_fit(result).savefig(tmp, dpi=120, format="png"))
-    print(dumps(result.to_dict()) if args.json else fit_summary(result))
+                write_atomic(plot, lambda tmp: plot_fit(result).savefig(tmp, dpi=120,
+                                                                       format="png"))
+    report = report_stream(result.success, out, plot)
+    print(dumps(result.to_dict()) if args.json else fit_summary(result), file=report)
     if result.success and out is not None and not args.json:
-        print(f"wrote {out}: the robot file with the fitted values (use it as --robot)")
+        print(f"wrote {out}: the robot file with the fitted values (use it as --robot)",
+              file=report)
+    if result.success:
+        for note in result.notes:  # (on failure stderr keeps to its one line)
+            print(f"gaitopt fit: note: {note}", file=sys.stderr)
     for w in result.warnings:
         print(f"gaitopt fit: warning: {w}", file=sys.stderr)
     if not result.success:

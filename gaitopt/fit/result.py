@@ -35,6 +35,10 @@ class RunFit:
         RMS of this run's fitted residual components, m.
     samples : int
         Samples in the recording.
+    samples_used : int
+        Samples the fit used: fewer than ``samples`` when a dense recording was averaged
+        down to what the model resolves (:func:`gaitopt.fit.data.decimate`); t, measured,
+        fitted are those.
     t : ndarray, shape (n,)
         Sample times, s.
     measured, fitted : ndarray, shape (n, 2)
@@ -64,6 +68,7 @@ class RunFit:
     path: np.ndarray = field(repr=False)
     footholds: np.ndarray = field(repr=False)
     stderr: dict[str, Any] = field(default_factory=dict)
+    samples_used: int = 0
 
     @property
     def residual(self) -> np.ndarray:
@@ -110,6 +115,8 @@ class FitResult(Result):
         Levenberg-Marquardt iterations of the best start.
     starts : int
         Full fits started.
+    notes : list of str
+        What was done to the data (a dense recording averaged down), one line each.
     """
 
     status: Status
@@ -128,6 +135,7 @@ class FitResult(Result):
     solve_time_s: float = 0.0
     iterations: int = 0
     starts: int = 0
+    notes: list[str] = field(default_factory=list)
 
     def correlation_pairs(self) -> list[tuple[str, str, float]]:
         """Every pair of fitted parameters with their correlation, in the order of ``params``."""
@@ -147,7 +155,8 @@ class FitResult(Result):
 
         Non-finite numbers are returned as floats; :func:`gaitopt.views.report.dumps`
         writes them as null. ``runs[i]`` has file, time_offset_s, origin_m, rms_residual_m,
-        samples, and rotation_deg when the camera rotation was fitted.
+        samples, rotation_deg when the camera rotation was fitted, and samples_used when a
+        dense recording was averaged down.
         """
         runs = []
         for r in self.runs:
@@ -155,6 +164,8 @@ class FitResult(Result):
                  "rms_residual_m": r.rms_residual_m, "samples": r.samples}
             if "rotation_deg" in r.stderr:
                 d["rotation_deg"] = r.rotation_deg
+            if r.samples_used and r.samples_used != r.samples:
+                d["samples_used"] = r.samples_used
             runs.append(d)
         return {**super().to_dict(), "params": dict(self.params),
                 "stderr": dict(self.stderr), "correlation": np.asarray(self.correlation).tolist(),

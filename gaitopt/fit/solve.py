@@ -21,6 +21,7 @@ uncertainty is sigma^2 (J^T J)^-1 at the optimum, sigma^2 = norm(r)^2 / (m - n).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -29,9 +30,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.fileio import fmt
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
-from gaitopt.fit.data import Run, check_run
+from gaitopt.fit.data import (
+    MAX_ITER,
+    MAX_SAMPLES_PER_STRIDE,
+    MAX_STARTS,
+    MAX_TOTAL_STEPS,
+    Run,
+    check_run,
+    decimate,
+    noise_level,
+)
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
 from gaitopt.fit.predict import DEFAULT_NODES, Predictor, Trajectory
@@ -44,6 +55,17 @@ METHODS = ("xy", "lateral")
 MAX_ROTATION = math.radians(20)
 #: How far before the first sample the gait may have started, in strides.
 EARLY_STRIDES = 2.0
+#: Most samples of a run the time-offset scan evaluates at every grid offset (every j-th
+#: sample of a longer run; the refinement and the fit use them all).
+SCAN_SAMPLES = 2000
+#: A fit whose RMS residual exceeds this many times the data's own noise
+#: (:func:`gaitopt.fit.data.noise_level`) does not describe the data: failed.
+RESIDUAL_NOISE_RATIO = 10.0
+#: ... unless the residual is below this, m (noise-free or coarsely quantised data, whose
+#: noise estimate is near zero, against the prediction's own error of a fraction of a mm).
+RESIDUAL_FLOOR_M = 0.01
+#: Most points of the dense fitted COM path kept for plots.
+MAX_PATH_POINTS = 50_000
 
 
 @dataclass
@@ -54,6 +76,7 @@ class _Setup:
     predictor: Predictor
     off_bounds: tuple[float, float]
     cols: dict[str, int]
+    raw_samples: int = 0  # the recording's samples before a decimation
 
 
 def rotation(phi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -90,10 +113,22 @@ class Calibration:
         self.z_start = [float(getattr(self.robot, a)) for a in self.attrs]
         col = k
         self.setups: list[_Setup] = []
+        #: What was done to the data, one line each (a dense recording decimated).
+        self.notes: list[str] = []
         for i, run in enumerate(runs, start=1):
             if not isinstance(run, Run):
                 raise InputError(f"run {i} must be a gaitopt.fit.Run, got {type(run).__name__}")
             check_run(run, self.robot, f"run {i} ({run.file})")
+            raw = len(run.recording.t)
+            rec, block = decimate(run.recording, run.gait.tp)
+            if block > 1:
+                self.notes.append(
+                    f"{run.file}: {len(run.recording.t)} samples at "
+                    f"{1 / run.recording.sample_period:.4g} Hz averaged in blocks of {block} to "
+                    f"{len(rec.t)} ({1 / rec.sample_period:.4g} Hz, at most "
+                    f"{MAX_SAMPLES_PER_STRIDE} per stride: the model resolves tp / "
+                    f"{2 * nodes} = {1000 * run.gait.tp / (2 * nodes):.3g} ms)")
+                run = dataclasses.replace(run, recording=rec)
             t, tp = run.recording.t, run.gait.tp
             lo = t[0] - EARLY_STRIDES * tp if run.time_offset is None else run.time_offset
             hi = t[-1] - 2 * tp if run.time_offset is None else run.time_offset
@@ -110,8 +145,13 @@ class Calibration:
                 cols["rot"], col = col, col + 1
                 self.z_lo.append(-MAX_ROTATION), self.z_hi.append(MAX_ROTATION)
                 self.z_start.append(0.0)
+            total_steps = steps + sum(x.predictor.steps for x in self.setups)
+            if total_steps > MAX_TOTAL_STEPS:
+                raise InputError(f"the runs span {total_steps} steps with run {i} ({run.file}); "
+                                 f"one fit takes at most {MAX_TOTAL_STEPS}: fit fewer or "
+                                 "shorter runs")
             pred = Predictor(steps, self.attrs, nodes, use_compiled)
-            self.setups.append(_Setup(run, pred, (lo, hi), cols))
+            self.setups.append(_Setup(run, pred, (lo, hi), cols, raw))
         self.z_lo, self.z_hi = np.array(self.z_lo), np.array(self.z_hi)
         self.z_start = np.array(self.z_start)
         self.n_unknowns = col
@@ -196,20 +236,23 @@ class Calibration:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
-        the mean difference); the grid spacing is half the sample period (at most tp / 100). The seed
-        from the first large motion in the data is added.
+        the mean difference); the grid spacing is half the sample period (at most tp / 100). A
+        run of more than :data:`SCAN_SAMPLES` samples is scanned on every j-th of them. The
+        seed from the first large motion in the data is added.
         """
         rec, (lo, hi) = s.run.recording, s.off_bounds
         if hi <= lo:
             return [lo]
-        dt = min(rec.sample_period / 2, s.run.gait.tp / 100)
+        every = int(math.ceil(len(rec.t) / SCAN_SAMPLES))  # a long run: a subset of samples
+        t_scan, xy_scan = rec.t[::every], rec.xy[::every]
+        dt = min(rec.sample_period * every / 2, s.run.gait.tp / 100)
         grid = np.linspace(lo, hi, int(math.ceil((hi - lo) / dt)) + 1)
         costs = np.empty(len(grid))
         axes = 1 if self.method == "lateral" else 2
         for i0 in range(0, len(grid), 256):
             g = grid[i0:i0 + 256]
-            com = tr.at(rec.t[None, :] - g[:, None], sensitivities=False)[0]
-            d = rec.xy[None, :, :axes] - com[..., :axes]
+            com = tr.at(t_scan[None, :] - g[:, None], sensitivities=False)[0]
+            d = xy_scan[None, :, :axes] - com[..., :axes]
             if s.run.origin is None:
                 d = d - d.mean(axis=1, keepdims=True)
             else:
@@ -285,15 +328,21 @@ class Calibration:
         ----------
         starts : int
             Full fits started, each from a different combination of the runs' best time
-            offsets (>= 1).
+            offsets (1..:data:`MAX_STARTS`).
         max_iter : int
-            Levenberg-Marquardt iterations per full fit (>= 1).
+            Levenberg-Marquardt iterations per full fit (1..:data:`MAX_ITER`).
         progress : callable, optional
             ``progress(done, total, text)``.
         """
-        for name, v in (("starts", starts), ("max_iter", max_iter)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise InputError(f"{name} must be an integer >= 1, got {v!r}")
+        for name, v, hi in (("starts", starts, MAX_STARTS), ("max_iter", max_iter, MAX_ITER)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= hi:
+                raise InputError(f"{name} must be an integer in 1..{hi}, got {fmt(v)}")
+        # overflow in absurd data is found below (a non-finite fit is failed), not warned of
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return self._solve(starts, max_iter, progress)
+
+    def _solve(self, starts: int, max_iter: int,
+               progress: Callable[[int, int, str], None] | None) -> FitResult:
         t_start = time.perf_counter()
         z0 = self.z_start.copy()
         k = len(self.names)
@@ -351,7 +400,8 @@ class Calibration:
                 origin[1] = float(np.mean(rec.xy[:, 1] - (com @ R.T)[:, 1]))
             fitted = origin + com @ R.T
             r = (fitted - rec.xy)[:, :1 if self.method == "lateral" else 2]
-            path_t = np.linspace(rec.t[0], rec.t[-1], max(20 * len(rec.t), 400))
+            path_t = np.linspace(rec.t[0], rec.t[-1],
+                                 min(max(20 * len(rec.t), 400), MAX_PATH_POINTS))
             path = origin + tr.at(path_t - off, sensitivities=False)[0] @ R.T
             c = s.cols
             se: dict[str, object] = {}
@@ -366,7 +416,8 @@ class Calibration:
             out.append(RunFit(
                 file=s.run.file, sha256=rec.sha256, time_offset_s=off,
                 origin_m=(float(origin[0]), float(origin[1])), rotation_deg=math.degrees(phi),
-                rms_residual_m=float(np.sqrt(np.mean(r * r))), samples=len(rec.t), t=rec.t,
+                rms_residual_m=float(np.sqrt(np.mean(r * r))), samples=s.raw_samples or len(rec.t),
+                samples_used=len(rec.t), t=rec.t,
                 measured=rec.xy, fitted=fitted, path_t=path_t, path=path,
                 footholds=origin + tr.footholds[:max(shown, 0) + 1] @ R.T, stderr=se))
         return out
@@ -387,6 +438,9 @@ class Calibration:
                     f"{st.run.file}: the gait's start was placed at the latest time allowed "
                     f"({st.off_bounds[1]:.3f} s): the recording holds less than two strides "
                     "of gait after it", res.z, t_start, res, n_starts)
+        problem = self.implausible(res, sd, runs)
+        if problem:
+            return self._failed(problem, res.z, t_start, res, n_starts)
         robot = self.robot_at(res.z)
         values = ", ".join(f"{n} = {params[n]:.4g} +- {stderr[n]:.2g} {FIT_PARAMS[n].unit}"
                            for n in self.names)
@@ -399,7 +453,37 @@ class Calibration:
                          warnings=warnings, runs=runs, method=self.method, robot=robot,
                          start_robot=self.robot, units={n: FIT_PARAMS[n].unit for n in self.names},
                          solve_time_s=time.perf_counter() - t_start,
-                         iterations=res.iterations, starts=n_starts)
+                         iterations=res.iterations, starts=n_starts, notes=list(self.notes))
+
+    def implausible(self, res: LMResult, sd: np.ndarray, runs: list[RunFit]) -> str:
+        """Why a converged fit is not a calibration, or ''.
+
+        A fit whose residuals, Jacobian, values, time offsets or origins are not finite, or
+        whose standard errors are NaN (an infinite one marks a direction the data do not
+        determine, which is warned of), describes no data; nor does one whose RMS residual
+        in a run exceeds :data:`RESIDUAL_NOISE_RATIO` times that run's own noise (and
+        :data:`RESIDUAL_FLOOR_M`): the model cannot follow the recording (another gait, a
+        unit slip, corrupt cells).
+        """
+        if not (np.isfinite(res.r).all() and np.isfinite(res.J).all()
+                and np.isfinite(res.z).all()):
+            return ("the fit is not finite (residuals or values overflow): the recording's "
+                    "numbers are not a climb of this robot")
+        if np.isnan(sd).any():
+            return "the standard errors are not finite: the fit describes no data"
+        axes = slice(0, 1) if self.method == "lateral" else slice(0, 2)
+        for s, r in zip(self.setups, runs):
+            if not (math.isfinite(r.time_offset_s) and all(map(math.isfinite, r.origin_m))
+                    and math.isfinite(r.rms_residual_m)):
+                return f"{r.file}: the fitted time offset or origin is not finite"
+            noise = noise_level(s.run.recording.xy[:, axes])
+            limit = max(RESIDUAL_NOISE_RATIO * noise, RESIDUAL_FLOOR_M)
+            if r.rms_residual_m > limit:
+                return (f"{r.file}: the RMS residual {1000 * r.rms_residual_m:.3g} mm is far "
+                        f"above the data's own noise ({1000 * noise:.3g} mm; at most "
+                        f"{1000 * limit:.3g} mm): the model does not follow this recording "
+                        "(another gait, a unit slip or corrupt cells?)")
+        return ""
 
     def _failed(self, message: str, z: np.ndarray, t_start: float, res: LMResult | None = None,
                 n_starts: int = 0) -> FitResult:
@@ -414,7 +498,8 @@ class Calibration:
             identifiable=False, warnings=[], runs=runs, method=self.method, robot=None,
             start_robot=self.robot, units={n: FIT_PARAMS[n].unit for n in self.names},
             solve_time_s=time.perf_counter() - t_start,
-            iterations=res.iterations if res is not None else 0, starts=n_starts)
+            iterations=res.iterations if res is not None else 0, starts=n_starts,
+            notes=list(self.notes))
 
 
 def fit(runs: Sequence[Run], robot: RobotParams | None = None,
@@ -438,9 +523,9 @@ def fit(runs: Sequence[Run], robot: RobotParams | None = None,
     fit_rotation : bool
         Also estimate each run's camera rotation against the wall.
     starts : int
-        Full fits started from different time offsets (>= 1).
+        Full fits started from different time offsets (1..:data:`MAX_STARTS`).
     max_iter : int
-        Levenberg-Marquardt iterations per start (>= 1).
+        Levenberg-Marquardt iterations per start (1..:data:`MAX_ITER`).
     nodes : int
         RK4 steps (interpolation nodes) per step of the prediction.
     use_compiled : bool

@@ -33,7 +33,9 @@ def fit_summary(result: FitResult) -> str:
                                             if math.isfinite(se.get("time_offset_s", math.nan))
                                             else "")
         rot = f", rotation {r.rotation_deg:+.2f} deg" if "rotation_deg" in se else ""
-        lines.append(f"run {r.file}: {r.samples} samples, gait starts at {off}, origin "
+        used = (f" (fitted as {r.samples_used})" if r.samples_used
+                and r.samples_used != r.samples else "")
+        lines.append(f"run {r.file}: {r.samples} samples{used}, gait starts at {off}, origin "
                      f"({r.origin_m[0]:.4f}, {r.origin_m[1]:.4f}) m{rot}, RMS residual "
                      f"{1000 * r.rms_residual_m:.3f} mm")
     for w in result.warnings:
