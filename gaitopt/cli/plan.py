@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt, write_atomic
+from gaitopt.core.fileio import check_output_path, fmt, output_group, write_atomic
 
 from .options import (
     EXIT_FAILED,
@@ -17,12 +17,16 @@ from .options import (
     add_export_options,
     add_robot_options,
     check_export_args,
+    report_stream,
     robot_from_args,
+    write_table,
 )
 
 
 def register(sub: Any) -> None:
     """Add the ``plan`` subcommand."""
+    from gaitopt.plan.planner import MAX_WAYPOINTS
+
     p = sub.add_parser(
         "plan", help="plan a climb to a goal through waypoints (a schedule of gaits)",
         description="Plan a climb on the wall (x right, y up, m; origin at the first "
@@ -35,7 +39,8 @@ def register(sub: Any) -> None:
     p.add_argument("--to", type=float, nargs=2, required=True, metavar=("X", "Y"),
                    help="the goal, m")
     p.add_argument("--via", type=float, nargs="+", action="append", metavar="X Y",
-                   help="waypoints in order, m: pairs 'X1 Y1 X2 Y2 ...' (or --via repeated)")
+                   help="waypoints in order, m: pairs 'X1 Y1 X2 Y2 ...' (or --via repeated); "
+                   f"at most {MAX_WAYPOINTS} waypoints")
     p.add_argument("--tol", type=float, default=0.05, metavar="M",
                    help="tolerance at every waypoint and at the goal, m (default 0.05)")
     p.add_argument("--max-time", type=float, metavar="S",
@@ -57,9 +62,14 @@ def register(sub: Any) -> None:
 
 def waypoints(raw: list[list[float]] | None) -> list[tuple[float, float]]:
     """The ``--via`` values as (x, y) pairs (InputError for an odd count)."""
+    from gaitopt.plan.planner import MAX_WAYPOINTS
+
     flat = [v for group in (raw or []) for v in group]
     if len(flat) % 2:
         raise InputError(f"--via needs pairs of numbers X Y (m), got {len(flat)} numbers")
+    if len(flat) // 2 > MAX_WAYPOINTS:
+        raise InputError(f"--via: {len(flat) // 2} waypoints; a plan takes at most "
+                         f"{MAX_WAYPOINTS}")
     return [(flat[i], flat[i + 1]) for i in range(0, len(flat), 2)]
 
 
@@ -96,29 +106,30 @@ def cmd_plan(args: argparse.Namespace) -> int:
     library = GaitLibrary(robot, headings_deg=headings, progress=terminal_progress)
     plan = plan_path(goal, via, tol=args.tol, max_time=args.max_time, robot=robot,
                      library=library)
-    if plot is not None and plan.simulation is not None:
-        from gaitopt.views.path_plot import plot_path
-
-        write_atomic(plot, lambda tmp: plot_path(
-            plan.simulation, waypoints=via, goal=goal, tol=args.tol,
-            title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
     exported = None
-    if args.export and plan.success and plan.schedule is not None:
-        from gaitopt.plan.steer import plan_table
-        from gaitopt.robotio.export import write_setpoints
+    with output_group():  # the plot and the table (and its sidecar), or none of them
+        if plot is not None and plan.simulation is not None:
+            from gaitopt.views.path_plot import plot_path
 
-        table = plan_table(plan, robot, library, rate=args.rate, claw_overlap=args.claw_overlap)
-        out = write_setpoints(table, args.export, force=args.force)
-        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} "
-                    f"rows at {table.meta['rate_hz']:g} Hz, {table.meta['strides']} strides in "
-                    f"{len(table.meta['schedule'])} legs (the sidecar carries the plan for "
-                    "'gaitopt controller --steer')")
+            write_atomic(plot, lambda tmp: plot_path(
+                plan.simulation, waypoints=via, goal=goal, tol=args.tol,
+                title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
+        if args.export and plan.success and plan.schedule is not None:
+            from gaitopt.plan.steer import plan_table
+
+            table = plan_table(plan, robot, library, rate=args.rate,
+                               claw_overlap=args.claw_overlap)
+            wrote = write_table(table, args.export, force=args.force)
+            exported = (f"{wrote}: {table.meta['rows']} rows at {table.meta['rate_hz']:g} Hz, "
+                        f"{table.meta['strides']} strides in {len(table.meta['schedule'])} "
+                        "legs (the sidecar carries the plan for 'gaitopt controller --steer')")
+    report = report_stream(True, plot, args.export if exported else None)
     if args.json:
         d = plan.to_dict()
         d["export"] = exported
-        print(dumps(d))
+        print(dumps(d), file=report)
     else:
-        print(plan_summary(plan) + (f"\n{exported}" if exported else ""))
+        print(plan_summary(plan) + (f"\n{exported}" if exported else ""), file=report)
     if plan.status == Status.INFEASIBLE:
         print(f"gaitopt plan: infeasible: {plan.message}", file=sys.stderr)
         return EXIT_INFEASIBLE

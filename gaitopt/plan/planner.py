@@ -48,6 +48,10 @@ from .schedule import ScheduleResult, simulate_schedule
 MAX_DISTANCE = 100.0
 #: Most strides of one plan.
 MAX_PLAN_STRIDES = 2000
+#: Most waypoints of one plan: each costs a leg search of up to 8 simulated legs (about
+#: 0.05-0.1 s); the plan's work grows linearly with them (each leg continues from the
+#: previous one's end state, and the whole schedule is simulated once at the end).
+MAX_WAYPOINTS = 200
 _DEG = math.pi / 180
 
 
@@ -352,7 +356,8 @@ def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: f
     goal : (x, y), m
         Where the last stride's left foothold must end (within ``tol``).
     via : sequence of (x, y), m
-        Waypoints the path must pass within ``tol`` of, in order.
+        Waypoints the path must pass within ``tol`` of, in order (at most
+        :data:`MAX_WAYPOINTS`).
     tol : float
         Tolerance, m (0.001..1).
     max_time : float, optional
@@ -373,10 +378,13 @@ def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: f
     Raises
     ------
     InputError
-        NaN or absurdly far targets, a bad tolerance or time limit.
+        NaN or absurdly far targets, more than :data:`MAX_WAYPOINTS` waypoints, a bad
+        tolerance or time limit.
     """
     t_start = time.perf_counter()
     goal_v = check_point("goal", goal)
+    if len(via) > MAX_WAYPOINTS:
+        raise InputError(f"{len(via)} waypoints; a plan takes at most {MAX_WAYPOINTS}")
     wps = np.array([check_point(f"waypoint {i + 1}", w) for i, w in enumerate(via)]
                    ).reshape(-1, 2)
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0.001 <= tol <= 1.0):
@@ -391,7 +399,8 @@ def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: f
     targets = [*wps, goal_v]
     legs: list[Leg] = []
     leg_targets: list[int] = []
-    base: ScheduleResult | None = None
+    base: ScheduleResult | None = None  # the last leg, continued from the one before
+    strides = 0
     position = np.zeros(2)
     status, message = Status.SUCCESS, ""
     for i, target in enumerate(targets):
@@ -407,15 +416,23 @@ def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: f
             break
         legs.append(leg)
         leg_targets.append(i)
-        base = simulate_schedule(Schedule(tuple(legs)), robot, theta_b0=theta_b0)
-        if not base.success:
-            status, message = Status.FAILED, base.message
+        run = planner.continue_with(base, [leg])  # the new leg from where the last ended
+        if run is None or not run.success:
+            base = None
+            status, message = Status.FAILED, (f"leg {i + 1} cannot be played" if run is None
+                                              else run.message)
             break
+        base = run
         position = base.final_foothold
-        if base.strides > MAX_PLAN_STRIDES:
+        strides += base.strides
+        if strides > MAX_PLAN_STRIDES:
             status, message = Status.INFEASIBLE, (f"more than {MAX_PLAN_STRIDES} strides "
                                                   "needed")
             break
+    if legs:  # the whole schedule, simulated once from rest: the plan's path
+        base = simulate_schedule(Schedule(tuple(legs)), robot, theta_b0=theta_b0)
+        if not base.success and status == Status.SUCCESS:
+            status, message = Status.FAILED, base.message
     plan = Plan(status=status, message=message, waypoints=wps, goal=goal_v, tol=float(tol),
                 schedule=base.schedule if base is not None else None, simulation=base,
                 leg_targets=leg_targets)
