@@ -85,8 +85,10 @@ def load_table(path: str | Path, robot: RobotParams) -> Table:
     right types; the table has the sidecar's ``rows`` and its bytes hash to the sidecar's
     ``csv_sha256`` (so a sidecar copied from another export, or a table cut short, is
     refused); every cell is a finite number, time starts at 0 and steps at the sidecar's
-    rate; the sidecar was made for this robot file and its gait is inside the robot's
-    ``[limits]``; and every cell is physically possible (:func:`check_ranges`).
+    rate and ends where the declared strides end (:func:`check_table_end`: a table cut and
+    its sidecar edited to match is refused); the sidecar was made for this robot file and
+    its gait is inside the robot's ``[limits]``; and every cell is physically possible
+    (:func:`check_ranges`).
 
     Raises
     ------
@@ -188,6 +190,7 @@ def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<mem
         k = int(np.argmax(off))
         raise InputError(f"setpoint table {p}: row {k + 3}: time step {dt[k]:.6g} s does not "
                          f"match the sidecar's rate_hz = {rate:g} (step {1 / rate:.6g} s)")
+    check_table_end(meta, float(t[-1]), str(p))
     for c in ("claw_L", "claw_R"):
         if not np.isin(cols[c], (0.0, 1.0)).all():
             k = int(np.argmax(~np.isin(cols[c], (0.0, 1.0))))
@@ -197,6 +200,38 @@ def parse_table(text: str, meta: dict, robot: RobotParams, p: str | Path = "<mem
     enc = np.vstack([cols["enc_L"], cols["enc_R"], cols["enc_S"]]).astype(np.int64)
     claw = np.vstack([cols["claw_L"], cols["claw_R"]]).astype(np.int64)
     return Table(t=t, phi=phi, enc=enc, claw=claw, rate=float(rate), meta=meta, columns=cols)
+
+
+def check_table_end(meta: dict, t_end: float, where: str) -> None:
+    """The table must end where the strides its sidecar declares end: not inside one.
+
+    The sidecar's ``strides`` (its schedule's, transitions included) start at
+    ``gait_start_s`` and last the schedule's duration (strides x tp for one gait); export
+    writes ticks up to the first one at or after that end. A table whose last tick
+    (``t_end``, s) falls before it, or more than a tick after it, was cut (or extended)
+    and its sidecar edited to match: its last stride would be played cut short.
+
+    Raises
+    ------
+    InputError
+        Naming the table, its last tick and the declared end.
+    """
+    legs = meta.get("schedule")
+    schedule = (Schedule.from_dicts(legs, "sidecar schedule") if legs
+                else Schedule.single(Gait.from_degrees(*(meta["gait"][k] for k in
+                                                         ("Am", "Om", "phim", "tp"))),
+                                     int(meta["strides"])))
+    if schedule.total_strides != meta["strides"]:
+        raise InputError(f"setpoint table {where}: its sidecar declares {meta['strides']} "
+                         f"strides, its schedule {schedule.total_strides}")
+    end = meta["gait_start_s"] + schedule.duration
+    tick = 1.0 / meta["rate_hz"]
+    if not end - 1e-6 * tick - 1e-9 <= t_end < end + tick + 1e-9:
+        cut = "ends inside" if t_end < end else "runs past"
+        raise InputError(f"setpoint table {where}: its last row (t = {t_end:.6g} s) {cut} the "
+                         f"{meta['strides']} strides its sidecar declares (gait start "
+                         f"{meta['gait_start_s']:.6g} s + {schedule.duration:.6g} s = "
+                         f"{end:.6g} s): the table was cut or extended")
 
 
 def _is_float(v: str) -> bool:
