@@ -570,6 +570,15 @@ def test_the_robot_files_comments_state_the_ranges():
     assert seen == set(ALL_KEYS)
 
 
+def test_the_docs_state_the_ranges():
+    """docs/cli.md's table of robot-file ranges is PHYSICAL's, key by key."""
+    text = (ROOT / "docs" / "cli.md").read_text()
+    rows = dict(re.findall(r"^\| `(\w+\.\w+)` \| [^|]+ \| ([^|]+) \|$", text, re.M))
+    assert set(rows) == {f"{s}.{k}" for s, k in ALL_KEYS}
+    for s, k in ALL_KEYS:
+        assert "in " + rows[f"{s}.{k}"].strip() == range_text(s, k), (s, k)
+
+
 def test_every_robot_file_and_robots_ten_times_larger_or_smaller_load():
     for path in sorted((ROOT / "robot").glob("*.toml")):
         load_robot(path)

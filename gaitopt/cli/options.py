@@ -11,7 +11,14 @@ from typing import Any
 
 from gaitopt.controller.table import MAX_ROWS, MAX_STRIDES
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt, is_device, is_stdout, write_text_atomic
+from gaitopt.core.fileio import (
+    check_output_path,
+    fmt,
+    is_device,
+    is_stdout,
+    output_group,
+    write_text_atomic,
+)
 from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
@@ -153,7 +160,8 @@ def write_table(table: Any, path: str | Path, force: bool) -> str:
         return f"wrote the table into {path} (a device: no sidecar)"
     from gaitopt.robotio.export import write_setpoints
 
-    out = write_setpoints(table, path, force=force)
+    with output_group():  # both files written before either is moved into place
+        out = write_setpoints(table, path, force=force)
     return f"wrote {out} and {out.with_suffix('.json').name}"
 
 

@@ -326,16 +326,15 @@ def output_group() -> Iterator[None]:
     pending: list[_Pending] = []
     token = _GROUP.set(pending)
     try:
-        yield
-        _GROUP.reset(token)
-        token = None
+        try:
+            yield
+        finally:
+            _GROUP.reset(token)
         for item in [p for p in pending if p.device] + [p for p in pending if not p.device]:
             item.commit()
             pending.remove(item)
             item.discard()  # a device's temporary (a file's is moved already)
     finally:
-        if token is not None:
-            _GROUP.reset(token)
         for item in pending:
             item.discard()
 
