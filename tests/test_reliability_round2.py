@@ -708,6 +708,25 @@ def test_plan_work_grows_linearly_with_the_waypoints(gait_library, monkeypatch):
     assert per[9] < 1.5 * per[3], per
 
 
+def test_a_schedule_is_bounded_in_all(tmp_path, capsys):
+    from gaitopt.core.schedule import MAX_LEGS, MAX_STRIDES, Leg, Schedule
+
+    leg = "[[leg]]\nAm = {am}\nOm = -5.0\nphim = 180.0\ntp = 1.0\nstrides = 5000\n\n"
+    path = tmp_path / "s.toml"
+    path.write_text("".join(leg.format(am=5 * (i % 2)) for i in range(3)))
+    for cmd in (["simulate"], ["export", "-o", str(tmp_path / "t.csv")]):
+        code, out, err = run(capsys, *cmd, "--schedule", str(path))
+        one_line(code, err)
+        assert f"15000 strides in all; a schedule takes at most {MAX_STRIDES}" in err
+    gait = g.Gait.from_degrees(0, -5, 180, 1.0)
+    with pytest.raises(InputError, match=f"at most {MAX_LEGS}"):
+        Schedule(tuple(Leg(gait, 1) for _ in range(MAX_LEGS + 1)))
+    Schedule((Leg(gait, MAX_STRIDES),))  # one leg of the most strides is still a schedule
+    code, out, _ = run(capsys, "simulate", "--help")
+    assert "at most 1000 legs and 10000 strides in all" in " ".join(out.split())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
 def test_a_sweep_estimated_over_an_hour_says_so_before_it_starts(tmp_path, capsys,
                                                                   monkeypatch):
     from gaitopt import sweep as sw

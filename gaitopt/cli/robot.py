@@ -111,7 +111,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--schedule", metavar="FILE.toml", help="export a schedule instead of one "
                     "gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, one table "
                     "for all of it with transition strides between the legs (the gait options "
-                    "and --strides do not apply)")
+                    "and --strides do not apply); at most 1000 legs and 10000 strides in all")
     add_export_options(ex)
     ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
                     help="table to write (its sidecar is FILE.json)")

@@ -39,9 +39,12 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, fmt, read_toml
 from gaitopt.core.gait import Gait
 
-#: Most strides of one leg, and of one table's gait after its ramp (a bound on the work one
-#: schedule or setpoint table asks for).
+#: Most strides of one leg, of all the legs of a schedule together (transitions aside), and
+#: of one table's gait after its ramp (a bound on the work one schedule or setpoint table asks
+#: for: 10,000 strides simulate in about 3 s).
 MAX_STRIDES = 10_000
+#: Most legs of one schedule (so its transitions add at most 8 strides each to MAX_STRIDES).
+MAX_LEGS = 1000
 #: Longest transition, strides.
 MAX_TRANSITION_STRIDES = 8
 #: Keys of one ``[[leg]]`` table (all required): angles in deg, tp in s.
@@ -153,7 +156,8 @@ class Schedule:
     Attributes
     ----------
     legs : tuple of Leg
-        At least one leg.
+        At least one leg, at most :data:`MAX_LEGS`, with at most :data:`MAX_STRIDES` strides
+        in all (transitions aside).
     """
 
     legs: tuple[Leg, ...]
@@ -168,6 +172,12 @@ class Schedule:
             if leg.strides == 0 and (i == 0 or legs[i - 1].gait == leg.gait):
                 raise InputError(f"leg {i + 1}: strides = 0 must be an integer in "
                                  f"1..{MAX_STRIDES} (0 only after a leg of another gait)")
+        if len(legs) > MAX_LEGS:
+            raise InputError(f"a schedule of {len(legs)} legs; at most {MAX_LEGS}")
+        total = sum(leg.strides for leg in legs)
+        if total > MAX_STRIDES:
+            raise InputError(f"the legs have {total} strides in all; a schedule takes at most "
+                             f"{MAX_STRIDES} (transition strides aside)")
         object.__setattr__(self, "legs", legs)
 
     @classmethod
