@@ -613,6 +613,38 @@ def test_numbers_in_messages_have_at_most_6_significant_digits():
     assert "resistance.F" in str(info.value)
 
 
+HUGE = "1" + "0" * 400  # an integer of TOML or JSON beyond any float
+
+
+@pytest.mark.parametrize("name,text,argv,needle", [
+    ("p.toml", f"[target]\nheading_deg = {HUGE}\n", ["optimize", "--problem"], "heading_deg"),
+    ("p.toml", f"[bounds]\ntp_s = [0.5, {HUGE}]\n", ["optimize", "--problem"], "bounds.tp_s"),
+    ("s.toml", f"[[leg]]\nAm = {HUGE}\nOm = -5.0\nphim = 180.0\ntp = 1.0\nstrides = 2\n",
+     ["simulate", "--schedule"], "leg 1: Am"),
+    ("g.toml", f"[sweep]\nOm = [{HUGE}]\n", ["sweep", "-o", "{dir}/o.csv", "--grid"], "Om"),
+    ("r.toml", f'[[run]]\nfile = "c.csv"\nAm = 0\nOm = -5\nphim = 180\ntp = {HUGE}\n',
+     ["fit", "--runs"], "tp"),
+], ids=["problem heading", "problem bounds", "schedule Am", "grid Om", "runs tp"])
+def test_a_400_digit_integer_in_any_file_is_one_line_exit_2(tmp_path, capsys, name, text, argv,
+                                                            needle):
+    """They were internal errors (OverflowError converting the integer to a float)."""
+    path = tmp_path / name
+    path.write_text(text)
+    code, out, err = run(capsys, *[a.format(dir=tmp_path) for a in argv], str(path))
+    one_line(code, err)
+    assert needle in err and "a 401-digit integer" in err
+    short_numbers(err)
+
+
+def test_a_400_digit_integer_in_a_sidecar_is_one_line_exit_2(tmp_path, capsys):
+    t = _export(tmp_path / "t.csv")
+    side = t.with_suffix(".json")
+    side.write_text(side.read_text().replace('"rows": ', f'"rows": {HUGE}, "_was": ', 1))
+    code, _, err = run(capsys, "controller", str(t), "--ideal")
+    one_line(code, err)
+    assert "rows must be an integer" in err and "a 401-digit integer" in err
+
+
 def test_schema_and_ranges_cover_the_same_keys():
     assert {s for s in PHYSICAL} == set(SCHEMA) | set(RANGES)
     for s, keys in SCHEMA.items():

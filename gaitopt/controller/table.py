@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt_json, read_input
+from gaitopt.core.fileio import fmt_json, is_finite_number, read_input
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
@@ -246,8 +246,8 @@ def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool =
             unit: str = "") -> float:
     v = d.get(key)
     kind = "an integer" if integer else "a number"
-    ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-          and lo <= v <= hi and (not integer or float(v).is_integer()))
+    ok = (is_finite_number(v) and lo <= v <= hi  # type: ignore[operator]
+          and (not integer or float(v).is_integer()))  # type: ignore[arg-type]
     if not ok:
         u = f" {unit}" if unit else ""
         raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "

@@ -17,6 +17,7 @@ import contextlib
 import contextvars
 import errno
 import json
+import math
 import os
 import stat
 import sys
@@ -78,6 +79,17 @@ def check_keys(table: Mapping[str, Any], allowed: Sequence[str], where: str,
         if key not in allowed:
             name = f"{section}.{key}" if section else repr(key)
             raise InputError(f"{where}: unknown key {name}; allowed: {', '.join(allowed)}")
+
+
+def is_finite_number(v: object) -> bool:
+    """Whether ``v`` is a finite int or float (not a bool); an integer beyond any float
+    (a 400-digit TOML or JSON integer) is not."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def fmt(v: object) -> str:

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt
+from gaitopt.core.fileio import fmt, is_finite_number
 from gaitopt.core.robot import RobotParams
 
 _DEG = math.pi / 180
@@ -47,10 +47,12 @@ class Gait:
     tp: float
 
     def __post_init__(self) -> None:
-        for name in ("Am", "Om", "phim", "tp"):
+        for name, unit in (("Am", "rad"), ("Om", "rad"), ("phim", "rad"), ("tp", "s")):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"{name} must be a number, got {v!r}")
+                raise InputError(f"{name} must be a number, got {fmt(v)}")
+            if not is_finite_number(v):
+                raise InputError(f"{name} must be a finite number ({unit}), got {fmt(v)}")
             object.__setattr__(self, name, float(v))
         for name, unit in (("Am", "deg"), ("Om", "deg"), ("phim", "deg"), ("tp", "s")):
             if not math.isfinite(getattr(self, name)):
@@ -65,9 +67,11 @@ class Gait:
     def from_degrees(cls, Am: float, Om: float, phim: float, tp: float) -> Gait:
         """Build a gait from angles in degrees and the period in seconds."""
         vals = (Am, Om, phim, tp)
-        for name, v in zip(("Am", "Om", "phim", "tp"), vals):
+        for name, v, unit in zip(("Am", "Om", "phim", "tp"), vals, ("deg", "deg", "deg", "s")):
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"{name} must be a number, got {v!r}")
+                raise InputError(f"{name} must be a number, got {fmt(v)}")
+            if not is_finite_number(v):
+                raise InputError(f"{name} must be a finite number ({unit}), got {fmt(v)}")
         return cls(Am * _DEG, Om * _DEG, phim * _DEG, float(tp))
 
     def degrees(self) -> dict[str, float]:

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_toml
+from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_toml
 
 #: Bounds on the work one problem asks for: IPOPT starts, verification steps.
 MAX_STARTS = 100
@@ -158,7 +158,7 @@ class Problem:
 
 
 def _check_finite(name: str, v: Any, unit: str) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_finite_number(v):
         shown = fmt(v)
         raise InputError(f"{name} must be a finite number{' (' + unit + ')' if unit else ''}, "
                          f"got {shown}")

@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_toml_bytes
+from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_toml_bytes
 
 #: The physical range of every robot-file value, in the file's unit: section -> key ->
 #: (lower, upper). Generous on purpose: a climbing robot ten times larger or smaller than the
@@ -252,6 +252,10 @@ def _validate(rp: RobotParams, where: str) -> None:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"{where}: {section}.{key} must be a number ({unit or 'ratio'}), "
                                  f"got {fmt(v)}")
+            if not is_finite_number(v):  # NaN, inf, an integer beyond any float
+                u = f" {unit}" if unit else ""
+                raise InputError(f"{where}: {section}.{key} = {fmt(v)}{u} must be "
+                                 f"{allowed}{u} (a physical robot's range)")
             shown = v / factor
             if not check(shown):
                 u = f" {unit}" if unit else ""
@@ -261,8 +265,7 @@ def _validate(rp: RobotParams, where: str) -> None:
         for key, (attr, unit, factor) in keys.items():
             v = getattr(rp, attr)
             ok = (isinstance(v, tuple) and len(v) == 2
-                  and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                          and math.isfinite(x) for x in v) and v[0] <= v[1])
+                  and all(is_finite_number(x) for x in v) and v[0] <= v[1])
             if not ok:
                 shown = (f"[{', '.join(fmt(x) for x in v)}]" if isinstance(v, tuple)
                          else fmt(v))

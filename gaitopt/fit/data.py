@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_input, read_toml
+from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_input, read_toml
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 
@@ -329,11 +329,7 @@ def _run_number(table: dict, key: str, where: str, unit: str, default: float | N
             raise InputError(f"{where}: missing key {key} ({unit})")
         return default
     v = table[key]
-    try:
-        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-    except OverflowError:  # an integer beyond any float
-        ok = False
-    if not ok:
+    if not is_finite_number(v):
         raise InputError(f"{where}: {key} must be a finite number ({unit}), got {fmt(v)}")
     return float(v)
 
@@ -372,13 +368,8 @@ def load_runs(path: str | Path, robot: RobotParams) -> list[Run]:
             off = _run_number(tab, "time_offset_s", where, "s")
         org = tab.get("origin_m")
         if org is not None:
-            try:
-                ok = (isinstance(org, list) and len(org) == 2
-                      and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                              and math.isfinite(v) for v in org))
-            except OverflowError:
-                ok = False
-            if not ok:
+            if not (isinstance(org, list) and len(org) == 2
+                    and all(is_finite_number(v) for v in org)):
                 shown = (f"[{', '.join(fmt(v) for v in org)}]" if isinstance(org, list)
                          else fmt(org))
                 raise InputError(f"{where}: origin_m must be [x, y] in m, got {shown}")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_toml
+from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_toml
 from gaitopt.core.robot import RobotParams, load_robot
 
 #: Sweepable parameters, in grid order (the first varies slowest).
@@ -131,6 +131,9 @@ def _values_from(obj: object, name: str) -> np.ndarray:
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer,
                                                                 np.floating)):
             raise InputError(f"{name} must be numbers ({unit_of(name)}), got {fmt(v)}")
+        if isinstance(v, int) and not is_finite_number(v):  # beyond any float
+            raise InputError(f"{name} values must be finite numbers ({unit_of(name)}), got "
+                             f"{fmt(v)}")
     arr = np.array(items, dtype=float)
     if arr.size == 0:
         raise InputError(f"{name}: no values given ({unit_of(name)})")
