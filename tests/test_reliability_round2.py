@@ -645,6 +645,26 @@ def test_a_400_digit_integer_in_a_sidecar_is_one_line_exit_2(tmp_path, capsys):
     assert "rows must be an integer" in err and "a 401-digit integer" in err
 
 
+def test_integers_beyond_pythons_4300_digit_limit_are_one_line(tmp_path, capsys):
+    """tomllib and json refuse them with a ValueError; argparse quotes them back."""
+    huge = "1" + "0" * 5000
+    assert fileio.fmt(int(huge[:4000])) == "a 4000-digit integer"
+    r = tmp_path / "r.toml"
+    r.write_text(_robot_text("body", "m", huge))
+    code, _, err = run(capsys, "simulate", "--robot", str(r))
+    one_line(code, err)
+    assert "not valid TOML (an integer of more than 4300 digits)" in err
+    code, _, err = run(capsys, "simulate", "--steps", huge)
+    one_line(code, err)
+    assert len(err) < 200
+    t = _export(tmp_path / "t.csv")
+    side = t.with_suffix(".json")
+    side.write_text(side.read_text().replace('"rows": ', f'"rows": {huge}, "_was": ', 1))
+    code, _, err = run(capsys, "controller", str(t), "--ideal")
+    one_line(code, err)
+    assert "not valid JSON" in err
+
+
 def test_schema_and_ranges_cover_the_same_keys():
     assert {s for s in PHYSICAL} == set(SCHEMA) | set(RANGES)
     for s, keys in SCHEMA.items():

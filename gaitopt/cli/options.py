@@ -58,6 +58,8 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        # a value quoted back (invalid int value: '1000...') is cut to 40 characters
+        message = re.sub(r"'([^']{41,})'", lambda m: repr(m.group(1)[:37] + "..."), message)
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
 
 

@@ -275,6 +275,8 @@ def read_sidecar(side: Path, robot: RobotParams) -> dict:
         raise InputError(f"sidecar {side}: not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except ValueError:  # an integer of over 4300 digits
+        raise InputError(f"sidecar {side}: not valid JSON (a number too long to read)") from None
     except RecursionError:
         raise InputError(f"sidecar {side}: nested too deeply") from None
     return check_sidecar(meta, robot, f"sidecar {side}")

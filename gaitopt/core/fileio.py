@@ -57,8 +57,10 @@ def read_toml_bytes(path: str | Path, label: str) -> tuple[dict[str, Any], bytes
     raw = read_input(p, label)
     try:
         return tomllib.loads(raw.decode("utf-8")), raw
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{label} {p}: not valid TOML ({exc})") from None
+    except (ValueError, UnicodeDecodeError) as exc:  # (an integer of over 4300 digits too)
+        why = ("an integer of more than 4300 digits" if "4300" in str(exc)
+               else " ".join(str(exc).split())[:120])
+        raise InputError(f"{label} {p}: not valid TOML ({why})") from None
 
 
 def read_toml(path: str | Path, label: str) -> dict[str, Any]:
@@ -102,8 +104,11 @@ def fmt(v: object) -> str:
         return str(v)
     try:
         return f"{float(v):.6g}"
-    except OverflowError:
-        return f"a {len(str(abs(v)))}-digit integer"
+    except OverflowError:  # (str() of it may exceed Python's 4300-digit limit)
+        digits = int(abs(v).bit_length() * math.log10(2)) + 1
+        if abs(v) < 10 ** (digits - 1):
+            digits -= 1
+        return f"a {digits}-digit integer"
 
 
 def fmt_json(v: object) -> str:

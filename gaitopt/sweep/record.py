@@ -130,7 +130,7 @@ def read_record(path: Path) -> Any:
                          f"{exc.strerror}") from None
     try:
         return json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+    except (UnicodeDecodeError, ValueError, RecursionError):  # ValueError: JSON, long ints
         raise InputError(f"--resume: settings record {str(path)!r} is not valid JSON: the "
                          "file is damaged") from None
 
