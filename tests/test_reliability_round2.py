@@ -785,13 +785,24 @@ def test_a_sweep_estimated_over_an_hour_says_so_before_it_starts(tmp_path, capsy
     from gaitopt.core.progress import duration
     from gaitopt.sweep import run as sweep_run
 
-    expect = 2e6 * 200 * sweep_run.POINT_STEP_S  # one thread
-    assert expect > 3600
-    with pytest.warns(sweep_run.LongSweepWarning, match=re.escape(f"about {duration(expect)}")):
-        assert sweep_run.announce_estimate(2_000_000, 200, 1) == pytest.approx(expect)
+    robot = g.load_robot()
+    small = sw.make_grid({"Om": [-5, 0, 5]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a short sweep: the rough estimate, not a word
+        assert sweep_run.announce_estimate(small, robot, 8, 2) == pytest.approx(
+            sweep_run.estimate_seconds(3, 8, 2))
+    big = sw.make_grid({"Om": "0:30:0.0001", "tp": "0.5:2:0.1"})  # 4.8 million points
+    assert sweep_run.estimate_seconds(len(big), 200, 2) > sweep_run.LONG_SWEEP_S / 10
+    timed = []
+    monkeypatch.setattr(sweep_run, "measured_estimate",
+                        lambda *a, **k: (timed.append(a[0]), 7200.0)[1])
+    with pytest.warns(sweep_run.LongSweepWarning, match=re.escape(f"about {duration(7200)}")):
+        assert sweep_run.announce_estimate(big, robot, 200, 2) == 7200.0
+    assert timed == [big]  # a long one is timed on a sample of its own points
+    monkeypatch.setattr(sweep_run, "measured_estimate", lambda *a, **k: 1800.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sweep_run.announce_estimate(1000, 8, 2)  # seconds: no word about it
+        sweep_run.announce_estimate(big, robot, 200, 2)  # timed at half an hour: silent
     events = []
 
     def first_chunk(*a, **k):  # the work: interrupted at once (Ctrl-C)
@@ -800,15 +811,32 @@ def test_a_sweep_estimated_over_an_hour_says_so_before_it_starts(tmp_path, capsy
 
     monkeypatch.setattr(sweep_run, "_chunks", first_chunk)
     monkeypatch.setattr(sweep_run, "POINT_STEP_S", 1000.0)  # 8 points x 8 steps: "long"
+    monkeypatch.setattr(sweep_run, "measured_estimate",
+                        lambda *a, **k: (events.append("timed"), 7200.0)[1])
     real_warn = warnings.warn
     monkeypatch.setattr(sweep_run.warnings, "warn",
                         lambda *a, **k: (events.append("warned"), real_warn(*a, **k)))
     code, _, err = run(capsys, "sweep", "--Om", "-5:30:5", "-o", str(tmp_path / "s.csv"))
-    assert code == 130 and events == ["warned", "work"]
-    assert "estimated to take about" in err and "--resume" in err
+    assert code == 130 and events == ["timed", "warned", "work"]
+    assert "estimated to take about 2.0 h, more than an hour" in err and "--resume" in err
     with pytest.warns(sweep_run.LongSweepWarning):
         with pytest.raises(KeyboardInterrupt):
             sw.sweep({"Om": [-5, 0, 5]}, steps=8)
+
+
+def test_the_estimate_times_a_sample_spread_over_the_grid(monkeypatch):
+    from gaitopt import sweep as sw
+    from gaitopt.sweep import run as sweep_run
+
+    seen = []
+    real = sweep_run.evaluate_block
+    monkeypatch.setattr(sweep_run, "evaluate_block",
+                        lambda block, *a: (seen.append(block.copy()), real(block, *a))[1])
+    grid = sw.make_grid({"Om": "-5:15:0.01"})  # 2001 points
+    est = sweep_run.measured_estimate(grid, g.load_robot(), 4, 1, start=1000)
+    assert est > 0 and [b.shape[1] for b in seen] == [1, sweep_run.SAMPLE_POINTS]
+    om = seen[1][1]
+    assert om[0] == pytest.approx(grid.block(1000, 1001)[1, 0]) and om[-1] == pytest.approx(15)
 
 
 def test_the_progress_bar_shows_the_estimate(capsys):

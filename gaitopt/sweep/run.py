@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -86,11 +87,14 @@ def _chunks(grid: Grid, robot: RobotParams, steps: int, start: int, chunk_size: 
 
 
 #: Seconds per stance phase of one sweep point on one thread: the compiled RK4 stride mapped
-#: over a chunk (7-15 us measured on the 2-core development machine under load; the
-#: benchmark's 10,000 gaits x 8 steps in 0.67 s on one thread is 8.4 us, BENCHMARKS.md).
+#: over a chunk (8.4 us in the benchmark on the quiet 2-core development machine, 10,000
+#: gaits x 8 steps in 0.67 s, BENCHMARKS.md; 25-50 us on it under a load of 4). The rough
+#: estimate; a sweep it puts above a tenth of an hour is timed on a sample of its points.
 POINT_STEP_S = 1.2e-5
 #: A sweep whose estimate exceeds this (s) says so before it starts.
 LONG_SWEEP_S = 3600.0
+#: Points of the grid timed for the estimate of a long sweep (evenly spread over it).
+SAMPLE_POINTS = 64
 
 
 class LongSweepWarning(UserWarning):
@@ -98,24 +102,47 @@ class LongSweepWarning(UserWarning):
 
 
 def estimate_seconds(points: int, steps: int, threads: int) -> float:
-    """Estimated time of ``points`` sweep points of ``steps`` steps on ``threads`` threads, s
+    """Rough time of ``points`` sweep points of ``steps`` steps on ``threads`` threads, s
     (:data:`POINT_STEP_S` per point and step on one thread; no more threads than CPUs)."""
     return points * steps * POINT_STEP_S / max(1, min(int(threads), default_threads()))
 
 
-def announce_estimate(points: int, steps: int, threads: int, dask_client: Any = None
-                      ) -> float | None:
-    """The estimated time of a local sweep (s; None on dask, whose size is unknown); above
-    :data:`LONG_SWEEP_S` a :class:`LongSweepWarning` says so before the work starts."""
+def measured_estimate(grid: Grid, robot: RobotParams, steps: int, threads: int,
+                      start: int = 0) -> float:
+    """Time of the points ``start``.. of a sweep, s, from timing :data:`SAMPLE_POINTS` of them
+    (evenly spread, so invalid and valid points count as they come) on this machine now,
+    after a one-point warm-up (the compiled units loaded)."""
+    n = len(grid) - start
+    if n <= 0:
+        return 0.0
+    idx = np.unique(np.linspace(start, len(grid) - 1, min(n, SAMPLE_POINTS)).astype(np.int64))
+    sample = np.hstack([grid.block(int(i), int(i) + 1) for i in idx])
+    evaluate_block(sample[:, :1], robot, 1, 1)
+    t0 = time.perf_counter()
+    evaluate_block(sample, robot, steps, threads)
+    return (time.perf_counter() - t0) * n / len(idx)
+
+
+def announce_estimate(grid: Grid, robot: RobotParams, steps: int, threads: int,
+                      start: int = 0, dask_client: Any = None) -> float | None:
+    """The estimated time of a local sweep from point ``start`` on (s; None on dask, whose
+    size is unknown): rough (:func:`estimate_seconds`), or measured
+    (:func:`measured_estimate`) when the rough one exceeds a tenth of
+    :data:`LONG_SWEEP_S`. Above :data:`LONG_SWEEP_S` a :class:`LongSweepWarning` says so
+    before the work starts."""
     if dask_client is not None:
         return None
+    points = len(grid) - start
     est = estimate_seconds(points, steps, threads)
+    if est > LONG_SWEEP_S / 10:
+        est = measured_estimate(grid, robot, steps, threads, start)
     if est > LONG_SWEEP_S:
         warnings.warn(f"gaitopt sweep: {points} points x {steps} steps are estimated to take "
-                      f"about {duration(est)} on {min(int(threads), default_threads())} "
-                      f"thread(s) ({POINT_STEP_S:g} s per point and step on one thread); "
-                      "Ctrl-C stops it and --resume (resume=True) continues it from the rows "
-                      "written", LongSweepWarning, stacklevel=3)
+                      f"about {duration(est)}, more than an hour, on "
+                      f"{min(int(threads), default_threads())} thread(s) (timed on "
+                      f"{min(points, SAMPLE_POINTS)} of them); Ctrl-C stops it and --resume "
+                      "(resume=True) continues it from the rows written", LongSweepWarning,
+                      stacklevel=3)
     return est
 
 
@@ -165,7 +192,7 @@ def sweep(grid: Mapping[str, object] | Grid, robot: RobotParams | None = None, s
     check_settings(steps, chunk_size, threads)
     velocity = np.full((len(g), 2), np.nan)
     reasons = [""] * len(g)
-    estimate = announce_estimate(len(g), steps, threads, dask_client)
+    estimate = announce_estimate(g, robot, steps, threads, 0, dask_client)
     with Progress(len(g), "sweep", enabled=progress, estimate_s=estimate) as bar:
         for i0, i1, _, v, r in _chunks(g, robot, steps, 0, chunk_size, threads, dask_client):
             velocity[i0:i1], reasons[i0:i1] = v, r
@@ -202,7 +229,7 @@ def _sweep_into_device(p: Path, g: Grid, robot: RobotParams, steps: int, chunk_s
 
     velocity = np.full((len(g), 2), np.nan)
     reasons = [""] * len(g)
-    estimate = announce_estimate(len(g), steps, threads, dask_client)
+    estimate = announce_estimate(g, robot, steps, threads, 0, dask_client)
     fd = open_device(p)
     try:
         write_fd(fd, HEADER.encode("utf-8"), p)
@@ -305,7 +332,7 @@ def sweep_to_csv(path: str | Path, grid: Mapping[str, object] | Grid,
     else:
         write_text_atomic(p, HEADER)  # the header first, then the record: see sweep.record
         write_record(p, current)
-    estimate = announce_estimate(len(g) - kept, steps, threads, dask_client)
+    estimate = announce_estimate(g, robot, steps, threads, kept, dask_client)
     try:
         fd = os.open(p, os.O_WRONLY | os.O_APPEND)
     except OSError as exc:
