@@ -19,6 +19,7 @@ from .options import (
     add_gait_options,
     add_robot_options,
     export_table,
+    report_stream,
     robot_from_args,
 )
 
@@ -31,10 +32,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.schedule:
         from gaitopt.core.schedule import load_schedule
 
-        print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)))
+        print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)),
+              file=report_stream(True, args.output))
         return EXIT_OK
     gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
-    print(export_table(gait, robot, args, args.output))
+    print(export_table(gait, robot, args, args.output), file=report_stream(True, args.output))
     return EXIT_OK
 
 
@@ -102,13 +104,14 @@ def cmd_controller(args: argparse.Namespace) -> int:
     d["outside_validated"] = res.gait.outside_validated(robot)
     d["extrapolated"] = bool(d["outside_validated"])
     if args.json:
-        print(dumps(d))
+        print(dumps(d), file=report_stream(res.success, plot))
     else:
         from gaitopt.views.report import controller_summary
 
         replan_ms = (1e3 * float(np.median(steering.log.replan_times_s))
                      if steering is not None and steering.log.replan_times_s else None)
-        print(controller_summary(d, str(res.status), res.message, replan_ms))
+        print(controller_summary(d, str(res.status), res.message, replan_ms),
+              file=report_stream(res.success, plot))
     if not res.success:
         print(f"gaitopt controller: {res.message}", file=sys.stderr)
         return EXIT_FAILED
@@ -141,7 +144,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--schedule", metavar="FILE.toml", help="export a schedule instead of one "
                     "gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, one table "
                     "for all of it with transition strides between the legs (the gait options "
-                    "and --strides do not apply)")
+                    "and --strides do not apply); at most 1000 legs and 10000 strides in all")
     add_export_options(ex)
     ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",
                     help="table to write (its sidecar is FILE.json)")
@@ -189,5 +192,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     co.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     co.add_argument("--plot", metavar="FILE.png", help="setpoint vs achieved motion and the "
                     "ideal vs achieved COM trajectory, as a PNG")
-    co.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
+    co.add_argument("--force", action="store_true", help="overwrite an existing --plot file (a "
+                    "device or FIFO such as /dev/null is written into without it)")
     co.set_defaults(func=cmd_controller)

@@ -16,13 +16,12 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import fmt_json, read_input
+from gaitopt.core.fileio import fmt_json, is_finite_number, read_input
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
@@ -39,8 +38,8 @@ def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool =
             unit: str = "") -> Any:
     v = d.get(key)
     kind = "an integer" if integer else "a number"
-    ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-          and lo <= v <= hi and (not integer or float(v).is_integer()))
+    ok = (is_finite_number(v) and lo <= v <= hi  # type: ignore[operator]
+          and (not integer or float(v).is_integer()))  # type: ignore[arg-type]
     if not ok:
         u = f" {unit}" if unit else ""
         raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
@@ -268,7 +267,7 @@ _INFO: tuple[tuple[str, tuple[type, ...], str], ...] = (
 def _is_item(key: str, x: object) -> bool:
     if key == "outside_validated":
         return isinstance(x, str)
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return is_finite_number(x)
 
 
 def read_sidecar(side: Path, robot: RobotParams) -> Sidecar:
@@ -287,6 +286,8 @@ def read_sidecar(side: Path, robot: RobotParams) -> Sidecar:
     except json.JSONDecodeError as exc:
         raise InputError(f"sidecar {side}: not valid JSON ({exc.msg}, line {exc.lineno})") \
             from None
+    except ValueError:  # an integer of over 4300 digits
+        raise InputError(f"sidecar {side}: not valid JSON (a number too long to read)") from None
     except RecursionError:
         raise InputError(f"sidecar {side}: nested too deeply") from None
     return Sidecar.from_dict(meta, robot, f"sidecar {side}")

@@ -38,7 +38,7 @@ import numpy as np
 from gaitopt import model
 from gaitopt.controller.sidecar import MAX_ROWS, Sidecar
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import atomic_path, check_output_path, fmt
+from gaitopt.core.fileio import atomic_path, check_output_path, fmt, is_device, write_text_atomic
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule, blend
@@ -337,6 +337,9 @@ def write_setpoints(table: SetpointTable, path: str | Path, force: bool = False)
     sidecar, which the controller rejects (its ``csv_sha256`` is the old table's):
     never a sidecar that vouches for a table it was not written with.
 
+    A device or FIFO (``/dev/null``, ``/dev/stdout``: :func:`gaitopt.core.fileio.is_device`)
+    gets the table only, written into it: a sidecar cannot sit beside a device.
+
     Raises
     ------
     InputError
@@ -344,6 +347,9 @@ def write_setpoints(table: SetpointTable, path: str | Path, force: bool = False)
     OutputError
         A file cannot be written (read-only folder, full disk); the old files are intact.
     """
+    if is_device(path):  # /dev/null, a FIFO: the table only, written into it
+        write_text_atomic(path, table.csv_text())
+        return Path(path)
     csv = check_output_path(path, "-o", (".csv",), force=force)
     side = check_output_path(csv.with_suffix(".json"), "sidecar", (".json",), force=force)
     text = table.csv_text()

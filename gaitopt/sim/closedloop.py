@@ -233,7 +233,8 @@ class ClosedLoop:
         psi_new = g["psi_L" if self.side == model.LEFT else "psi_R"]
         overlap = self.table.sidecar.claw_overlap_s
         return sensors.read(
-            len(self.switch_times) + self.skipped, self.k, float(self.table.t[self.k]), int(self.side),
+            len(self.switch_times) + self.skipped, self.k, float(self.table.t[self.k]),
+            int(self.side),
             np.floor(res["phi1"] * self.cpr),
             model.body_angle(self.side, x[0], psi_new, g["theta_m"]), g["theta_m"],
             pr.home_sprawl + res["phi1"][2] / pr.Ns,

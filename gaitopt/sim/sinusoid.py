@@ -23,7 +23,7 @@ from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Status
-from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
 from gaitopt.model import stance
 from gaitopt.model.codegen import compiled_library
 from gaitopt.model.params import param_columns
@@ -33,6 +33,8 @@ from gaitopt.sim.results import BatchResult, SimResult
 __all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "column_problems", "point_problem",
            "simulate", "simulate_batch", "simulation_unit", "steady_velocity"]
 
+#: The physical ranges of the resistance (the robot file's, N and N s/m).
+F_RANGE, C_RANGE = physical_range("resistance", "F"), physical_range("resistance", "C")
 #: What :func:`gaitopt.sim.core.run_strides` keeps of a sampled run: stance state, COM,
 #: body orientation at each step's samples.
 TRAJECTORY = ("X", "com", "thb")
@@ -193,9 +195,10 @@ def point_problem(Am: float, Om: float, phim: float, tp: float, F: float, C: flo
     try:
         gait = Gait(Am, Om, phim, tp)
         gait.check_model_range()
-        for name, v, unit in (("F", F, "N"), ("C", C, "N s/m")):
-            if not (math.isfinite(v) and v >= 0):
-                raise InputError(f"{name} = {v:g} {unit} must be a finite number >= 0 {unit}")
+        for name, v in (("F", F), ("C", C)):  # the robot file's physical ranges
+            why = resistance_problem(name, v)
+            if why:
+                raise InputError(why)
         if not (math.isfinite(theta_b0) and abs(theta_b0) < math.pi / 2):
             raise InputError(f"theta_b0 = {math.degrees(theta_b0):g} deg must be a finite "
                              "angle in (-90, 90) deg")
@@ -211,7 +214,8 @@ def column_problems(P: np.ndarray, theta_b0: np.ndarray, robot: RobotParams) -> 
     lo, hi = robot.sprawl_geometry_limits
     with np.errstate(invalid="ignore"):
         good = (np.isfinite(P).all(axis=0) & (q["Am"] >= 0) & (q["tp"] >= TP_MIN)
-                & (q["tp"] <= TP_MAX) & (q["F"] >= 0) & (q["C"] >= 0)
+                & (q["tp"] <= TP_MAX) & (q["F"] >= F_RANGE[0]) & (q["F"] <= F_RANGE[1])
+                & (q["C"] >= C_RANGE[0]) & (q["C"] <= C_RANGE[1])
                 & (np.abs(theta_b0) < math.pi / 2)
                 & (lo < q["Om"] - q["Am"]) & (q["Om"] + q["Am"] < hi))
     reasons = [""] * P.shape[1]
