@@ -118,6 +118,18 @@ def test_plan_of_notebook_07_falls_without_recovery_and_reaches_the_goal_with_it
         assert miss <= TOL, (extra, miss)
 
 
+@pytest.mark.parametrize("nth", [8, 9])  # before the plan's transition stride, and in it
+def test_a_failure_next_to_a_transition_recovers_too(plan_csv, capsys, nth):
+    """The transition stride cannot be played twice: its motion goes on and only the claws
+    change, so the robot is a stride short, which the steering makes up."""
+    code, out, err = run(capsys, "controller", str(plan_csv), "--fail-grab", str(nth),
+                         "--recover", "--steer", "--json")
+    d = json.loads(out)
+    assert code == 0, err
+    assert d["grabs"]["recovered"] == 1
+    assert np.hypot(*(np.array(d["final_foothold_m"]) - GOAL)) <= TOL
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["--fail-grab", "0"], "--fail-grab"), (["--fail-grab", "99"], "the table has 10 grabs"),
     (["--fail-grab-prob", "1.5"], "--fail-grab-prob"),

@@ -3,7 +3,9 @@
 When a grab fails (:class:`gaitopt.sim.closedloop.FailedGrab`), the hand that holds stays on
 the wall and the arms keep turning: the failed arm reaches full extension again one stride
 later. The recovery is that stride played once more: the table from then on is the
-schedule with the stride of the failed switch repeated (:func:`repeat_stride`), so every
+schedule with the stride being played at the failed switch repeated (:func:`repeat_stride`:
+the failed one's for a right hand at mid-stride, the next one for a left hand at a
+stride's end, so that the repeat starts where the motors are), so every
 later stride, transitions included, comes one stride later and the motors stay continuous
 (the repeated stride is the same periodic motion). Its claws: the holding hand stays closed
 and the failed one open until the repeated stride's first switch (plus the claw overlap),
@@ -17,6 +19,8 @@ the table says.
 from __future__ import annotations
 
 from typing import Any
+
+import numpy as np
 
 from gaitopt.controller import Table
 from gaitopt.core.robot import RobotParams
@@ -69,30 +73,56 @@ class Recovery:
         self.refused: list[str] = []
 
     def __call__(self, ev: Any, table: Table) -> Table | None:
-        """The table segment that repeats the stride of the failed grab ``ev``, from the next
-        tick on; None when it cannot be repeated (``refused`` says why)."""
+        """The table segment from the next tick on that lets the failed hand of ``ev`` grab
+        again a stride later; None when the table ends first (``refused`` says why)."""
         side = table.sidecar
         schedule = (self.steering.schedule if self.steering is not None
                     else resolve_schedule(side.schedule_obj(), self.robot))
+        strides = schedule.strides()
         k = stride_of_switch(ev.switch)
-        try:
-            new = resolve_schedule(repeat_stride(schedule, k), self.robot)
-        except ValueError as exc:
-            self.refused.append(f"grab {ev.attempt}: {exc}: not recovered")
-            return None
+        # the stride the motors are playing from the failed switch on: the failed one's for
+        # a right hand at mid-stride, the next one for a left hand at a stride's end
+        j = k if ev.switch % 2 == 1 else k + 1
         first = int(round(ev.detected_t * table.rate)) + 1
-        rows = schedule_rows(new, self.robot, table.rate, side.claw_overlap_s, first=first)
-        if len(rows["t"]) == 0:
+        if j >= len(strides) or first >= len(table.t):
             self.refused.append(f"grab {ev.attempt}: the table ends there: not recovered")
             return None
-        claw = rows["claw"].copy()
-        half = schedule.strides()[k].start.tp / 2
-        hold = rows["t"] < ev.t + half + side.claw_overlap_s - 1e-9
         held, failed = ("L", "R").index(ev.holder), ("L", "R").index(ev.hand)
-        claw[held, hold], claw[failed, hold] = 1, 0  # keep holding; the failed hand re-opens
+        if strides[j].is_transition:  # the same motion, the claws changed: a stride is lost
+            t = table.t[first:]
+            claw = _hold(table.claw[:, first:], t, side.claw_overlap_s, held, failed)
+            if self.steering is not None:
+                self.steering.skip(k, ev)
+            return Table.of_rows(t, table.phi[:, first:], table.enc[:, first:], claw,
+                                 table.rate, side)
+        new = resolve_schedule(repeat_stride(schedule, j), self.robot)
+        rows = schedule_rows(new, self.robot, table.rate, side.claw_overlap_s, first=first)
+        claw = _hold(rows["claw"], rows["t"], side.claw_overlap_s, held, failed)
         starts = side.gait_start_s + stride_starts(new.strides())
         sidecar = side.replace(schedule=new.to_dicts(), rows=int(rows["rows"]),
                                strides=new.total_strides, stride_start_s=starts.tolist())
         if self.steering is not None:
             self.steering.repeat(k, ev, new, sidecar)
         return Table.of_rows(rows["t"], rows["phi"], rows["enc"], claw, table.rate, sidecar)
+
+
+def _hold(claw: np.ndarray, t: np.ndarray, overlap: float, held: int,
+          failed: int) -> np.ndarray:
+    """The claw columns (2, n) at times t (s) with the holding hand kept closed through its
+    next scheduled grab (plus the overlap: it holds on) and the failed hand open until it
+    next closes after that: its re-grab, a stride after it failed."""
+    out = claw.copy()
+
+    def first_rise(col: np.ndarray, start: int = 0) -> int:
+        prev = np.concatenate([[col[0]], col[:-1]])
+        idx = np.flatnonzero((col == 1) & (prev == 0))
+        idx = idx[idx >= start]
+        return int(idx[0]) if len(idx) else len(col)
+
+    rise = first_rise(out[held])  # where the holding hand was to grab next
+    until = t[rise] + overlap if rise < len(t) else np.inf
+    hold = t < until - 1e-9
+    out[held, hold] = 1
+    again = first_rise(out[failed], int(np.count_nonzero(hold)))
+    out[failed, :again] = 0
+    return out

@@ -145,6 +145,7 @@ class Steering:
         self._h_now = 90.0
         self._final: tuple[Gait, np.ndarray] | None = None
         self._final_fitted = False
+        self._skip_fit: int | None = None  # a stride whose displacement a failed grab took
         self.log = SteeringLog()
 
     @staticmethod
@@ -177,7 +178,7 @@ class Steering:
         k = reading.index // 2  # strides done
         self.stride_pos.append(self.hand.copy())
         self.log.stride_estimates.append(self.hand.copy())
-        if k < len(self.pred):
+        if k < len(self.pred) and self._skip_fit != k:
             done = self.strides[k - 1]
             if (self._final is not None and not self._final_fitted
                     and not done.is_transition and done.start == self._final[0]):
@@ -215,6 +216,21 @@ class Steering:
         else:
             step = self.pred[k + 1] - self.pred[k]
             self.stride_pos.append(self.stride_pos[-1] + _vec(self.correction * complex(*step)))
+        self.log.repeats.append(k)
+
+    def skip(self, k: int, ev: Any) -> None:
+        """A grab of stride k failed in a transition (:mod:`gaitopt.plan.recovery`): the
+        table goes on, so the strides after it climb one stride short of the plan. The
+        measured footholds get an entry for the stride end that did not happen (exact for a
+        right hand that failed at mid-stride: the left one held; predicted for a left hand
+        that failed at the stride's end, whose next stride then makes no headway, so the
+        correction it fits skips that stride)."""
+        if ev.switch % 2 == 1:
+            self.stride_pos.append(self.stride_pos[-1].copy())
+        else:
+            step = self.pred[min(k + 1, len(self.pred) - 1)] - self.pred[k]
+            self.stride_pos.append(self.stride_pos[-1] + _vec(self.correction * complex(*step)))
+            self._skip_fit = k + 2
         self.log.repeats.append(k)
 
     def summary(self) -> dict[str, Any]:

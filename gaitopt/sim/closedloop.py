@@ -394,8 +394,14 @@ def _claws(loop: ClosedLoop, on_switch: Callable[[SwitchReading], Any] | None,
         loop.pending = None
         segment = recover(ev, loop.table)  # the table from the next tick on
         if segment is not None:
-            loop.splice(segment)
+            try:
+                loop.splice(segment)
+            except InputError:  # the motors could not follow it: no recovery
+                segment = None
+        if segment is not None:
             loop.skipped += 2  # the repeated stride's table switches
+        else:
+            hold = False  # the hand lets go as the table says
     claw = loop.claw().copy()
     if hold:
         claw[loop.holder] = 1
