@@ -5,6 +5,8 @@ It starts Debian's ``chromium`` with a fresh profile and a DevTools port chosen 
 the loopback address, and opens pages in it. :meth:`Browser.check_page` loads a page and reports
 what a reader would see go wrong: images that did not load (``naturalWidth == 0``), console
 errors, uncaught exceptions and failed resource loads; it also saves a screenshot.
+:meth:`Browser.open_tab` opens a page to interact with (:class:`Tab`: evaluate JavaScript,
+mouse and keyboard input as a user gives it, screenshots, the requests the page made).
 """
 
 from __future__ import annotations
@@ -213,3 +215,124 @@ class Browser:
             return report
         finally:
             self.send("Target.closeTarget", {"targetId": target})
+
+    # --- a page to interact with -----------------------------------------------------------
+    def open_tab(self, url: str, width: int = 1280, height: int = 900) -> Tab:
+        """Open ``url`` in a new page of ``width`` x ``height`` px, wait for its load event."""
+        target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+        session = self.send("Target.attachToTarget", {"targetId": target,
+                                                      "flatten": True})["sessionId"]
+        for domain in ("Page", "Runtime", "Log", "Network"):
+            self.send(f"{domain}.enable", session=session)
+        self.send("Emulation.setDeviceMetricsOverride", {"width": width, "height": height,
+                  "deviceScaleFactor": 1, "mobile": False}, session=session)
+        self.send("Page.navigate", {"url": url}, session=session)
+        self.wait_event("Page.loadEventFired", session, self.timeout)
+        return Tab(self, target, session)
+
+    def events_of(self, session: str) -> list[dict[str, Any]]:
+        """The events kept for one page session."""
+        return [ev for ev in self._events if ev.get("sessionId") == session]
+
+    def errors_of(self, session: str) -> list[str]:
+        """Console errors, uncaught exceptions and failed loads of one page session."""
+        return self._errors(session)
+
+
+class Tab:
+    """One open page of a :class:`Browser`, driven as a user drives it (see
+    :meth:`Browser.open_tab`): real mouse and keyboard events through CDP's ``Input`` domain,
+    JavaScript evaluated in the page, screenshots; every request the page makes is kept."""
+
+    def __init__(self, browser: Browser, target: str, session: str) -> None:
+        self.browser, self.target, self.session = browser, target, session
+
+    def send(self, method: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
+        """One CDP command in this page's session."""
+        return self.browser.send(method, params, session=self.session)
+
+    def evaluate(self, expression: str, await_promise: bool = False) -> Any:
+        """The value of a JavaScript expression in the page (JSON-like)."""
+        found = self.send("Runtime.evaluate", {"expression": expression, "returnByValue": True,
+                                               "awaitPromise": await_promise})
+        if "exceptionDetails" in found:
+            d = found["exceptionDetails"]
+            raise RuntimeError("page JavaScript failed: "
+                               + d.get("exception", {}).get("description", d.get("text", "")))
+        return found["result"].get("value")
+
+    def wait_for(self, expression: str, timeout: float = 30.0, interval: float = 0.05) -> Any:
+        """Poll a JavaScript expression until it is truthy; its value (TimeoutError if never)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = self.evaluate(expression)
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{expression[:120]!r} not true within {timeout} s")
+            time.sleep(interval)
+
+    def mouse(self, kind: str, x: float, y: float, buttons: int = 1) -> None:
+        """One mouse event (``mousePressed``, ``mouseMoved``, ``mouseReleased``) at (x, y) px."""
+        self.send("Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left",
+                                               "buttons": buttons, "clickCount": 1})
+
+    def click(self, x: float, y: float) -> None:
+        """A left click at (x, y) px of the viewport."""
+        self.mouse("mouseMoved", x, y, buttons=0)
+        self.mouse("mousePressed", x, y)
+        self.mouse("mouseReleased", x, y, buttons=0)
+
+    def drag(self, x0: float, y0: float, x1: float, y1: float, moves: int = 8) -> None:
+        """Press at (x0, y0), move in ``moves`` steps to (x1, y1), release (px)."""
+        self.mouse("mouseMoved", x0, y0, buttons=0)
+        self.mouse("mousePressed", x0, y0)
+        for k in range(1, moves + 1):
+            self.mouse("mouseMoved", x0 + (x1 - x0) * k / moves, y0 + (y1 - y0) * k / moves)
+        self.mouse("mouseReleased", x1, y1, buttons=0)
+
+    def type_text(self, text: str) -> None:
+        """Type text into the focused element."""
+        self.send("Input.insertText", {"text": text})
+
+    def key(self, key: str) -> None:
+        """Press and release one named key (``"Enter"``, ``"Tab"``, ``"Backspace"``...)."""
+        codes = {"Enter": 13, "Tab": 9, "Backspace": 8, "Escape": 27, "ArrowLeft": 37,
+                 "ArrowRight": 39}
+        params: dict[str, Any] = {"key": key, "code": key,
+                                  "windowsVirtualKeyCode": codes.get(key, 0)}
+        if key == "Enter":
+            params["text"] = "\r"
+        self.send("Input.dispatchKeyEvent", {"type": "keyDown", **params})
+        self.send("Input.dispatchKeyEvent", {"type": "keyUp", **params})
+
+    def screenshot(self, path: Path, clip: dict[str, float] | None = None) -> Path:
+        """Save a PNG of the viewport, or of ``clip`` (``x``, ``y``, ``width``, ``height`` px)."""
+        params: dict[str, Any] = {"format": "png"}
+        if clip is not None:
+            params["clip"] = {**clip, "scale": 1}
+        shot = self.send("Page.captureScreenshot", params)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(base64.b64decode(shot["data"]))
+        return path
+
+    def requests(self) -> list[str]:
+        """URLs of every request the page has made (documents, scripts, styles, WebSockets)."""
+        self.evaluate("1")  # collect the events that arrived meanwhile
+        out = []
+        for ev in self.browser.events_of(self.session):
+            p = ev.get("params", {})
+            if ev.get("method") == "Network.requestWillBeSent":
+                out.append(p.get("request", {}).get("url", ""))
+            elif ev.get("method") == "Network.webSocketCreated":
+                out.append(p.get("url", ""))
+        return out
+
+    def errors(self) -> list[str]:
+        """Console errors, uncaught exceptions and failed loads so far."""
+        self.evaluate("1")
+        return self.browser.errors_of(self.session)
+
+    def close(self) -> None:
+        """Close the page."""
+        self.browser.send("Target.closeTarget", {"targetId": self.target})

@@ -30,7 +30,8 @@ LAYERS = {
     "optim": 4, "fit": 4,
     "plan": 5,
     "views": 6,
-    "cli": 7,
+    "explore": 7,
+    "cli": 8,
 }
 
 
@@ -47,6 +48,8 @@ def modules() -> dict[str, Path]:
 
 
 MODULES = modules()
+#: The public face's names and the modules that define them (``gaitopt/__init__.py``).
+FACE: dict[str, str] = dict(gaitopt._LAZY)
 
 
 def imports_of(name: str, path: Path) -> set[str]:
@@ -68,6 +71,8 @@ def imports_of(name: str, path: Path) -> set[str]:
                 continue
             for a in node.names:  # `from pkg import module` imports the module
                 sub = f"{mod}.{a.name}"
+                if sub not in MODULES and mod == "gaitopt" and a.name in FACE:
+                    sub = FACE[a.name]  # the face's name: the module that defines it
                 out.add(sub if sub in MODULES else mod)
     out.discard(name)
     return out
@@ -100,6 +105,15 @@ def test_imports_go_only_downwards(name):
         assert LAYERS[theirs] < LAYERS[own], (
             f"{name} (layer {own}, rank {LAYERS[own]}) imports {imp} (layer {theirs}, rank "
             f"{LAYERS[theirs]}): a layer may import only lower ones")
+
+
+def test_a_name_of_the_face_counts_as_its_module(tmp_path):
+    """`from gaitopt import simulate` in a low layer is an upward import of the simulation."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("from gaitopt import simulate, model\n")
+    found = imports_of("gaitopt.core.bad", bad)
+    assert FACE["simulate"] in found and "gaitopt.model" in found, found
+    assert LAYERS[layer(FACE["simulate"])] > LAYERS["core"]
 
 
 def test_no_import_cycles():

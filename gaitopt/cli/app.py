@@ -25,7 +25,7 @@ from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
 #: (args -> exit status) and raises InputError for bad input.
 COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.plan",
                              "gaitopt.cli.robot", "gaitopt.cli.sweep", "gaitopt.cli.figures",
-                             "gaitopt.cli.fit")
+                             "gaitopt.cli.fit", "gaitopt.cli.explore")
 
 
 def build_parser() -> argparse.ArgumentParser:
