@@ -32,6 +32,7 @@ PAGES = {
     "notebooks/01_model_and_simulation.html": {"images": 3, "formulas": 1},
     "figures.html": {"images": 6, "formulas": 1},
     "model.html": {"images": 0, "formulas": 20},
+    "explore.html": {"images": 1, "formulas": 0},
 }
 
 

@@ -11,7 +11,7 @@
   stride, taken from a 20-step run and refined by Newton's method on x = P(x) with the stride
   map P and its Jacobian (:func:`gaitopt.optim.shooting.stride_map`: the simulation's own RK4),
   the multipliers being the eigenvalues of dP/dx there (the gait is stable when all
-  |lambda| < 1);
+  abs(lambda) < 1);
 * the hardware check of ``gaitopt export`` (:func:`gaitopt.robotio.feasibility.check_gait`:
   peak motor voltage and current on the steady stride, the claw engagement per grab, the
   claw closing time), the robot file's ``[limits]`` (sprawl range, tp range, motor speeds,
@@ -167,7 +167,7 @@ def periodic_orbit(gait: Gait, robot: RobotParams,
     multipliers : ndarray of complex, shape (2,)
         Eigenvalues of dP/dx at ``x0``.
     residual : float
-        max |P(x0) - x0| (rad, rad/s); NaN when the map was not finite.
+        max abs(P(x0) - x0) (rad, rad/s); NaN when the map was not finite.
     """
     P = _stride_map()
     w = np.array([gait.Am, gait.Om, gait.phim, gait.tp])
@@ -259,7 +259,7 @@ def hardware_rows(gait: Gait, robot: RobotParams) -> list[Limit]:
                           a <= robot.current_max * tol, source="motor.current_max"))
     lim = robot.grab_rise_speed_max
     for g in check.grabs:
-        rows.append(Limit(f"claw, {g['hand']} grab", f"rises {g['rise_speed']:+.3f} m/s",
+        rows.append(Limit(f"claw, {g['hand']} grab", f"rise {g['rise_speed']:+.3f} m/s",
                           f"≤ {lim:+g} m/s", g["rise_speed"] <= lim + 1e-4 * max(1.0, abs(lim)),
                           source="claw.grab_rise_speed_max"))
     need = robot.claw_close_time + robot.claw_overlap
@@ -281,9 +281,12 @@ def hardware_rows(gait: Gait, robot: RobotParams) -> list[Limit]:
                       robot.tp_min - 1e-9 <= gait.tp <= robot.tp_max + 1e-9,
                       source="limits.tp_min, limits.tp_max"))
     outside = gait.outside_validated(robot)
-    rows.append(Limit("validated range", "outside" if outside else "inside",
-                      "; ".join(outside) if outside else "tp, Am, Om", not outside,
-                      warning=True, source="[validated]"))
+    names = [w.split()[0] for w in outside]
+    (t0, t1), (a0, a1), (o0, o1) = (robot.validated_tp, robot.validated_Am, robot.validated_Om)
+    rows.append(Limit("validated range", f"outside: {', '.join(names)}" if outside else "inside",
+                      f"tp {t0:g}..{t1:g} s, Am {math.degrees(a0):g}..{math.degrees(a1):g}°, "
+                      f"Om {math.degrees(o0):g}..{math.degrees(o1):g}°", not outside,
+                      warning=True, source="[validated]: " + "; ".join(outside)))
     return rows
 
 

@@ -236,8 +236,9 @@ class ExplorerPage:
                    title="reachable velocities: click one to get its gait")
         # the cloud as one image (made by cloud_image), not thousands of circles: the plot is
         # repainted whenever this gait's marker moves
-        c.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.src["cloud"],
-                     legend_label="gaits within the robot's bounds (8 steps)")
+        c.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.src["cloud"])
+        c.scatter(x=[math.nan], y=[math.nan], marker="square", size=8, color="#6e6e6e",  # legend
+                  legend_label="gaits within the robot's bounds (8 steps)")
         c.line("vx", "vy", source=self.src["here"], color="#555555", line_dash="dotted")
         c.scatter("vx", "vy", source=self.src["target"], marker="x", size=14,
                   color="#7d3c98", line_width=2, legend_label="asked for")
@@ -250,7 +251,7 @@ class ExplorerPage:
         self.cloud = c
 
         # a fixed size: a new readout is redrawn in place, without laying out the page again
-        self.readout = Text(text="", name="readout", width=440, height=372,
+        self.readout = Text(text="", name="readout", width=440, height=400,
                            styles={"overflow": "hidden"})
         self.profiles = self._profile_figures()
         # Separate roots, placed side by side by PAGE: a widget that changes (a new readout, a
