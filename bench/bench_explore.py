@@ -19,10 +19,15 @@ For each move it records, with the page's clock (performance.now):
   the new picture has been painted (an upper bound: it includes up to one frame interval of
   waiting, 16.7 ms at 60 Hz).
 
-The target (issue 22) is a redraw within 150 ms. In the same run it also times, in this
-process, :func:`gaitopt.explore.gait_view.gait_view` alone (the server's share of the work)
-for the same gaits. Medians and percentiles are printed; the machine is shared and noisy,
-so the load average before and after is printed as well. Never used as a test assertion.
+The target (issue 22) is a redraw within 150 ms. The machine is shared, and other work on
+its two cores stretches these wall-clock times, so the run also counts the CPU time the
+redraws cost, which the load does not change much: the server process's (user + system,
+from /proc) and the page's main thread's (CDP ``Performance.getMetrics``: ``TaskDuration``
+and its script, layout and style parts), per move. Their sum plus the waiting for a frame is
+what a move takes on an otherwise idle machine. In the same run it times, in this process,
+:func:`gaitopt.explore.gait_view.gait_view` alone (the server's computation) for the same
+gaits. Medians and percentiles are printed, with the load average before and after. Never
+used as a test assertion.
 """
 
 from __future__ import annotations
@@ -73,6 +78,39 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far, s (from /proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def tree_cpu_seconds(root: int) -> float:
+    """CPU time of a process and all its descendants so far, s (the browser's renderer, GPU
+    and utility processes with it)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    total, todo = 0.0, [root]
+    while todo:
+        pid = todo.pop()
+        try:
+            total += cpu_seconds(pid)
+        except OSError:
+            continue
+        todo += children.get(pid, [])
+    return total
+
+
+def page_metrics(tab) -> dict[str, float]:
+    """The page's main-thread times so far, s (CDP Performance.getMetrics)."""
+    got = tab.send("Performance.getMetrics")["metrics"]
+    return {m["name"]: m["value"] for m in got}
+
+
 def pct(values: list[float], q: float) -> float:
     """The q-th percentile (0..100), nearest rank."""
     s = sorted(values)
@@ -98,6 +136,7 @@ def main() -> int:
             with Browser(exe) as browser:
                 page = ExplorerPage(browser, server.url)
                 page.wait_idle()
+                page.tab.send("Performance.enable")
                 applied, painted = [], []
                 last = None
                 for i in range(args.warmup + args.moves):
@@ -105,10 +144,15 @@ def main() -> int:
                     if v == last:
                         v = round(v + 0.1, 1)
                     last = v
+                    if i == args.warmup:
+                        cpu0, m0 = cpu_seconds(server.proc.pid), page_metrics(page.tab)
+                        b0 = tree_cpu_seconds(browser.pid)
                     a, p = page.js(f"{MOVE}({v!r}, 'Am {v:g}°,')", True)
                     if i >= args.warmup:
                         applied.append(a)
                         painted.append(p)
+                cpu1, m1 = cpu_seconds(server.proc.pid), page_metrics(page.tab)
+                b1 = tree_cpu_seconds(browser.pid)
                 errors = page.tab.errors()
         finally:
             code = server.interrupt()
@@ -138,6 +182,13 @@ def main() -> int:
               f"p90 {pct(xs, 90):6.1f}, max {max(xs):6.1f}")
     within = sum(p <= 150 for p in painted)
     print(f"  painted within 150 ms: {within} of {len(painted)}")
+    n = len(painted)
+    per = {k: 1e3 * (m1[k] - m0[k]) / n for k in ("TaskDuration", "ScriptDuration",
+                                                 "LayoutDuration", "RecalcStyleDuration")}
+    print(f"  CPU per move: server process {1e3 * (cpu1 - cpu0) / n:.1f} ms, Chromium (all its "
+          f"processes) {1e3 * (b1 - b0) / n:.1f} ms; the page's main-thread tasks took "
+          f"{per['TaskDuration']:.1f} ms (script {per['ScriptDuration']:.1f}, layout "
+          f"{per['LayoutDuration']:.1f}, style {per['RecalcStyleDuration']:.1f}; wall time)")
     print(f"server exit status after Ctrl-C: {code}; console errors: {len(errors)}; "
           f"server stderr: {stderr.strip()[:300] or '(empty)'}")
     return 0

@@ -100,6 +100,11 @@ class Browser:
             self.close()
             raise
 
+    @property
+    def pid(self) -> int:
+        """The browser's process id."""
+        return self._proc.pid
+
     def _browser_url(self) -> str:
         port_file = self._profile / "DevToolsActivePort"
         deadline = time.monotonic() + self.timeout

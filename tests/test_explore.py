@@ -248,6 +248,18 @@ def test_cli_bad_port_and_robot_are_exit_2(capsys, tmp_path):
     assert code == 2 and "none.toml" in err and err.count("\n") == 1
 
 
+def test_cli_port_in_use_is_exit_2(capsys):
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        code, out, err = cli(capsys, "explore", "--port", str(port), "--no-browser")
+    assert code == 2 and "cannot listen" in err and f"--port {port}" in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and out == ""
+
+
 # ------------------------------------------------------------------------------ the page
 def _unavailable(reason: str) -> None:
     if REQUIRED:

@@ -68,11 +68,17 @@ for (const [key, [start, end]] of Object.entries(f.ranges)) {
 for (const [key, data] of Object.entries(f.sources)) {
   sources[key].setv({data: data}, {sync: false, check_eq: false});
 }
-readout.setv({text: f.readout}, {sync: false});
+// The readout (a root of its own, of fixed size): its new HTML straight into its element,
+// without the re-render and the two layout passes a changed Div costs (a tenth of a redraw).
+const views = (window.Bokeh && Bokeh.index) ? Object.values(Bokeh.index.roots) : [];
+const view = views.find(v => v.model === readout);
+const direct = view != null && view.markup_el != null;
+readout.setv({text: f.readout}, {sync: false, no_change: direct});
+if (direct) { view.markup_el.innerHTML = f.readout; }
 """
 #: Fixed plot frames (px): the data ranges are set with the data (equal scales on the wall
 #: and on the velocity plane), so a redraw paints each plot once and lays out nothing.
-CLIMB_FRAME = (400, 540)
+CLIMB_FRAME = (400, 510)
 CLOUD_FRAME = (360, 300)
 PROFILE_FRAME = (400, 105)
 
@@ -91,8 +97,24 @@ PAGE = Template("""{% extends base %}
 CLOUD_PIXELS = 240
 #: The sources a redraw changes (sent in one :class:`GaitFrame`).
 FRAME_SOURCES = ("com", "feet", "body", "arms", "here", "profile")
-#: Legend labels of the motors.
-MOTOR_LABELS = {"L": "L arm", "R": "R arm", "S": "sprawl"}
+PURPLE = "#7d3c98"
+
+
+def _key(*items: tuple[str, str, str]) -> str:
+    """An HTML key: (colour, symbol, label) items on one line."""
+    return "<div style='font-size:11px'>" + " &nbsp; ".join(
+        f"<span style='color:{c}'>{sym}</span> {html.escape(label)}"
+        for c, sym, label in items) + "</div>"
+
+
+#: The plots' keys (legends), as HTML.
+CLIMB_KEY = _key(("black", "━", "COM"), (LEFT_COLOR, "●", "left-hand footholds"),
+                 (RIGHT_COLOR, "■", "right-hand footholds (numbered)"),
+                 ("#4d4d4d", "▭", "body: attached arm solid, swinging dashed"))
+MOTOR_KEY = _key((LEFT_COLOR, "━", "L arm motor"), (RIGHT_COLOR, "╍", "R arm motor"),
+                 (SPRAWL_COLOR, "━", "sprawl motor"), ("#333333", "┄", "the limits"))
+CLOUD_KEY = _key(("#6e6e6e", "■", "gaits within the robot's bounds (8 steps from rest)"),
+                 (PURPLE, "✕", "asked for"), (RED, "★", "this gait"))
 #: The inputs the optimiser's answer sets.
 GAIT_FIELDS = ("Am", "Om", "phim", "tp")
 
@@ -215,17 +237,16 @@ class ExplorerPage:
                   line_color="#4d4d4d", fill_alpha=0.55, line_alpha=0.55)
         p.multi_line("xs", "ys", source=self.src["arms"], line_color="color",
                      line_width="width", line_dash="dash", line_alpha=0.55)
-        p.line("x", "y", source=self.src["com"], color="black", line_width=1.2,
-               legend_label="COM")
+        p.line("x", "y", source=self.src["com"], color="black", line_width=1.2)
         for hand, marker, color in (("left", "circle", LEFT_COLOR),
                                     ("right", "square", RIGHT_COLOR)):
             view = CDSView(filter=GroupFilter(column_name="hand", group=hand))
             p.scatter("x", "y", source=self.src["feet"], view=view, marker=marker, size=9,
-                      color=color, legend_label=f"{hand}-hand footholds")
+                      color=color)
         p.text("x", "y", text="label", source=self.src["feet"], x_offset=6, y_offset=-4,
                text_font_size="7pt", text_color="#4d4d4d")
-        style(p, legend={"location": "bottom_right", "label_text_font_size": "8pt"},
-              title={"text_font_size": "10pt"})
+        style(p, title={"text_font_size": "10pt"})
+        p.toolbar.autohide = True
         self.climb = p
 
         c = figure(frame_width=CLOUD_FRAME[0], frame_height=CLOUD_FRAME[1], name="cloud",
@@ -237,16 +258,13 @@ class ExplorerPage:
         # the cloud as one image (made by cloud_image), not thousands of circles: the plot is
         # repainted whenever this gait's marker moves
         c.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.src["cloud"])
-        c.scatter(x=[math.nan], y=[math.nan], marker="square", size=8, color="#6e6e6e",  # legend
-                  legend_label="gaits within the robot's bounds (8 steps)")
         c.line("vx", "vy", source=self.src["here"], color="#555555", line_dash="dotted")
         c.scatter("vx", "vy", source=self.src["target"], marker="x", size=14,
-                  color="#7d3c98", line_width=2, legend_label="asked for")
+                  color=PURPLE, line_width=2)
         c.scatter("vx", "vy", source=self.src["here"], marker="star", size=16, color=RED,
-                  view=CDSView(filter=IndexFilter(indices=[1])), legend_label="this gait")
-        style(c, legend={"label_text_font_size": "8pt", "orientation": "horizontal"},
-              title={"text_font_size": "10pt"})
-        c.add_layout(c.legend[0], "below")
+                  view=CDSView(filter=IndexFilter(indices=[1])))
+        style(c, title={"text_font_size": "10pt"})
+        c.toolbar.autohide = True
         c.on_event(Tap, self._tapped)
         self.cloud = c
 
@@ -256,8 +274,13 @@ class ExplorerPage:
         self.profiles = self._profile_figures()
         # Separate roots, placed side by side by PAGE: a widget that changes (a new readout, a
         # slider's value) then lays out its own root again, not the plots of the others.
-        roots = {"controls": controls, "plots": column(self.climb, *self.profiles),
-                 "readout": self.readout, "cloud_plot": self.cloud}
+        # The keys are HTML, drawn once: a canvas legend is repainted with its plot, at about
+        # a fifth of a redraw's cost for the five of them.
+        roots = {"controls": controls,
+                 "plots": column(self.climb, Text(text=CLIMB_KEY, width=480),
+                                 Text(text=MOTOR_KEY, width=480), *self.profiles),
+                 "readout": self.readout,
+                 "cloud_plot": column(self.cloud, Text(text=CLOUD_KEY, width=440))}
         self.frame = GaitFrame(frame={})
         self.frame.js_on_change("frame", CustomJS(
             args={"sources": {k: self.src[k] for k in FRAME_SOURCES}, "ranges": self.ranges,
@@ -280,7 +303,7 @@ class ExplorerPage:
                        x_range=self.ranges["profile_t"],
                        y_range=(self.ranges["angle"] if key == "phi"
                                 else Range1d(start=-1, end=1)),
-                       tools="pan,wheel_zoom,reset", y_axis_label=label,
+                       tools="", toolbar_location=None, y_axis_label=label,
                        x_axis_label="time in the steady stride (s)" if key == "i" else None)
             if not out:
                 style(f, title={"text": "motors over the steady stride (dotted: the limits)",
@@ -289,10 +312,7 @@ class ExplorerPage:
                                    ("S", SPRAWL_COLOR, "solid")):
                 self.src["profile"].data[f"{key}_{m}"] = []
                 f.line("t", f"{key}_{m}", source=self.src["profile"], color=color,
-                       line_dash=dash, line_width=1.4, legend_label=MOTOR_LABELS[m])
-            style(f, legend={"orientation": "horizontal", "location": "top_left",
-                             "label_text_font_size": "7pt", "background_fill_alpha": 0.5,
-                             "padding": 2, "spacing": 2})
+                       line_dash=dash, line_width=1.4)
             f.yaxis.axis_label_text_font_size = "8pt"
             if key in ("V", "i"):
                 lim = (self.robot.voltage_margin * self.robot.voltage_max if key == "V"
@@ -300,7 +320,7 @@ class ExplorerPage:
                 for sign in (1, -1):
                     f.add_layout(Span(location=sign * lim, dimension="width",
                                       line_color="#333333", line_dash="dotted", line_width=1))
-                f.y_range = Range1d(start=-1.25 * lim, end=1.45 * lim)
+                f.y_range = Range1d(start=-1.2 * lim, end=1.2 * lim)
             out.append(f)
         self.src["profile"].data = dict(self.src["profile"].data)
         return out
@@ -626,7 +646,7 @@ def frame_ranges(v: GaitView) -> dict[str, tuple[float, float]]:
     if ang:
         lo, hi = float(min(a.min() for a in ang)), float(max(a.max() for a in ang))
         span = max(hi - lo, 1.0)
-        out["angle"] = (lo - 0.08 * span, hi + 0.35 * span)  # headroom for the legend
+        out["angle"] = (lo - 0.08 * span, hi + 0.08 * span)
     else:
         out["angle"] = (-1.0, 1.0)
     return out
@@ -668,11 +688,8 @@ def frame_sources(v: GaitView) -> dict[str, dict[str, list]]:
     return out
 
 
-def style(fig: Any, legend: dict[str, Any] | None = None,
-          title: dict[str, Any] | None = None) -> None:
-    """Set attributes of a figure's legend(s) and title."""
-    for key, value in (legend or {}).items():
-        setattr(fig.legend, key, value)
+def style(fig: Any, title: dict[str, Any] | None = None) -> None:
+    """Set attributes of a figure's title."""
     for key, value in (title or {}).items():
         setattr(fig.title, key, value)
 
