@@ -210,6 +210,8 @@ def test_export_writes_what_gaitopt_export_writes_and_never_overwrites(tmp_path,
     assert hashlib.sha256((tmp_path / "mine.csv").read_bytes()).hexdigest() == before
     with pytest.raises(InputError, match="must end in .csv"):
         tasks.export_gait(ROBOT, gait, "table.txt")
+    with pytest.raises(InputError, match="does not exist"):
+        tasks.export_gait(ROBOT, gait, "no/such/folder/t.csv")
     with pytest.raises(InputError, match="hardware limits"):
         tasks.export_gait(ROBOT, {**gait, "tp": 0.5}, "fast.csv")
     assert not (tmp_path / "fast.csv").exists()
@@ -258,6 +260,75 @@ def test_cli_port_in_use_is_exit_2(capsys):
         code, out, err = cli(capsys, "explore", "--port", str(port), "--no-browser")
     assert code == 2 and "cannot listen" in err and f"--port {port}" in err, err
     assert err.count("\n") == 1 and "Traceback" not in err and out == ""
+
+
+def test_sigterm_stops_with_0_and_bokehjs_is_served_locally(tmp_path, monkeypatch):
+    """Whatever BOKEH_RESOURCES says, the page's scripts come from the server itself."""
+    import signal
+    import urllib.request
+
+    pytest.importorskip("bokeh")
+    sys.path.insert(0, str(Path(__file__).parent))
+    from explore_driver import ExplorerServer
+
+    monkeypatch.setenv("BOKEH_RESOURCES", "cdn")
+    server = ExplorerServer(tmp_path)
+    try:
+        page = urllib.request.urlopen(server.url, timeout=30).read().decode()
+        scripts = re.findall(r'<script[^>]+src="([^"]+)"', page)
+        styles = re.findall(r'<link[^>]+href="([^"]+)"', page)
+        assert scripts and all(u.startswith("/static/") for u in scripts + styles), scripts
+        assert "cdn" not in page.lower()
+        server.proc.send_signal(signal.SIGTERM)
+        assert server.proc.wait(30) == 0
+    finally:
+        server.stop()
+    assert "gaitopt explore: stopped" in server.out_path.read_text()
+    assert server.stderr == ""
+
+
+class _NoWorker:
+    """A worker that never finishes (the page logic without the long work)."""
+
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        return Future()
+
+
+def test_page_logic_keeps_the_last_good_gait_and_reports_a_bug_in_one_line(caplog,
+                                                                           monkeypatch):
+    """The page without a browser: a Bokeh document and the callbacks the widgets call."""
+    from bokeh.document import Document
+
+    from gaitopt.explore import page as page_mod
+
+    page = page_mod.ExplorerPage(Document(), ROBOT, _NoWorker())
+    assert page.view is not None and page.view.settings == BASE
+    page._on_text("Am", "abc")
+    assert "is not a number" in page.msgs["Am"].text and page.inputs["Am"] == 0
+    page._on_text("Am", "6")
+    page._redraw_tick()
+    assert page.view.settings.Am == 6 and page.msgs["Am"].text == ""
+    assert page.sliders["Am"].value == 6  # the slider follows the typed field
+    page._on_slider("Om", 40)  # Om + Am = 46 deg: the arms fold
+    page._redraw_tick()
+    assert "cannot simulate" in page.msgs["Om"].text and page.view.settings.Om == -5
+    page._on_slider("Om", 0)
+    page._redraw_tick()
+    assert page.msgs["Om"].text == "" and page.view.settings.Om == 0
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom\ntwo lines")
+
+    monkeypatch.setattr(page_mod, "gait_view", broken)
+    page._on_text("tp", "1.5")
+    with caplog.at_level(logging.ERROR, logger="gaitopt.explore"):
+        page._redraw_tick()
+    assert "internal error: RuntimeError: boom two lines" in page.status.text
+    assert page.view.settings.tp == 2  # still the last good gait
+    assert [r.getMessage() for r in caplog.records] == [
+        "internal error: RuntimeError: boom two lines"]
 
 
 # ------------------------------------------------------------------------------ the page
