@@ -107,7 +107,7 @@ def test_floquet_multipliers_and_orbit_agree_with_the_optimiser():
 def test_the_readout_flags_what_the_export_refuses():
     """Each readout's violations against the export's own check (setpoints refuses exactly
     the gaits with violations) on gaits that break different limits."""
-    from gaitopt.robotio.export import setpoints
+    from gaitopt import setpoints
 
     cases = {
         "ok": replace(BASE),                                     # the paper's vertical gait
@@ -169,7 +169,7 @@ def test_cloud_is_the_sweep_of_gaits_within_the_bounds_and_is_cached(tmp_path, m
 
 
 def test_cloud_image_marks_the_pixels_of_the_gaits():
-    from gaitopt.explore.page import cloud_image
+    from gaitopt.explore.drawing import cloud_image
 
     v = np.array([[0.0, 0.0], [0.1, 0.3], [-0.1, -0.2]])
     img = cloud_image(v, pixels=50)
@@ -183,7 +183,7 @@ def test_cloud_image_marks_the_pixels_of_the_gaits():
 
 
 def test_equal_scale_gives_one_scale_on_both_axes():
-    from gaitopt.explore.page import equal_scale
+    from gaitopt.explore.drawing import equal_scale
 
     (x0, x1), (y0, y1) = equal_scale((0, 1), (0, 4), (400, 540))
     assert (x1 - x0) / 400 == pytest.approx((y1 - y0) / 540)

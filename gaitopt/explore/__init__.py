@@ -9,6 +9,7 @@ uses them:
   Floquet multipliers, hardware check, motor profiles), as plain numbers;
 * :mod:`~gaitopt.explore.cloud`: the reachable velocities from the sweep core, cached per robot;
 * :mod:`~gaitopt.explore.tasks`: the long work (optimiser, cloud, export) in a worker process;
+* :mod:`~gaitopt.explore.drawing`: what a redraw sends (plot data, ranges, readout HTML);
 * :mod:`~gaitopt.explore.page`: the Bokeh document (widgets, plots, callbacks);
 * :mod:`~gaitopt.explore.server`: the Bokeh server on a local port.
 

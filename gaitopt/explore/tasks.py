@@ -16,7 +16,7 @@ import os
 import signal
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -109,7 +109,10 @@ def export_gait(robot: RobotParams, gait_deg: dict[str, float], path: str) -> st
         A bad path, an existing table or sidecar, or a gait the export refuses (naming the
         limit).
     """
-    from gaitopt.robotio.export import setpoints, write_setpoints
+    from gaitopt import setpoints as face_setpoints  # the public face: robotio is moving
+    from gaitopt import write_setpoints as face_write
+
+    setpoints, write_setpoints = cast(Any, face_setpoints), cast(Any, face_write)
 
     text = str(path).strip()
     if not text:
