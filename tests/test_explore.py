@@ -305,6 +305,9 @@ def test_page_logic_keeps_the_last_good_gait_and_reports_a_bug_in_one_line(caplo
 
     page = page_mod.ExplorerPage(Document(), ROBOT, _NoWorker())
     assert page.view is not None and page.view.settings == BASE
+    # the optimiser's build and the cloud never finish here: the page is busy, and redraws
+    assert "building the optimiser" in page.busy.text and "velocity cloud" in page.busy.text
+    assert page.fastest.disabled and page.export_button.disabled
     page._on_text("Am", "abc")
     assert "is not a number" in page.msgs["Am"].text and page.inputs["Am"] == 0
     page._on_text("Am", "6")
@@ -317,6 +320,7 @@ def test_page_logic_keeps_the_last_good_gait_and_reports_a_bug_in_one_line(caplo
     page._on_slider("Om", 0)
     page._redraw_tick()
     assert page.msgs["Om"].text == "" and page.view.settings.Om == 0
+    assert page.jobs  # all of it while the long work runs
 
     def broken(*args, **kwargs):
         raise RuntimeError("boom\ntwo lines")
