@@ -217,6 +217,18 @@ def test_export_writes_what_gaitopt_export_writes_and_never_overwrites(tmp_path,
     assert not (tmp_path / "fast.csv").exists()
 
 
+def test_a_dead_worker_is_replaced():
+    from concurrent.futures.process import BrokenProcessPool
+
+    w = tasks.Worker()
+    try:
+        with pytest.raises(BrokenProcessPool):
+            w.submit(os._exit, 3).result(120)  # the worker process dies
+        assert w.submit(math.hypot, 3.0, 4.0).result(120) == 5.0
+    finally:
+        w.close()
+
+
 # ------------------------------------------------------------------------------ serving
 def test_loopback_is_the_default_and_anything_else_warns():
     for host in ("127.0.0.1", "localhost", "::1", "[::1]", "127.0.0.2"):

@@ -446,9 +446,11 @@ class ExplorerPage:
 
     # ------------------------------------------------------------------ long work
     def run_job(self, what: str, fn: Callable[..., Any], args: tuple,
-                done: Callable[[Any], None]) -> None:
+                done: Callable[[Any], None],
+                failed: Callable[[], None] | None = None) -> None:
         """Run ``fn(*args)`` in the worker, show it as busy, call ``done(result)`` (in the
-        document's loop) when it is back; an error goes to the status line."""
+        document's loop) when it is back; an error goes to the status line (and ``failed()``
+        is called)."""
         self._next_job += 1
         job = self._next_job
         self.jobs[job] = what
@@ -456,7 +458,7 @@ class ExplorerPage:
 
         def finished(fut: Future) -> None:  # in the pool's thread
             try:
-                self.doc.add_next_tick_callback(lambda: self._job_done(job, fut, done))
+                self.doc.add_next_tick_callback(lambda: self._job_done(job, fut, done, failed))
             except Exception:  # noqa: BLE001 - the session is gone
                 pass
 
@@ -466,9 +468,12 @@ class ExplorerPage:
             self.jobs.pop(job, None)
             self._show_busy()
             self.set_status(f"{what}: {one_line(exc)}", error=True)
+            if failed is not None:
+                failed()
 
     @guarded
-    def _job_done(self, job: int, fut: Future, done: Callable[[Any], None]) -> None:
+    def _job_done(self, job: int, fut: Future, done: Callable[[Any], None],
+                  failed: Callable[[], None] | None) -> None:
         what = self.jobs.pop(job, "work")
         self._show_busy()
         try:
@@ -477,6 +482,8 @@ class ExplorerPage:
             self.set_status(f"{what}: {one_line(exc)}", error=True)
             if what.startswith("export"):
                 self.export_msg.text = span(one_line(exc), RED)
+            if failed is not None:
+                failed()
             return
         done(result)
 
@@ -502,8 +509,13 @@ class ExplorerPage:
             return
         robot = Settings.of(self.inputs, self.fields).robot(self.robot)
         self._cloud_running = key
+        own = robot is self.robot  # the robot file's own F and C: kept on disk
         self.run_job(f"velocity cloud for F {key[0]:g} N, C {key[1]:g} N s/m", tasks.cloud,
-                     (robot,), lambda res: self._cloud_done(key, res))
+                     (robot, own), lambda res: self._cloud_done(key, res),
+                     failed=self._cloud_failed)
+
+    def _cloud_failed(self) -> None:
+        self._cloud_running = None
 
     def _cloud_done(self, key: tuple[float, float], res: dict[str, Any]) -> None:
         self._cloud_running = None
@@ -542,6 +554,9 @@ class ExplorerPage:
     @guarded
     def _tapped(self, event: Any) -> None:
         if self.view is None or event.x is None or event.y is None:
+            return
+        if any(w.startswith("optimising") for w in self.jobs.values()):
+            self.set_status("the optimiser is busy: click again when it is done", error=True)
             return
         vx, vy = float(event.x), float(event.y)
         self.src["target"].data = {"vx": [vx], "vy": [vy]}

@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import signal
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, cast
 
@@ -77,11 +78,12 @@ def gait_for_velocity(robot: RobotParams, vx: float, vy: float) -> dict[str, Any
                          f"velocity ({vx:+.4f}, {vy:+.4f}) m/s")
 
 
-def cloud(robot: RobotParams) -> dict[str, Any]:
-    """The robot's reachable-velocity cloud (:func:`gaitopt.explore.cloud.reachable_cloud`)."""
+def cloud(robot: RobotParams, use_cache: bool = True) -> dict[str, Any]:
+    """The robot's reachable-velocity cloud (:func:`gaitopt.explore.cloud.reachable_cloud`);
+    ``use_cache`` False for a robot changed in the page (F, C), which is not kept on disk."""
     from gaitopt.explore.cloud import reachable_cloud
 
-    c = reachable_cloud(robot)
+    c = reachable_cloud(robot, use_cache=use_cache)
     return {"gaits": c.gaits, "velocity": c.velocity, "loaded": c.loaded, "path": str(c.path)}
 
 
@@ -145,13 +147,22 @@ class Worker:
     server's threads); ``submit`` returns a Future."""
 
     def __init__(self) -> None:
-        ctx = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx,
-                                         initializer=_init_worker)
+        self._pool = self._new_pool()
+
+    @staticmethod
+    def _new_pool() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_init_worker)
 
     def submit(self, fn: Any, *args: Any) -> Future:
-        """Run ``fn(*args)`` in the worker."""
-        return self._pool.submit(fn, *args)
+        """Run ``fn(*args)`` in the worker (a new worker if the last one died: its work in
+        progress failed with BrokenProcessPool)."""
+        try:
+            return self._pool.submit(fn, *args)
+        except BrokenProcessPool:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+            return self._pool.submit(fn, *args)
 
     def close(self) -> None:
         """Stop the worker now, work in progress dropped."""
