@@ -142,7 +142,7 @@ class ExplorerPage:
     Parameters
     ----------
     doc : bokeh.document.Document
-        The session's document; the page adds its root to it.
+        The session's document; the page adds its roots to it.
     robot : RobotParams
         The robot (its F and C are the sliders' defaults).
     worker : Worker
