@@ -32,7 +32,8 @@ LAYERS = {
     "optim": 4, "fit": 4,
     "plan": 5,
     "views": 6,
-    "cli": 7,
+    "explore": 7,
+    "cli": 8,
 }
 
 
@@ -49,6 +50,8 @@ def modules() -> dict[str, Path]:
 
 
 MODULES = modules()
+#: The public face's names and the modules that define them (``gaitopt/__init__.py``).
+FACE: dict[str, str] = dict(gaitopt._LAZY)
 
 
 def imports_of(name: str, path: Path) -> set[str]:
@@ -70,6 +73,8 @@ def imports_of(name: str, path: Path) -> set[str]:
                 continue
             for a in node.names:  # `from pkg import module` imports the module
                 sub = f"{mod}.{a.name}"
+                if sub not in MODULES and mod == "gaitopt" and a.name in FACE:
+                    sub = FACE[a.name]  # the face's name: the module that defines it
                 out.add(sub if sub in MODULES else mod)
     out.discard(name)
     return out
@@ -109,6 +114,15 @@ def test_every_import_names_a_module_that_exists():
     for name, path in MODULES.items():
         for imp in imports_of(name, path):
             assert imp in MODULES, f"{name} imports {imp}, which is not a module of gaitopt"
+
+
+def test_a_name_of_the_face_counts_as_its_module(tmp_path):
+    """`from gaitopt import simulate` in a low layer is an upward import of the simulation."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("from gaitopt import simulate, model\n")
+    found = imports_of("gaitopt.core.bad", bad)
+    assert FACE["simulate"] in found and "gaitopt.model" in found, found
+    assert LAYERS[layer(FACE["simulate"])] > LAYERS["core"]
 
 
 def test_no_import_cycles():
