@@ -66,6 +66,7 @@ def main() -> None:
                     t_goal = (float(res.switch_times[-1]) - side.gait_start_s
                               if len(res.switch_times) else np.nan)
                     out.append({"reached": res.success and miss <= TOL, "miss": miss,
+                                "fell": not res.success,
                                 "time": t_goal, "failed": len(res.failed_grabs),
                                 "recovered": sum(e["recovered"] for e in res.failed_grabs)})
                     bar.update(1)
@@ -74,9 +75,9 @@ def main() -> None:
     t_nom = float(nominal.switch_times[-1]) - side.gait_start_s
     print(f"\nplan: {plan.message}\nplant: F, C x 1.3, 4.5 deg backlash; {args.seeds} seeds per "
           f"probability; no failure: time to the goal {t_nom:.2f} s\n")
-    print("| failure probability per grab | recovery | reach the goal | median time to goal "
-          "(s) | grabs failed (mean) | recovered |")
-    print("|---:|---|---:|---:|---:|---:|")
+    print("| failure probability per grab | recovery | reach the goal (5 cm) | fell | median miss "
+          "(mm) | median time to goal (s) | grabs failed (mean) | recovered |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|")
     for p in PROBS:
         for recover in (False, True):
             r = runs[p, recover]
@@ -84,8 +85,11 @@ def main() -> None:
             t = np.median([x["time"] for x in reached]) if reached else float("nan")
             failed = sum(x["failed"] for x in r)
             rec = sum(x["recovered"] for x in r)
+            fell = sum(x["fell"] for x in r)
+            miss = np.median([x["miss"] for x in r if not x["fell"]]) if fell < len(r) else np.nan
             print(f"| {100 * p:.0f} % | {'yes' if recover else 'no'} | {len(reached)}/{len(r)} | "
-                  f"{t:.2f} | {failed / len(r):.2f} | {rec}/{failed} |")
+                  f"{fell}/{len(r)} | {1e3 * miss:.0f} | {t:.2f} | {failed / len(r):.2f} | "
+                  f"{rec}/{failed} |")
     _figure(runs, t_nom, args.seeds, Path(args.plot))
 
 
