@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+import os
 import pkgutil
 import warnings
 
@@ -69,6 +70,56 @@ def test_compile_cache_is_keyed_by_the_model(tmp_path, monkeypatch):
     f2 = codegen.compiled(_toy("toy_cache", 3.0))  # same name, changed model
     assert len(list(tmp_path.glob("toy_cache_*.so"))) == 2
     assert float(f2(0.5)) == pytest.approx(3 * math.sin(0.5))
+
+
+def test_portable_and_custom_flags_build_their_own_library(tmp_path, monkeypatch):
+    """GAITOPT_PORTABLE_BUILD=1 drops -march=native, GAITOPT_CFLAGS replaces the flags, and
+    each set of flags is its own library in the cache (never one built with other flags)."""
+    monkeypatch.setenv("GAITOPT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(codegen, "_loaded", {})
+    for var in ("GAITOPT_PORTABLE_BUILD", "GAITOPT_CFLAGS"):
+        monkeypatch.delenv(var, raising=False)
+    native = codegen.cflags()
+    assert "-march=native" in native and "-shared" in native
+    monkeypatch.setenv("GAITOPT_PORTABLE_BUILD", "1")
+    portable = codegen.cflags()
+    assert not any("native" in f for f in portable) and "-shared" in portable
+    monkeypatch.setenv("GAITOPT_CFLAGS", "-O1 -DGAITOPT_PROBE='1'")
+    custom = codegen.cflags()
+    assert custom[:2] == ("-O1", "-DGAITOPT_PROBE=1") and "-shared" in custom
+    if codegen.find_compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    cc = codegen.find_compiler()
+    idents = {codegen.build_identity(cc, f) for f in (native, portable, custom)}
+    assert len(idents) == 3
+    cpu = [ln.strip() for ln in open("/proc/cpuinfo") if ln.startswith(("flags", "Features"))
+           ] if os.path.exists("/proc/cpuinfo") else []
+    if cpu:  # the CPU's features key a -march=native build only
+        assert cpu[0] in codegen.build_identity(cc, native)
+        assert cpu[0] not in codegen.build_identity(cc, portable)
+    values = []
+    for env in ({}, {"GAITOPT_PORTABLE_BUILD": "1"}, {"GAITOPT_CFLAGS": "-O1"}):
+        for var in ("GAITOPT_PORTABLE_BUILD", "GAITOPT_CFLAGS"):
+            monkeypatch.delenv(var, raising=False)
+        for var, value in env.items():
+            monkeypatch.setenv(var, value)
+        f = codegen.compiled(_toy("toy_flags", 2.0))
+        assert f.is_a("External")
+        values.append(float(f(0.5)))
+    assert len(list(tmp_path.glob("toy_flags_*.so"))) == 3, "one library per set of flags"
+    # 2 sin(0.5) through libm: a few ulp apart at most whatever the flags
+    assert values == pytest.approx([2 * math.sin(0.5)] * 3, rel=1e-14)
+
+
+@pytest.mark.parametrize("var,value,needle", [
+    ("GAITOPT_PORTABLE_BUILD", "yes", "GAITOPT_PORTABLE_BUILD must be 0 or 1"),
+    ("GAITOPT_CFLAGS", "-O2 '-DX", "GAITOPT_CFLAGS cannot be split"),
+])
+def test_bad_build_switches_are_one_line(monkeypatch, var, value, needle):
+    monkeypatch.setenv(var, value)
+    with pytest.raises(InputError) as info:
+        codegen.cflags()
+    assert needle in str(info.value) and "\n" not in str(info.value)
 
 
 def test_no_compiler_falls_back_with_one_warning(monkeypatch):

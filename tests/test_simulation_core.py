@@ -187,7 +187,7 @@ def test_the_cache_key_names_the_compiler_and_cpu():
     ident = codegen.build_identity(cc)
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
     assert version.splitlines()[0] in ident
-    if "-march=native" in codegen.CFLAGS and os.path.exists("/proc/cpuinfo"):
+    if "-march=native" in codegen.cflags() and os.path.exists("/proc/cpuinfo"):
         flags = [ln for ln in open("/proc/cpuinfo") if ln.startswith(("flags", "Features"))]
         assert not flags or flags[0].strip() in ident
 

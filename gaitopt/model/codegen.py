@@ -2,11 +2,18 @@
 
 Functions are generated to C (several into one library when they belong together), hashed
 with everything the build depends on (the source, the compiler's identity, the flags, the
-CasADi version and, since ``-march=native`` is used, the CPU), compiled with the system
-compiler into ``<cache>/<name>_<hash>.so`` and loaded with ``casadi.external``. The hash keys
-the cache, so a changed model is recompiled and an unchanged one is loaded from disk by every
-later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else ``$XDG_CACHE_HOME/gaitopt``,
-else ``~/.cache/gaitopt``.
+CasADi version and, when the flags tune for the build machine, the CPU), compiled with the
+system compiler into ``<cache>/<name>_<hash>.so`` and loaded with ``casadi.external``. The
+hash keys the cache, so a changed model is recompiled and an unchanged one is loaded from
+disk by every later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else
+``$XDG_CACHE_HOME/gaitopt``, else ``~/.cache/gaitopt``.
+
+The compiler flags (:func:`cflags`) are :data:`NATIVE_CFLAGS` by default (``-O3
+-march=native``: the fastest code for this CPU, whose last bits may differ from another
+CPU's); ``GAITOPT_PORTABLE_BUILD=1`` selects :data:`PORTABLE_CFLAGS` (no CPU-specific
+instructions, no fused multiply-add contraction: the same bits on every CPU of the
+architecture), and ``GAITOPT_CFLAGS="..."`` replaces either with the flags given. The flags
+used are part of the hash, so builds with different flags never share a library.
 
 A library is trusted only with its checksum: after a successful compile its SHA-256 is
 written beside it (``.so.sha256``); a library whose checksum is missing or differs (a
@@ -23,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -35,7 +43,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-CFLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
+from gaitopt.core.errors import InputError
+
+#: Default optimisation flags: the fastest code for the CPU that compiles it.
+NATIVE_CFLAGS = ("-O3", "-march=native")
+#: Flags of ``GAITOPT_PORTABLE_BUILD=1``: the architecture's baseline instruction set and no
+#: fused multiply-add contraction, so the library computes the same bits on any CPU.
+PORTABLE_CFLAGS = ("-O3", "-ffp-contract=off")
+#: Always added: the output is a loadable shared library.
+LINK_FLAGS = ("-fPIC", "-shared")
 #: Age (s) after which a leftover temporary build folder in the cache is removed.
 STALE_TMP_S = 24 * 3600
 _loaded: dict[str, list[ca.Function]] = {}
@@ -60,27 +76,62 @@ def find_compiler() -> str | None:
     return None
 
 
+def cflags() -> tuple[str, ...]:
+    """The compiler flags of this process's builds (optimisation and link flags).
+
+    ``$GAITOPT_CFLAGS`` (split like a shell command line) when set and not blank, else
+    :data:`PORTABLE_CFLAGS` when ``$GAITOPT_PORTABLE_BUILD`` is ``1``, else
+    :data:`NATIVE_CFLAGS`; :data:`LINK_FLAGS` are always appended.
+
+    Raises
+    ------
+    InputError
+        ``GAITOPT_CFLAGS`` cannot be split (an unbalanced quote), or
+        ``GAITOPT_PORTABLE_BUILD`` is neither ``0``, ``1`` nor empty.
+    """
+    custom = os.environ.get("GAITOPT_CFLAGS", "")
+    portable = os.environ.get("GAITOPT_PORTABLE_BUILD", "")
+    if portable not in ("", "0", "1"):
+        raise InputError(f"GAITOPT_PORTABLE_BUILD must be 0 or 1, not {portable!r}")
+    if custom.strip():
+        try:
+            opt = tuple(shlex.split(custom))
+        except ValueError as exc:
+            raise InputError(f"GAITOPT_CFLAGS cannot be split into flags ({exc}): "
+                             f"{custom!r}") from None
+    else:
+        opt = PORTABLE_CFLAGS if portable == "1" else NATIVE_CFLAGS
+    return opt + LINK_FLAGS
+
+
+def _tunes_for_this_cpu(flags: tuple[str, ...]) -> bool:
+    return any(f.endswith("=native") for f in flags)
+
+
 @cache
-def build_identity(cc: str) -> str:
+def build_identity(cc: str, flags: tuple[str, ...] | None = None) -> str:
     """What a compiled library depends on besides its source: compiler, flags, CPU, CasADi.
 
-    The compiler is identified by its ``--version`` text (not only its path); with
-    ``-march=native`` the CPU model and feature flags are part of it too.
+    The compiler is identified by its ``--version`` text (not only its path); the flags are
+    the given ones (default: :func:`cflags`); with flags that tune for the build machine
+    (``-march=native``, ``-mcpu=native``, ...) the CPU model and feature flags are part of
+    it too.
     """
+    flags = cflags() if flags is None else flags
     try:
         version = subprocess.run([cc, "--version"], capture_output=True, text=True,
                                  timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         version = ""
     cpu = platform.machine()
-    if "-march=native" in CFLAGS:
+    if _tunes_for_this_cpu(flags):
         try:
             info = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
         except OSError:
             info = []
         keep = ("model name", "flags", "cpu family", "model\t", "Features", "CPU part")
         cpu += "\n" + "\n".join(sorted({ln for ln in info if ln.startswith(keep)}))
-    return "\n".join([cc, version, " ".join(CFLAGS), ca.__version__, cpu])
+    return "\n".join([cc, version, " ".join(flags), ca.__version__, cpu])
 
 
 def _fallback(funs: list[ca.Function], reason: str) -> list[ca.Function]:
@@ -124,7 +175,7 @@ def _sweep_stale(folder: Path) -> None:
             pass
 
 
-def _build(cc: str, source: bytes, lib: Path) -> str | None:
+def _build(cc: str, flags: tuple[str, ...], source: bytes, lib: Path) -> str | None:
     """Compile ``source`` into ``lib`` with its checksum, atomically; the error text or None."""
     try:
         lib.parent.mkdir(parents=True, exist_ok=True)
@@ -133,7 +184,7 @@ def _build(cc: str, source: bytes, lib: Path) -> str | None:
             src = Path(tmp, "unit.c")
             src.write_bytes(source)
             out = Path(tmp, lib.name)
-            proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+            proc = subprocess.run([cc, *flags, str(src), "-o", str(out), "-lm"],
                                   capture_output=True, text=True)
             if proc.returncode != 0:
                 first = (proc.stderr.strip().splitlines() or ["no message"])[0]
@@ -183,14 +234,15 @@ def compiled_library(name: str, funs: list[ca.Function],
             gen.add(f)
         gen.generate(tmp + os.sep)
         source = Path(tmp, cfile).read_bytes()
-    key = hashlib.sha256(source + build_identity(cc).encode()).hexdigest()[:16]
+    flags = cflags()
+    key = hashlib.sha256(source + build_identity(cc, flags).encode()).hexdigest()[:16]
     if key in _loaded:
         return _loaded[key]
     lib = cache_dir() / f"{name}_{key}.so"
     if not _verified(lib):  # missing, damaged or never finished: (re)build it
         if on_compile is not None:
             on_compile()
-        error = _build(cc, source, lib)
+        error = _build(cc, flags, source, lib)
         if error is not None:
             return _fallback(funs, error)
     try:
