@@ -11,8 +11,9 @@ disk by every later process. The cache lives in ``$GAITOPT_CACHE_DIR``, else
 The compiler flags (:func:`cflags`) are :data:`NATIVE_CFLAGS` by default (``-O3
 -march=native``: the fastest code for this CPU, whose last bits may differ from another
 CPU's); ``GAITOPT_PORTABLE_BUILD=1`` selects :data:`PORTABLE_CFLAGS` (no CPU-specific
-instructions, no fused multiply-add contraction: the same bits on every CPU of the
-architecture), and ``GAITOPT_CFLAGS="..."`` replaces either with the flags given. The flags
+instructions and no fused multiply-add contraction in the generated code: only libm's own
+CPU dispatch can still change a last bit between CPUs of the architecture), and
+``GAITOPT_CFLAGS="..."`` replaces either with the flags given. The flags
 used are part of the hash, so builds with different flags never share a library.
 
 A library is trusted only with its checksum: after a successful compile its SHA-256 is
@@ -48,7 +49,7 @@ from gaitopt.core.errors import InputError
 #: Default optimisation flags: the fastest code for the CPU that compiles it.
 NATIVE_CFLAGS = ("-O3", "-march=native")
 #: Flags of ``GAITOPT_PORTABLE_BUILD=1``: the architecture's baseline instruction set and no
-#: fused multiply-add contraction, so the library computes the same bits on any CPU.
+#: fused multiply-add contraction (libm may still dispatch on the CPU).
 PORTABLE_CFLAGS = ("-O3", "-ffp-contract=off")
 #: Always added: the output is a loadable shared library.
 LINK_FLAGS = ("-fPIC", "-shared")
