@@ -1,9 +1,13 @@
-"""Fault injection: ``kill -9`` at random moments during export, sweep and compile.
+"""Fault injection: ``kill -9`` at chosen moments during export, sweep and compile.
 
-Each trial starts the real command in a subprocess and sends SIGKILL after a random delay
-(seeded, spread over the command's whole run: imports, work and writes). Afterwards every
-target must be old, new or absent (never a mix the reader would accept), and the next run
-must work. Ten trials each.
+Each trial starts the real command in a subprocess and sends SIGKILL (to its process group,
+so no orphaned compiler lingers) when an observable event of the phase under test happens:
+at once (during the imports), when a temporary file or build folder appears, when the
+target is replaced, when the output holds some rows. The kill is triggered by the event,
+not by a delay measured beforehand, so a loaded machine makes a trial slower but does not
+move it into another phase. Afterwards every target must be old, new or absent (never a mix
+the reader would accept), and the next run must work. Slow (tens of processes): behind the
+``slow`` marker, run by ``.ci/run``.
 """
 
 from __future__ import annotations
@@ -14,9 +18,9 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from gaitopt.controller import load_table
@@ -24,32 +28,48 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.robot import load_robot
 from gaitopt.model import codegen
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
-TRIALS = 10
 ENTRY = "import sys; from gaitopt.cli import main; sys.exit(main())"
+#: Seconds between two looks for the event (a small fraction of any phase's length).
+POLL_S = 0.002
 
 
 def _env(**extra: str) -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=str(ROOT), **extra)
 
 
-def _timed(argv: list[str], env: dict[str, str]) -> float:
-    t0 = time.perf_counter()
-    proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return time.perf_counter() - t0
+def _run(argv: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600)
 
 
-def _killed(argv: list[str], env: dict[str, str], delay: float) -> int:
+def _killed_when(argv: list[str], env: dict[str, str], event: Callable[[], bool]) -> bool:
+    """Start ``argv``, SIGKILL its process group as soon as ``event()`` is true.
+
+    Returns True when the kill landed (the command had not finished by itself when the event
+    was seen), False when it finished first.
+    """
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    time.sleep(delay)
-    proc.send_signal(signal.SIGKILL)
-    return proc.wait(timeout=600)
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 600
+    try:
+        while proc.poll() is None and not event():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"neither the event nor the end of {argv[-1]!r} in 600 s")
+            time.sleep(POLL_S)
+        if proc.poll() is not None:
+            return False
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait(timeout=600) == -signal.SIGKILL
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=600)
 
 
-def _delays(seed: int, total: float) -> np.ndarray:
-    return np.random.default_rng(seed).uniform(0.0, total * 1.1, TRIALS)
+def _at_once() -> bool:
+    return True
 
 
 def test_kill_during_export_leaves_old_new_or_a_refused_pair(tmp_path):
@@ -60,22 +80,37 @@ def test_kill_during_export_leaves_old_new_or_a_refused_pair(tmp_path):
     ref = tmp_path / "ref"
     ref.mkdir()
     env = _env()
-    total = _timed([sys.executable, "-c", ENTRY, *new_args, "-o", str(ref / "t.csv")], env)
+    proc = _run([sys.executable, "-c", ENTRY, *new_args, "-o", str(ref / "t.csv")], env)
+    assert proc.returncode == 0, proc.stderr
     new = {s: (ref / f"t{s}").read_bytes() for s in (".csv", ".json")}
     work = tmp_path / "work"
     work.mkdir()
     target = work / "t.csv"
-    outcomes = set()
-    for delay in _delays(1, total):
+    old_inode = [0]
+
+    def temporary() -> bool:  # the table's temporary is being written beside the target
+        return any(p.name.startswith(".t.csv.") for p in work.iterdir())
+
+    def replaced() -> bool:  # the new table is in place (its sidecar may not be yet)
+        try:
+            return target.stat().st_ino != old_inode[0]
+        except OSError:
+            return False
+
+    phases = {"imports": _at_once, "temporary": temporary, "replaced": replaced}
+    outcomes, landed = set(), set()
+    for phase in [*phases, *phases]:
         subprocess.run([sys.executable, "-c", ENTRY, *old_args, "-o", str(target), "--force"],
                        env=env, check=True, capture_output=True, timeout=600)
         old = {s: target.with_suffix(s).read_bytes() for s in (".csv", ".json")}
-        _killed([sys.executable, "-c", ENTRY, *new_args, "-o", str(target), "--force"], env,
-                delay)
+        old_inode[0] = target.stat().st_ino
+        if _killed_when([sys.executable, "-c", ENTRY, *new_args, "-o", str(target),
+                         "--force"], env, phases[phase]):
+            landed.add(phase)
         state = tuple("old" if target.with_suffix(s).read_bytes() == old[s] else
                       "new" if target.with_suffix(s).read_bytes() == new[s] else "mixed"
                       for s in (".csv", ".json"))
-        assert "mixed" not in state, (delay, state)
+        assert "mixed" not in state, (phase, state)
         outcomes.add(state)
         if state[0] == state[1]:
             load_table(target, robot)  # a matching pair is accepted
@@ -86,13 +121,12 @@ def test_kill_during_export_leaves_old_new_or_a_refused_pair(tmp_path):
         hidden = [p for p in work.iterdir() if p.name.startswith(".")]
         for p in hidden:  # a killed writer's temporary: it is removed once a day old
             os.utime(p, (time.time() - 2 * 86400,) * 2)
-        proc = subprocess.run([sys.executable, "-c", ENTRY, *new_args, "-o", str(target),
-                               "--force"], env=env, capture_output=True, text=True,
-                              timeout=600)
+        proc = _run([sys.executable, "-c", ENTRY, *new_args, "-o", str(target), "--force"],
+                    env)
         assert proc.returncode == 0, proc.stderr  # the next run works
         assert target.read_bytes() == new[".csv"]
         assert not [p for p in work.iterdir() if p.name.startswith(".")], "stale ones removed"
-    assert ("old", "old") in outcomes or ("new", "new") in outcomes
+    assert "imports" in landed and ("old", "old") in outcomes, (landed, outcomes)
 
 
 def test_kill_during_sweep_then_resume_gives_the_uninterrupted_file(tmp_path):
@@ -100,17 +134,32 @@ def test_kill_during_sweep_then_resume_gives_the_uninterrupted_file(tmp_path):
             "--threads", "1"]
     env = _env()
     ref = tmp_path / "ref.csv"
-    total = _timed([sys.executable, "-c", ENTRY, *args, "-o", str(ref)], env)
+    proc = _run([sys.executable, "-c", ENTRY, *args, "-o", str(ref)], env)
+    assert proc.returncode == 0, proc.stderr
     full = ref.read_bytes()
-    for k, delay in enumerate(_delays(2, total)):
+    rows = full.count(b"\n") - 1
+
+    def rows_written(out: Path, n: int) -> Callable[[], bool]:
+        def seen() -> bool:
+            try:
+                return out.read_bytes().count(b"\n") - 1 >= n
+            except OSError:
+                return False
+        return seen
+
+    landed = []
+    for k, n in enumerate([0, 1, rows // 2, 0, 1, rows // 2]):
         out = tmp_path / f"s{k}.csv"
-        _killed([sys.executable, "-c", ENTRY, *args, "-o", str(out)], env, delay)
-        if out.exists():
-            assert full.startswith(out.read_bytes()[:out.read_bytes().rfind(b"\n") + 1])
-        proc = subprocess.run([sys.executable, "-c", ENTRY, *args, "-o", str(out), "--resume"],
-                              env=env, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, (delay, proc.stderr)
-        assert out.read_bytes() == full, delay
+        event = _at_once if n == 0 else rows_written(out, n)
+        if _killed_when([sys.executable, "-c", ENTRY, *args, "-o", str(out)], env, event):
+            landed.append(n)
+        if out.exists():  # whole rows of the uninterrupted file, perhaps a partial last one
+            part = out.read_bytes()
+            assert full.startswith(part[:part.rfind(b"\n") + 1]), n
+        proc = _run([sys.executable, "-c", ENTRY, *args, "-o", str(out), "--resume"], env)
+        assert proc.returncode == 0, (n, proc.stderr)
+        assert out.read_bytes() == full, n
+    assert 0 in landed and any(n > 0 for n in landed), landed  # killed mid-sweep too
 
 
 COMPILE = textwrap.dedent("""
@@ -118,7 +167,7 @@ COMPILE = textwrap.dedent("""
     from gaitopt.model import codegen
     x = ca.SX.sym("x", 8)
     e = x
-    for k in range(200):  # a unit that takes a second or two to compile
+    for k in range(60):  # a unit whose compile takes a few tenths of a second
         e = ca.sin(e * (1 + k / 100)) + ca.cos(ca.vertcat(e[1:], e[0])) * x
     f = codegen.compiled(ca.Function("fault_toy", [x], [e]))
     assert f.is_a("External"), "not compiled"
@@ -130,24 +179,31 @@ def test_kill_during_compile_then_the_next_run_works(tmp_path):
     if codegen.find_compiler() is None:
         pytest.skip("no C compiler on this machine")
     cache = tmp_path / "cache"
-    ref = subprocess.run([sys.executable, "-c", COMPILE], env=_env(GAITOPT_CACHE_DIR=str(
-        tmp_path / "ref-cache")), capture_output=True, text=True, timeout=600)
+    ref = _run([sys.executable, "-c", COMPILE], _env(GAITOPT_CACHE_DIR=str(
+        tmp_path / "ref-cache")))
     assert ref.returncode == 0, ref.stderr
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", COMPILE], env=_env(GAITOPT_CACHE_DIR=str(
-        tmp_path / "timing-cache")), capture_output=True, timeout=600, check=True)
-    total = time.perf_counter() - t0
     env = _env(GAITOPT_CACHE_DIR=str(cache))
-    for delay in _delays(3, total):
+
+    def building(pattern: str) -> Callable[[], bool]:  # in the compile's temporary folder
+        return lambda: any(cache.glob(f"tmp*/{pattern}"))
+
+    phases = {"imports": _at_once, "compiler running": building("unit.c"),
+              "library being written": building("fault_toy_*.so")}
+    interrupted = set()
+    for phase in [*phases, "compiler running", "library being written"]:
         for p in cache.glob("fault_toy_*"):  # each trial compiles afresh
             p.unlink()
-        _killed([sys.executable, "-c", COMPILE], env, delay)
+        if _killed_when([sys.executable, "-c", COMPILE], env, phases[phase]) and not any(
+                cache.glob("fault_toy_*.so")):
+            interrupted.add(phase)
         for lib in cache.glob("fault_toy_*.so"):  # a library is complete or not there
             assert codegen._verified(lib) or not Path(f"{lib}.sha256").exists()
-        proc = subprocess.run([sys.executable, "-c", COMPILE], env=env, capture_output=True,
-                              text=True, timeout=600)
-        assert proc.returncode == 0, (delay, proc.stderr)
+        proc = _run([sys.executable, "-c", COMPILE], env)
+        assert proc.returncode == 0, (phase, proc.stderr)
         assert "warning" not in proc.stderr.lower(), proc.stderr
-        assert proc.stdout == ref.stdout  # the same numbers
+        assert proc.stdout == ref.stdout  # the same numbers (same flags, same machine)
         libs = list(cache.glob("fault_toy_*.so"))
         assert len(libs) == 1 and codegen._verified(libs[0])
+    # the kill did land inside a compile (the poll sees the build folder within ms of a
+    # compile that takes tenths of a second, on a loaded machine longer)
+    assert "compiler running" in interrupted, interrupted

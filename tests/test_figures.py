@@ -97,7 +97,9 @@ def test_fig3_more_resistance_faster_and_less_swing(fig3):
         assert np.all(np.diff(fig3[mode]["speed"][up]) > 1e-3), mode
         assert np.all(np.diff(fig3[mode]["swing"][up]) < -1e-3), mode
     one = np.flatnonzero(np.isclose(fig3["scales"], 1))[0]
-    assert fig3["F"]["speed"][one] == fig3["C"]["speed"][one] == fig3["FC"]["speed"][one]
+    # at scale 1 the three modes are the same robot: equal to rounding (separate batches)
+    assert fig3["F"]["speed"][one] == pytest.approx(fig3["C"]["speed"][one], rel=1e-12)
+    assert fig3["F"]["speed"][one] == pytest.approx(fig3["FC"]["speed"][one], rel=1e-12)
     # Am = 0 is left-right symmetric: the climb goes straight up
     assert np.allclose(fig3["FC"]["speed"][up], fig3["FC"]["vy"][up], rtol=1e-3)
 

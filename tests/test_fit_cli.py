@@ -58,7 +58,10 @@ def test_json_contract(fitted, data):
     assert obj["status"] == "success" and obj["identifiable"] is True
     assert list(obj["params"]) == ["F", "C"] and list(obj["stderr"]) == ["F", "C"]
     corr = np.array(obj["correlation"])
-    assert corr.shape == (2, 2) and np.allclose(np.diag(corr), 1) and corr[0, 1] == corr[1, 0]
+    # symmetric and on [-1, 1]; the tolerance is a few ulp: the covariance is a matrix
+    # product whose two triangles may round differently with another BLAS kernel
+    assert corr.shape == (2, 2) and np.allclose(np.diag(corr), 1)
+    assert abs(corr[0, 1] - corr[1, 0]) < 1e-12 and abs(corr[0, 1]) <= 1
     assert len(obj["runs"]) == 1 and set(obj["runs"][0]) == RUN_KEYS
     r = obj["runs"][0]
     assert r["file"] == str(data / "climb.csv") and r["samples"] == 278

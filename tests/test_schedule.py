@@ -69,8 +69,11 @@ def test_bad_schedule_file_is_one_line(tmp_path, edit, needle):
 def test_one_leg_is_the_ordinary_simulation():
     res = simulate_schedule(Schedule.single(B, 4), ROBOT)
     ref = simulate(B, ROBOT, steps=8)
-    np.testing.assert_array_equal(res.footholds, ref.footholds)
-    np.testing.assert_array_equal(res.com, ref.com)
+    # Two drivers of the same stride equations: equal to rounding. 1e-12 m rather than bit
+    # for bit, since nothing requires them to sum the step times or order the operations
+    # alike (a real difference, such as a skipped reset, is millimetres).
+    np.testing.assert_allclose(res.footholds, ref.footholds, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.com, ref.com, rtol=0, atol=1e-12)
     assert res.time_s == pytest.approx(4 * B.tp)
 
 

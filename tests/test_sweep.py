@@ -151,7 +151,9 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
     monkeypatch.setattr(simulation, "runner", failing)
     res = sw.sweep(grid)
     assert failed, "the batched call was not tried"
-    np.testing.assert_array_equal(res.velocity, ref.velocity)
+    # gait by gait against the batch: the same compiled stride, mapped or not; equal to
+    # rounding (1e-13 m/s: 1e-12 of the speeds), not bit for bit across the two paths
+    np.testing.assert_allclose(res.velocity, ref.velocity, rtol=0, atol=1e-13)
     assert res.ok.tolist() == ref.ok.tolist()
     assert [bool(r) for r in res.reason] == [bool(r) for r in ref.reason]
 

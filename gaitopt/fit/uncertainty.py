@@ -43,6 +43,8 @@ def covariance(J: np.ndarray, r: np.ndarray, cost: float) -> np.ndarray:
     null = w <= SINGULAR * max(w.max(), 1e-300)
     wi = np.where(null, 0.0, 1.0 / np.where(null, 1.0, w))
     cov = (V * wi) @ V.T * sigma2 / np.outer(D, D)
+    # symmetric by construction: the product's two triangles may round differently (BLAS)
+    cov = 0.5 * (cov + cov.T)
     if null.any():
         bad = (np.abs(V[:, null]) > 1e-6).any(axis=1)
         cov[bad, :] = np.inf
