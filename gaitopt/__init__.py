@@ -60,20 +60,22 @@ class _MovedModules:
     Loader, without importing importlib.abc).
     """
 
-    def find_spec(self, fullname: str, path: object, target: object = None) -> object:  # noqa: D102
+    def find_spec(self, fullname: str, path: object, target: object = None) -> object:
+        """A spec loaded by this object for an old name of :data:`MOVED`, else None."""
         if fullname in MOVED:
             return importlib.machinery.ModuleSpec(fullname, self)
         return None
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> object:  # noqa: D102
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> object:
+        """The module at the new place, with a DeprecationWarning naming it."""
         import warnings
 
         warnings.warn(f"{spec.name} moved to {MOVED[spec.name]}; import it from there",
                       DeprecationWarning, stacklevel=2)
         return importlib.import_module(MOVED[spec.name])
 
-    def exec_module(self, module: object) -> None:  # noqa: D102
-        pass  # the module at the new place is already executed
+    def exec_module(self, module: object) -> None:
+        """Nothing: the module at the new place is already executed."""
 
 
 if not any(isinstance(f, _MovedModules) for f in sys.meta_path):

@@ -175,7 +175,8 @@ class Browser:
                     str(a.get("value", a.get("description", ""))) for a in p.get("args", [])))
             elif method == "Runtime.exceptionThrown":
                 d = p.get("exceptionDetails", {})
-                out.append("exception: " + d.get("exception", {}).get("description", d.get("text", "")))
+                what = d.get("exception", {}).get("description", d.get("text", ""))
+                out.append("exception: " + what)
             elif method == "Log.entryAdded" and p.get("entry", {}).get("level") == "error":
                 e = p["entry"]
                 out.append(f"log ({e.get('source')}): {e.get('text')} {e.get('url', '')}".strip())

@@ -10,17 +10,17 @@ import os
 import shutil
 import tempfile
 
+import pytest
+
 _TMP = tempfile.mkdtemp(prefix="gaitopt-tests-")
 os.environ["GAITOPT_CACHE_DIR"] = os.path.join(_TMP, "cache")
 os.environ["MPLCONFIGDIR"] = os.path.join(_TMP, "mpl")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-def pytest_unconfigure(config):  # noqa: D103
+def pytest_unconfigure(config):
+    """Remove the session's temporary folder."""
     shutil.rmtree(_TMP, ignore_errors=True)
-
-
-import pytest  # noqa: E402
 
 
 @pytest.fixture(scope="session")

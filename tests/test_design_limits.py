@@ -97,7 +97,8 @@ def test_claw_measure_orders_the_papers_vertical_gaits_as_the_robot_behaved():
     assert rise[0] <= ROBOT.grab_rise_speed_max < rise[1]
     assert max(gr["rise_speed"] for gr in steady_grabs((0, -5, 180, 1.0))) < 0
     lateral = [abs(steady_grabs((0, om, 180, 2.0))[0]["velocity"][0]) for om in (-5, 0, 5)]
-    assert not lateral[0] < lateral[1] < lateral[2], "the lateral component alone does not order them"
+    assert not lateral[0] < lateral[1] < lateral[2], \
+        "the lateral component alone does not order them"
 
 
 def test_grab_velocity_against_finite_differences_of_the_drawn_hand():

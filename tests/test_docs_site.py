@@ -14,6 +14,7 @@ websocket-client a failure instead of a skip.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 from html import unescape
@@ -44,9 +45,7 @@ def _unavailable(reason: str) -> None:
 @pytest.fixture(scope="module")
 def browser():
     """One headless Chromium for the module."""
-    try:
-        import websocket  # noqa: F401
-    except ImportError:
+    if importlib.util.find_spec("websocket") is None:
         _unavailable("websocket-client is not installed (python3 -m pip install '.[docs]')")
     from cdp_browser import Browser, find_chromium
 

@@ -80,7 +80,7 @@ def test_robot_file_is_complete_with_provenance(fitted, data):
     rob = load_robot(path)
     assert rob.F == obj["params"]["F"] and rob.C == obj["params"]["C"]  # exact round trip
     base = load_robot()
-    for section, keys in SCHEMA.items():
+    for keys in SCHEMA.values():
         for key, (attr, *_rest) in keys.items():
             assert f"\n{key} = " in text, key
             if attr not in ("F", "C"):

@@ -20,6 +20,7 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
+# after the importorskips: the module is skipped, not an error, without the notebook extras
 from jupyter_client.kernelspec import KernelSpec, KernelSpecManager  # noqa: E402
 from jupyter_client.manager import KernelManager  # noqa: E402
 
@@ -32,7 +33,8 @@ KERNEL_NAME = "python3"
 class ThisPythonKernelSpecManager(KernelSpecManager):
     """Resolve the kernel name to an IPython kernel run by the interpreter running the tests."""
 
-    def get_kernel_spec(self, kernel_name: str) -> KernelSpec:  # noqa: D102
+    def get_kernel_spec(self, kernel_name: str) -> KernelSpec:
+        """This interpreter's IPython kernel, whatever the name."""
         return KernelSpec(argv=[sys.executable, "-m", "ipykernel_launcher", "-f",
                                 "{connection_file}"],
                           display_name=f"Python 3 ({sys.executable})", language="python",

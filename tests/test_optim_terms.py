@@ -30,7 +30,10 @@ def test_goals_name_existing_terms_and_target_blocks():
 def test_parameter_vector_by_name():
     pr = Problem(heading_deg=30, speed=0.2, swing_weight=0.5, motor_speed_weight=0.25)
     par = terms.parameter_values(terms.GOALS["speed"], pr, ROBOT)
-    get = lambda name: par[terms.param_slice(name)]  # noqa: E731
+
+    def get(name: str) -> np.ndarray:
+        return par[terms.param_slice(name)]
+
     assert np.allclose(get("direction"), [math.cos(math.radians(30)), math.sin(math.radians(30))])
     assert get("direction") @ get("normal") == pytest.approx(0.0, abs=1e-15)
     assert get("speed")[0] == 0.2

@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy_model as ref  # the independent scipy implementation
+from cli_run import run
 from scipy.integrate import solve_ivp
 
-sys.path.insert(0, str(Path(__file__).parent))
-import scipy_model as ref  # noqa: E402  (the independent scipy implementation)
-from cli_run import run  # noqa: E402
-
-import gaitopt as g  # noqa: E402
-from gaitopt.core.problem import Problem, load_problem  # noqa: E402
-from gaitopt.optim.optimizer import GaitOptimizer, limits  # noqa: E402
+import gaitopt as g
+from gaitopt.core.problem import Problem, load_problem
+from gaitopt.optim.optimizer import GaitOptimizer, limits
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = g.load_robot()

@@ -45,7 +45,8 @@ def test_library_key_follows_the_robots_values():
 
 def test_entries_are_the_fastest_on_their_headings(gait_library):
     e = gait_library.entries[(90.0, 1.0)]
-    assert e.ok and math.degrees(math.atan2(e.velocity[1], e.velocity[0])) == pytest.approx(90, abs=0.01)
+    assert e.ok
+    assert math.degrees(math.atan2(e.velocity[1], e.velocity[0])) == pytest.approx(90, abs=0.01)
     for (h, f), e in gait_library.entries.items():
         if e.ok and f < 1:
             fast = gait_library.entries[(h, 1.0)]
@@ -70,7 +71,7 @@ def test_dual_warm_start_lands_on_the_primal_warm_starts_gait(gait_library):
     again = GaitLibrary(headings_deg=HEADINGS)
     assert again.loaded_from_cache
     rows = again.optimizer._rows.total
-    for key, e in again.entries.items():
+    for e in again.entries.values():
         if e.ok:
             assert e.multipliers["lam_g"].shape == (rows,)
             assert np.abs(e.multipliers["lam_g"]).max() > 0  # some limit is active

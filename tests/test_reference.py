@@ -8,17 +8,13 @@ with DOP853 at rtol 1e-11; gaitopt uses CasADi's AD with CVODES (reference) or c
 from __future__ import annotations
 
 import math
-import sys
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy_model as sm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import scipy_model as sm  # noqa: E402
-
-import gaitopt as g  # noqa: E402
+import gaitopt as g
 
 # (Am, Om, phim, tp) in deg, deg, deg, s
 CVODES_GAITS = [(0, -5, 180, 2), (0, -5, 180, 1), (10, 5, 180, 1), (20, 15, 180, 2),

@@ -5,21 +5,18 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy_model as ref
+from cli_run import run
 
-sys.path.insert(0, str(Path(__file__).parent))
-import scipy_model as ref  # noqa: E402
-from cli_run import run  # noqa: E402
-
-import gaitopt as g  # noqa: E402
-from gaitopt.core.errors import InputError  # noqa: E402
-from gaitopt.core.problem import Problem, box_scenarios, load_problem, parse_robust  # noqa: E402
-from gaitopt.optim.optimizer import GaitOptimizer  # noqa: E402
-from gaitopt.optim.robust import scenario_robot  # noqa: E402
+import gaitopt as g
+from gaitopt.core.errors import InputError
+from gaitopt.core.problem import Problem, box_scenarios, load_problem, parse_robust
+from gaitopt.optim.optimizer import GaitOptimizer
+from gaitopt.optim.robust import scenario_robot
 
 ROBOT = g.load_robot()
 BOX = parse_robust("F=0.7:1.3,C=0.7:1.3")

@@ -64,19 +64,26 @@ def test_estimates_from_exact_sensors_are_the_true_footholds(plan_csv):
     assert np.max(np.hypot(*(est - res.footholds[1:]).T)) < 2e-3  # the encoders' resolution
 
 
+def _dead_reckoning(est: list[np.ndarray]):
+    """An ``on_switch`` hook adding each switch's hand vector to a running hand estimate,
+    appended to ``est``."""
+    h = np.zeros(2)
+
+    def record(reading):
+        nonlocal h
+        d = hand_vector(ROBOT, reading.counts, reading.theta_b, reading.theta_m)
+        h = h + (d if reading.grabbed == -1 else -d)
+        est.append(h.copy())
+    return record
+
+
 def test_the_motor_encoder_is_blind_to_the_sprawl_backlash(plan_csv):
     """Why the sprawl output sensor: reading the sprawl from its motor's encoder, the
     backlash moves every estimated hand by centimetres."""
     errs = {}
     for motor in (False, True):
-        est, h = [], np.zeros(2)
-
-        def record(reading):
-            nonlocal h
-            d = hand_vector(ROBOT, reading.counts, reading.theta_b, reading.theta_m)
-            h = h + (d if reading.grabbed == -1 else -d)
-            est.append(h.copy())
-
+        est: list[np.ndarray] = []
+        record = _dead_reckoning(est)
         res = run_closed_loop(plan_csv, ROBOT, backlash_deg=4.5, on_switch=record,
                               sensors=SensorModel(imu_sigma_deg=0, imu_bias_deg=0,
                                                   sprawl_sigma_deg=0, use_motor_sprawl=motor))

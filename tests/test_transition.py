@@ -54,7 +54,8 @@ def test_equal_gaits_give_the_ordinary_stride():
     for u, v in zip(a, b):
         np.testing.assert_allclose(np.array(v), np.array(u), rtol=0, atol=1e-12)
     t = np.array(b[5]).ravel()
-    assert t[0] == 0 and t[-1] == pytest.approx(LATERAL.tp) and t[20] == pytest.approx(LATERAL.tp / 2)
+    assert t[0] == 0 and t[-1] == pytest.approx(LATERAL.tp)
+    assert t[20] == pytest.approx(LATERAL.tp / 2)
 
 
 def _time_domain_transition(gA: Gait, gB: Gait, x0: np.ndarray, hand: np.ndarray):

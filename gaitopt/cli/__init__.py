@@ -9,12 +9,17 @@ Ctrl-C during those imports is exit 130 with one line, like a Ctrl-C during the 
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # for the annotations only: importing argparse here costs start-up time
+    import argparse
+    from collections.abc import Sequence
 
 #: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
 
 
-def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no import
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gaitopt`` console script; returns the exit status."""
     try:
         from .app import main as app_main
@@ -24,7 +29,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no
     return app_main(argv)
 
 
-def build_parser() -> argparse.ArgumentParser:  # noqa: F821
+def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitopt`` command (:func:`gaitopt.cli.app.build_parser`)."""
     from .app import build_parser as app_build_parser
 

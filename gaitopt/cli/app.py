@@ -87,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         print(f"{command}: error: out of memory", file=sys.stderr)
         return EXIT_FAILED
-    except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
+    except Exception as exc:  # a bug: one line, not a traceback (re-raised with GAITOPT_DEBUG)
         if os.environ.get("GAITOPT_DEBUG"):
             raise
         print(f"{command}: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "

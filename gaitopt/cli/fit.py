@@ -63,7 +63,8 @@ def register(sub: Any) -> None:
                     "the residuals over time as a PNG")
     oo.add_argument("-o", "--output", metavar="FITTED.toml", help="write the calibrated robot "
                     "file (only when the fit succeeds)")
-    oo.add_argument("--force", action="store_true", help="overwrite existing files (the -o robot file, --plot)")
+    oo.add_argument("--force", action="store_true",
+                    help="overwrite existing files (the -o robot file, --plot)")
     fp.set_defaults(func=cmd_fit)
 
 

@@ -21,8 +21,9 @@ MAX_STEPS = 10_000
 def register(sub: Any) -> None:
     """Add the ``simulate`` subcommand."""
     sim = sub.add_parser("simulate", help="forward-simulate a gait",
-                         description="Forward-simulate a gait (Am, Om, phim, tp) from rest with the "
-                         "left hand attached at the origin and print its climbing velocity.")
+                         description="Forward-simulate a gait (Am, Om, phim, tp) from rest "
+                         "with the left hand attached at the origin and print its climbing "
+                         "velocity.")
     add_gait_options(sim)
     sim.add_argument("--schedule", metavar="FILE.toml", help="simulate a schedule instead of "
                      "one gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, run "

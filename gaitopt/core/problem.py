@@ -139,12 +139,14 @@ class Problem:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise InputError(f"solver.{name} = {fmt(v)} must be an integer in {lo}..{hi}")
-        for name, key in (("hardware_limits", "hardware"), ("within_validated", "within_validated")):
+        for name, key in (("hardware_limits", "hardware"),
+                          ("within_validated", "within_validated")):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"limits.{key} must be true or false, got {getattr(self, name)!r}")
         _check_finite("robust.heading_tol_deg", self.heading_tol_deg, "deg")
         if not 0 < self.heading_tol_deg < 90:
-            raise InputError(f"heading tolerance {self.heading_tol_deg:g} deg must be in (0, 90) deg")
+            raise InputError(f"heading tolerance {self.heading_tol_deg:g} deg must be in "
+                             "(0, 90) deg")
         object.__setattr__(self, "robust", _scenarios(self.robust))
         if self.robust and self.speed is not None:
             raise InputError("robust gaits maximise the worst-case speed on the heading: give "
@@ -183,7 +185,8 @@ def _scenarios(value: Any) -> tuple[Scenario, ...]:
         try:
             pairs = sorted((str(k), v) for k, v in items)
         except (TypeError, ValueError):
-            raise InputError(f"robust scenario {sc!r} must map robot-file names to factors") from None
+            raise InputError(f"robust scenario {sc!r} must map robot-file names to "
+                             "factors") from None
         for k, v in pairs:
             _check_finite(f"robust scenario factor {k}", v, "")
             if v <= 0:

@@ -12,8 +12,9 @@ import enum
 from typing import Any
 
 
-class Status(str, enum.Enum):
-    """Outcome of a computation. String-valued: ``Status.SUCCESS == "success"``."""
+class Status(enum.StrEnum):
+    """Outcome of a computation. String-valued: ``Status.SUCCESS == "success"``,
+    ``str(Status.SUCCESS) == "success"``."""
 
     #: Done as asked.
     SUCCESS = "success"
@@ -22,9 +23,6 @@ class Status(str, enum.Enum):
     FAILED = "failed"
     #: The target cannot be met within the bounds; the result describes the closest one.
     INFEASIBLE = "infeasible"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 class Result:

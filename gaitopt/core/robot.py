@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, read_toml_bytes
@@ -177,14 +178,15 @@ def _validate(rp: RobotParams, where: str) -> None:
         raise InputError(f"{where}: drive.encoder_ppr = {rp.encoder_ppr:.6g} must be a whole "
                          "number of pulses/rev (a positive integer)")
     for section, keys in RANGES.items():
-        for key, (attr, unit, factor) in keys.items():
+        for key, (attr, unit, _factor) in keys.items():
             v = getattr(rp, attr)
             ok = (isinstance(v, tuple) and len(v) == 2
                   and all(isinstance(x, (int, float)) and math.isfinite(x) for x in v)
                   and v[0] <= v[1])
             if not ok:
-                raise InputError(f"{where}: {section}.{key} = {repr(v)[:40]} must be a pair [lower, "
-                                 f"upper] of finite numbers ({unit}) with lower <= upper")
+                raise InputError(f"{where}: {section}.{key} = {repr(v)[:40]} must be a pair "
+                                 f"[lower, upper] of finite numbers ({unit}) with "
+                                 "lower <= upper")
     if rp.l2 <= rp.l1:
         raise InputError(f"{where}: arm.l2 = {rp.l2:.6g} m must be > arm.l1 = {rp.l1:.6g} m "
                          "(otherwise the crank-slider cannot close)")
@@ -251,7 +253,7 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
 
 def _parse(p: Path) -> RobotParams:
     data, raw = read_toml_bytes(p, "robot file")
-    values: dict[str, object] = {}
+    values: dict[str, Any] = {}  # float or (lower, upper), per RobotParams field
     check_keys(data, sorted(set(SCHEMA) | set(RANGES) | {"name"}), f"robot file {p}")
     name = data.get("name", p.stem)
     if not isinstance(name, str):
@@ -263,7 +265,8 @@ def _parse(p: Path) -> RobotParams:
         check_keys(sec, list(keys), f"robot file {p}", section)
         for key, (attr, unit, _check, _allowed, factor) in keys.items():
             if key not in sec:
-                raise InputError(f"robot file {p}: missing key {section}.{key} ({unit or 'number'})")
+                raise InputError(f"robot file {p}: missing key {section}.{key} "
+                                 f"({unit or 'number'})")
             v = sec[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"robot file {p}: {section}.{key} must be a number, got "
@@ -282,4 +285,4 @@ def _parse(p: Path) -> RobotParams:
                                  f"upper] ({unit}), got {v!r}")
             values[attr] = (float(v[0]) * factor, float(v[1]) * factor)
     return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
-                       **values)  # type: ignore[arg-type]
+                       **values)

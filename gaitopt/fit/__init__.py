@@ -18,6 +18,6 @@ from .solve import METHODS, Calibration, fit
 from .synthetic import synthetic_recording, write_recording
 
 __all__ = ["DEFAULT_PARAMS", "FIT_PARAMS", "METHODS", "Calibration", "FitParam", "FitResult",
-           "Recording", "Run", "RunFit", "VelocityPrediction", "check_run", "cost_grid", "fit", "load_runs",
-           "parse_params", "predicted_velocity", "read_recording", "robot_toml",
+           "Recording", "Run", "RunFit", "VelocityPrediction", "check_run", "cost_grid", "fit",
+           "load_runs", "parse_params", "predicted_velocity", "read_recording", "robot_toml",
            "synthetic_recording", "unknowns_of", "write_recording", "write_robot_file"]

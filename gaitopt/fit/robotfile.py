@@ -68,7 +68,8 @@ def robot_toml(result: FitResult, date: _dt.datetime | None = None) -> str:
         lines.append(f"#   correlation {a}-{b}: " + (f"{c:+.3f}" if math.isfinite(c) else "n/a"))
     for r in result.runs:
         lines.append(f"# data: {r.file} (sha256 {r.sha256}), {r.samples} samples, time offset "
-                     f"{r.time_offset_s:.4f} s, origin ({r.origin_m[0]:.4f}, {r.origin_m[1]:.4f}) m, "
+                     f"{r.time_offset_s:.4f} s, origin ({r.origin_m[0]:.4f}, "
+                     f"{r.origin_m[1]:.4f}) m, "
                      f"RMS residual {1000 * r.rms_residual_m:.3f} mm")
     for w in result.warnings:
         lines.append(f"# WARNING: {w}")

@@ -196,8 +196,8 @@ class Calibration:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
-        the mean difference); the grid spacing is half the sample period (at most tp / 100). The seed
-        from the first large motion in the data is added.
+        the mean difference); the grid spacing is half the sample period (at most tp / 100).
+        The seed from the first large motion in the data is added.
         """
         rec, (lo, hi) = s.run.recording, s.off_bounds
         if hi <= lo:

@@ -317,7 +317,8 @@ class BufferedCaller:
         self.res = {fun.name_out(i): np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())}
         for i in range(fun.n_out()):
             if fun.nnz_out(i) != fun.numel_out(i):
-                raise ValueError(f"output {i} of {fun.name()} is sparse; BufferedCaller needs dense")
+                raise ValueError(f"output {i} of {fun.name()} is sparse; "
+                                 "BufferedCaller needs dense")
         for i, a in enumerate(self.arg.values()):
             self._buf.set_arg(i, memoryview(a))
         for i, r in enumerate(self.res.values()):

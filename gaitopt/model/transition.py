@@ -14,8 +14,8 @@ functions of sigma,
 for Om, tp and the swing as the complex amplitude z = Am exp(i phim) (eq. 13 is then
 theta_m = Re(z exp(2 pi i sigma)) + Om: blending z rather than Am and phim apart takes phim
 the short way round and has no singularity where Am = 0), so b, b', b'' are 0 at sigma = 0
-and b = 1, b' = b'' = 0 at sigma = 1: the motion starts exactly as gait A's stride and ends exactly as
-gait B's, and every motor angle (eq. 15: arm N (2 pi sigma + Om(sigma) - theta_m_home),
+and b = 1, b' = b'' = 0 at sigma = 1: the motion starts exactly as gait A's stride and ends
+exactly as gait B's, and every motor angle (eq. 15: arm N (2 pi sigma + Om(sigma) - theta_m_home),
 sprawl Ns (theta_m - theta_m_home)) has continuous speed and acceleration. Time runs as
 t(sigma) = integral of tp(sigma), so the stride lasts (tp_A + tp_B) / 2. With w_A = w_B it is
 the ordinary stride.
@@ -151,9 +151,10 @@ def phase_motion() -> ca.Function:
         ``motion(sigma, pA, pB, win) -> (uL, uR, thm, rL, rR, psiL, psiR, rdL, rdR,
         psiddL, psiddR, thmdd, tp)``: pA, pB parameter vectors
         (:data:`gaitopt.model.PARAM_NAMES`; the physical entries are pA's), win = (u0, du)
-        the blend window (:attr:`gaitopt.core.schedule.Stride.window`); arm lengths (m, eq. 14), sprawl (rad, eq. 13), r (m,
-        eq. 1), psi (rad, eq. 4), r_dot (m/s), psi_ddot and theta_m_ddot (rad/s^2) by AD with
-        d/dt = (1/tp(sigma)) d/dsigma, and tp(sigma) (s).
+        the blend window (:attr:`gaitopt.core.schedule.Stride.window`); arm lengths (m,
+        eq. 14), sprawl (rad, eq. 13), r (m, eq. 1), psi (rad, eq. 4), r_dot (m/s), psi_ddot
+        and theta_m_ddot (rad/s^2) by AD with d/dt = (1/tp(sigma)) d/dsigma, and tp(sigma)
+        (s).
     """
     sigma = ca.SX.sym("sigma")
     pA, pB, win = ca.SX.sym("pA", N_PARAM), ca.SX.sym("pB", N_PARAM), ca.SX.sym("win", 2)

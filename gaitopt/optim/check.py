@@ -109,7 +109,10 @@ class ClosedLoopCheck(Result):
         va, vo = self.velocity_achieved, self.velocity_orbit
         tr = self.tracking
         err = self.effort_errors()
-        motors = lambda d, u: ", ".join(f"{m} {d[m]:.2f}{u}" for m in MOTORS if m in d)  # noqa
+
+        def motors(d: dict[str, float], u: str) -> str:
+            return ", ".join(f"{m} {d[m]:.2f}{u}" for m in MOTORS if m in d)
+
         lines = [f"closed loop: {self.status}: {self.message}",
                  f"  velocity achieved ({va[0]:+.4f}, {va[1]:+.4f}) m/s against the orbit's "
                  f"({vo[0]:+.4f}, {vo[1]:+.4f}) m/s: {100 * self.velocity_error:.1f} % off",

@@ -139,7 +139,8 @@ class RobustNLP:
                                       {**self._options, "ipopt.max_iter": CLOSEST_MAX_ITER})
         return self._closest
 
-    def split(self, z: np.ndarray) -> tuple[np.ndarray, float, float, list[tuple[np.ndarray, np.ndarray]]]:
+    def split(self, z: np.ndarray
+              ) -> tuple[np.ndarray, float, float, list[tuple[np.ndarray, np.ndarray]]]:
         """(gait, t, s, [(XL, XR) per scenario]) of a decision vector."""
         ng, m = model.N_GAIT, self.nodes
         per = 4 * m

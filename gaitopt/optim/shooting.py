@@ -5,8 +5,9 @@ M shooting nodes of each stance phase, XL (left, t = j tp/(2M)) and XR (right, t
 j tp/(2M)), j = 0..M-1. Constraints: continuity inside each phase (the same RK4 as the
 simulation), the reset map between the phases (eqs. 9-12) and periodicity across the stride
 (the state after the right-to-left switch at t = tp equals XL[0], in the left hand's frame).
-Each node interval uses :data:`gaitopt.model.stance.STEPS_PER_PHASE` / M RK4 steps, the stance integrator's own
-setting, so the periodic orbit found here is a periodic orbit of the default simulation.
+Each node interval uses :data:`gaitopt.model.stance.STEPS_PER_PHASE` / M RK4 steps, the
+stance integrator's own setting, so the periodic orbit found here is a periodic orbit of the
+default simulation.
 """
 
 from __future__ import annotations

@@ -185,7 +185,10 @@ class Context:
             rows = [(0 if sd > 0 else 1, j) for j, sd in enumerate(sides)]
             firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]
             rows += [(1 if sides[j] > 0 else 0, j) for j in firsts]  # the swinging arm
-            pick = lambda M: ca.vertcat(*[M[a, j] for a, j in rows])  # noqa: E731
+
+            def pick(M: ca.MX) -> ca.MX:
+                return ca.vertcat(*[M[a, j] for a, j in rows])
+
             self._cache["effort"] = {"V": V, "i": i, "V_arm": pick(V), "i_arm": pick(i),
                                      "V_sprawl": V[2, :].T, "i_sprawl": i[2, :].T}
         return self._cache["effort"]

@@ -138,7 +138,8 @@ def check_point(name: str, p: Sequence[float]) -> np.ndarray:
     except (TypeError, ValueError):
         raise InputError(f"{name} must be two numbers x y (m), got {p!r}") from None
     if v.shape != (2,) or not np.isfinite(v).all():
-        raise InputError(f"{name} = ({', '.join(fmt(x) for x in np.ravel(p))}) must be two finite numbers x y (m)")
+        shown = ", ".join(fmt(x) for x in np.ravel(p))
+        raise InputError(f"{name} = ({shown}) must be two finite numbers x y (m)")
     if np.hypot(*v) > MAX_DISTANCE:
         raise InputError(f"{name} = ({fmt(v[0])}, {fmt(v[1])}) m is {np.hypot(*v):.3g} m from the "
                          f"start: farther than {MAX_DISTANCE:g} m, not a climb on one wall")
@@ -217,7 +218,7 @@ class _Planner:
         d = target - start
         h = math.degrees(math.atan2(d[1], d[0]))
         hs, es, best = [], [], None
-        for it in range(8):
+        for _ in range(8):
             run, g, why = self._try_heading(base, start, target, h)
             if run is None:
                 return None, why

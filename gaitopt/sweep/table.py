@@ -102,7 +102,8 @@ class SweepResult(Result):
     def message(self) -> str:  # type: ignore[override]
         """How many points were simulated and how many failed."""
         failed = int((~self.ok).sum())
-        return f"{len(self)} points, {self.steps} steps each: {len(self) - failed} simulated, {failed} failed"
+        return (f"{len(self)} points, {self.steps} steps each: {len(self) - failed} simulated, "
+                f"{failed} failed")
 
     def to_dict(self) -> dict:
         """Plain dict: status, message and the counts (the rows are in :meth:`to_csv`)."""

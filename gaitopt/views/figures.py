@@ -176,7 +176,8 @@ def plot_fig5(data: dict[str, Any]) -> Figure:
 
 
 def plot_trajectories(data: dict[str, Any]) -> Figure:
-    """Draw :func:`trajectory_data` with :func:`gaitopt.views.plotting.plot_climb`, shared limits."""
+    """Draw :func:`trajectory_data` with :func:`gaitopt.views.plotting.plot_climb`, shared
+    limits."""
     runs = data["runs"]
     pts = np.vstack([np.vstack([r.com, r.footholds]) for _, r in runs])
     span = np.ptp(pts, axis=0) + 0.3  # + room for the bodies drawn around the COM

@@ -145,9 +145,9 @@ def plot_closed_loop(res) -> Figure:
                  f"achieved {signed_pair(va, 4)} m/s", fontsize=10)
     gd = res.gait.degrees()
     opts = res.settings
+    backlash = f"; backlash ±{opts['backlash_deg']:g}°" if opts.get("backlash_deg") else ""
     fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: Am {gd['Am']:.3g}°, Om "
                  f"{gd['Om']:.3g}°, φm {gd['phim']:.4g}°, tp {gd['tp']:.4g} s"
-                 f"{'; ideal motors' if opts.get('ideal') else ''}"
-                 f"{'; backlash ±%g°' % opts['backlash_deg'] if opts.get('backlash_deg') else ''}",
+                 f"{'; ideal motors' if opts.get('ideal') else ''}{backlash}",
                  fontsize=11)
     return fig

@@ -89,11 +89,13 @@ def sim_summary(result: SimResult) -> str:
         lines.append(f"FAILED: {result.message}")
         return "\n".join(lines)
     vx, vy = (round(float(v), 4) + 0.0 for v in result.velocity)  # no "-0.0000"
-    span = "all steps" if result.transient_included else f"steps 3-{result.steps - result.steps % 2}"
+    span = ("all steps" if result.transient_included
+            else f"steps 3-{result.steps - result.steps % 2}")
     lines.append(f"steady velocity: vx {vx:+.4f} m/s, vy {vy:+.4f} m/s; speed {result.speed:.4f}"
                  f" m/s, heading {result.heading_deg:.1f} deg (over {span})")
     if result.transient_included:
-        lines.append("note: fewer than 4 steps, so the velocity includes the first-stride transient")
+        lines.append("note: fewer than 4 steps, so the velocity includes the first-stride "
+                     "transient")
     if len(result.stride_velocity):
         lines.append(f"{'stride':>6} {'vx (m/s)':>10} {'vy (m/s)':>10} {'speed (m/s)':>12}"
                      f" {'heading (deg)':>14}")
@@ -138,7 +140,8 @@ def trajectory_csv(result: Trajectory, arms: dict, step: np.ndarray, lead_header
 def sim_csv(result: SimResult) -> str:
     """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
     arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
-    step = np.repeat(np.arange(len(result.footholds) - 1), len(result.t) // max(1, len(result.footholds) - 1))
+    n_steps = len(result.footholds) - 1
+    step = np.repeat(np.arange(n_steps), len(result.t) // max(1, n_steps))
     return trajectory_csv(result, arms, step, "t_s,step",
                           lambda i: f"{result.t[i]:.6f},{step[i] + 1}")
 
