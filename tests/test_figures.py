@@ -20,6 +20,8 @@ from gaitopt.model import body_pose
 from gaitopt.views import figures
 from gaitopt.views.animate import ClimbAnimation, frame_states, frame_times, write_animation
 
+pytestmark = pytest.mark.slow  # the paper's figures and animation: behind the marker
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

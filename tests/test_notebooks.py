@@ -26,6 +26,7 @@ from jupyter_client.manager import KernelManager  # noqa: E402
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
+pytestmark = pytest.mark.slow  # tens of seconds each: behind the marker, run by .ci/run
 CELL_TIMEOUT = 300  # s per cell
 KERNEL_NAME = "python3"
 

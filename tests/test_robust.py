@@ -77,6 +77,7 @@ def test_nominal_optimum_misses_the_tolerance_and_robustness_costs_speed(lateral
     assert tol.sensitivity > 0, "a wider tolerance buys speed"
 
 
+@pytest.mark.slow  # about 20 s: the robust NLP's closest-tolerance solve
 def test_unreachable_tolerance_is_infeasible_with_the_smallest_one(capsys):
     code, out, err = run(capsys, "optimize", "--heading", "0", "--robust", "C=0.7:1.3",
                          "--heading-tol", "0.5", "--json", "--starts", "2", "--problem",

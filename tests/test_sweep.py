@@ -299,6 +299,7 @@ def test_dask_rows_equal_the_local_sweep(thread_cluster, tmp_path):
     assert p.read_text() == local
 
 
+@pytest.mark.slow  # starts a local cluster of worker processes (several seconds)
 @needs_dask
 def test_dask_process_workers_import_gaitopt():
     from distributed import Client, LocalCluster
