@@ -23,6 +23,25 @@ import importlib
 import importlib.machinery
 import sys
 
+TYPE_CHECKING = False  # type checkers take it as true (importing typing costs start-up time)
+if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only
+    from gaitopt.core.errors import InputError as InputError
+    from gaitopt.core.gait import Gait as Gait
+    from gaitopt.core.problem import Problem as Problem
+    from gaitopt.core.problem import load_problem as load_problem
+    from gaitopt.core.robot import RobotParams as RobotParams
+    from gaitopt.core.robot import load_robot as load_robot
+    from gaitopt.core.version import __version__ as __version__
+    from gaitopt.optim.optimizer import GaitOptimizer as GaitOptimizer
+    from gaitopt.optim.optimizer import GaitSolution as GaitSolution
+    from gaitopt.optim.optimizer import optimize as optimize
+    from gaitopt.robotio.closedloop import ClosedLoopResult as ClosedLoopResult
+    from gaitopt.robotio.closedloop import run_closed_loop as run_closed_loop
+    from gaitopt.robotio.export import setpoints as setpoints
+    from gaitopt.robotio.export import write_setpoints as write_setpoints
+    from gaitopt.simulation import SimResult as SimResult
+    from gaitopt.simulation import simulate as simulate
+
 #: Public names, imported on first use: name -> module.
 _LAZY = {
     "InputError": "gaitopt.core.errors", "Gait": "gaitopt.core.gait",

@@ -40,7 +40,7 @@ class PositionLoop:
         self.kp, self.kd, self.ki = robot.kp, robot.kd, robot.ki
         self.vmax = robot.voltage_max
         self.retarget(table)
-        self._prev = None
+        self._prev: np.ndarray | None = None
         self._integral = np.zeros(3)
 
     def retarget(self, table: Table) -> None:

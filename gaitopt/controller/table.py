@@ -213,7 +213,7 @@ def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool =
     kind = "an integer" if integer else "a number"
     ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
           and lo <= v <= hi and (not integer or float(v).is_integer()))
-    if not ok:
+    if not ok or not isinstance(v, (int, float)):
         u = f" {unit}" if unit else ""
         raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
                          f"got {fmt_json(v)}")

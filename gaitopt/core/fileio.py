@@ -137,7 +137,7 @@ def remove_stale_temporaries(target: Path, age_s: float = STALE_TMP_S) -> list[P
     same target removes those more than a day old (younger ones may belong to a writer still
     running). Returns the paths removed.
     """
-    removed = []
+    removed: list[Path] = []
     now = time.time()
     prefix = _tmp_prefix(target)
     try:
@@ -211,7 +211,7 @@ def _fsync(path: str) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> None:
+def write_atomic(path: str | Path, writer: Callable[[Path], object]) -> None:
     """Call ``writer(tmp_path)`` and move the result to ``path`` atomically.
 
     Raises

@@ -145,7 +145,8 @@ class RobotParams:
         for key in changes:
             if key not in names:
                 raise InputError(f"unknown robot parameter {key!r}; allowed: {sorted(names)}")
-        return dataclasses.replace(self, **changes)
+        values: dict[str, Any] = dict(changes)  # each checked by __post_init__
+        return dataclasses.replace(self, **values)
 
     @property
     def counts_per_rev(self) -> float:

@@ -85,9 +85,15 @@ class Calibration:
         self.specs = [FIT_PARAMS[n] for n in self.names]
         self.attrs = tuple(s.attr for s in self.specs)
         k = len(self.names)
-        self.z_lo = [s.to_si(s.lower) for s in self.specs]
-        self.z_hi = [s.to_si(s.upper) for s in self.specs]
-        self.z_start = [float(getattr(self.robot, a)) for a in self.attrs]
+        z_lo = [s.to_si(s.lower) for s in self.specs]  # bounds and start of z, SI units
+        z_hi = [s.to_si(s.upper) for s in self.specs]
+        z_start = [float(getattr(self.robot, a)) for a in self.attrs]
+
+        def unknown(lower: float, upper: float, start: float) -> None:
+            z_lo.append(lower)
+            z_hi.append(upper)
+            z_start.append(start)
+
         col = k
         self.setups: list[_Setup] = []
         for i, run in enumerate(runs, start=1):
@@ -101,19 +107,18 @@ class Calibration:
             cols: dict[str, int] = {}
             if run.time_offset is None:
                 cols["offset"], col = col, col + 1
-                self.z_lo.append(lo), self.z_hi.append(hi), self.z_start.append(0.5 * (lo + hi))
+                unknown(lo, hi, 0.5 * (lo + hi))
             if run.origin is None:
                 for name in ("ox", "oy") if method == "xy" else ("ox",):
                     cols[name], col = col, col + 1
-                    self.z_lo.append(-np.inf), self.z_hi.append(np.inf), self.z_start.append(0.0)
+                    unknown(-np.inf, np.inf, 0.0)
             if self.fit_rotation:
                 cols["rot"], col = col, col + 1
-                self.z_lo.append(-MAX_ROTATION), self.z_hi.append(MAX_ROTATION)
-                self.z_start.append(0.0)
+                unknown(-MAX_ROTATION, MAX_ROTATION, 0.0)
             pred = Predictor(steps, self.attrs, nodes, use_compiled)
             self.setups.append(_Setup(run, pred, (lo, hi), cols))
-        self.z_lo, self.z_hi = np.array(self.z_lo), np.array(self.z_hi)
-        self.z_start = np.array(self.z_start)
+        self.z_lo, self.z_hi = np.array(z_lo), np.array(z_hi)
+        self.z_start = np.array(z_start)
         self.n_unknowns = col
 
     # ---------------------------------------------------------------- the model
@@ -149,12 +154,17 @@ class Calibration:
     def nuisance(self, s: _Setup, z: np.ndarray) -> tuple[float, np.ndarray, float]:
         """Time offset (s), origin (m) and rotation (rad) of run s in z."""
         c, run = s.cols, s.run
-        off = z[c["offset"]] if "offset" in c else run.time_offset
+        if "offset" in c:
+            off = float(z[c["offset"]])
+        elif run.time_offset is not None:
+            off = run.time_offset
+        else:  # an unknown offset always has a column in z
+            raise RuntimeError(f"run {run.file}: its time offset is neither given nor fitted")
         if run.origin is not None:
             origin = np.array(run.origin, dtype=float)
         else:
             origin = np.array([z[c["ox"]], z[c["oy"]] if "oy" in c else 0.0])
-        return float(off), origin, float(z[c["rot"]]) if "rot" in c else 0.0
+        return off, origin, float(z[c["rot"]]) if "rot" in c else 0.0
 
     def run_residual(self, s: _Setup, tr: Trajectory, z: np.ndarray, jac: bool = True
                      ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -168,6 +178,8 @@ class Calibration:
         r = res[:, keep].ravel()
         if not jac:
             return r, None
+        if dpar is None:  # Trajectory.at gives them whenever they are asked for
+            raise RuntimeError("the trajectory gave no parameter sensitivities")
         J = np.zeros((len(r), self.n_unknowns))
         k = len(self.names)
         J[:, :k] = np.einsum("ij,njk->nik", R, dpar)[:, keep].reshape(len(r), k)
@@ -188,8 +200,16 @@ class Calibration:
         trs = self.trajectories(z)
         if trs is None:
             return None
-        parts = [self.run_residual(s, tr, z) for s, tr in zip(self.setups, trs)]
+        parts = [self.run_residual_jacobian(s, tr, z) for s, tr in zip(self.setups, trs)]
         return np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts])
+
+    def run_residual_jacobian(self, s: _Setup, tr: Trajectory, z: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`run_residual` with its Jacobian (never None)."""
+        r, J = self.run_residual(s, tr, z, jac=True)
+        if J is None:
+            raise RuntimeError("run_residual gave no Jacobian")
+        return r, J
 
     # ---------------------------------------------------------------- starts
     def offset_candidates(self, s: _Setup, tr: Trajectory, count: int) -> list[float]:
@@ -269,10 +289,12 @@ class Calibration:
         def fun(zn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             zz = z.copy()
             zz[cols] = zn
-            r, J = self.run_residual(s, tr, zz)
+            r, J = self.run_residual_jacobian(s, tr, zz)
             return r, J[:, cols]
 
         res = levenberg_marquardt(fun, z[cols], self.z_lo[cols], self.z_hi[cols], max_iter=50)
+        if res is None:  # not evaluable here (fun never fails): this start ranks last
+            return math.inf, z
         z[cols] = res.z
         return res.cost, z
 
@@ -378,6 +400,9 @@ class Calibration:
         params = {s.key: s.from_si(float(v)) for s, v in zip(self.specs, res.z[:k])}
         stderr = {s.key: abs(s.from_si(float(v))) for s, v in zip(self.specs, sd[:k])}
         trs = self.trajectories(res.z)
+        if trs is None:  # evaluated by the solver, so not expected
+            return self._failed("the model cannot be simulated at the fitted values", res.z,
+                                t_start, res, n_starts)
         runs = self._run_fits(res.z, trs, sd)
         rms = float(np.sqrt(np.mean(res.r ** 2)))
         poor, warnings = identifiability(self.specs, params, stderr)

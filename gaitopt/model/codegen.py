@@ -40,6 +40,7 @@ import warnings
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -132,7 +133,7 @@ def build_identity(cc: str, flags: tuple[str, ...] | None = None) -> str:
             info = []
         keep = ("model name", "flags", "cpu family", "model\t", "Features", "CPU part")
         cpu += "\n" + "\n".join(sorted({ln for ln in info if ln.startswith(keep)}))
-    return "\n".join([cc, version, " ".join(flags), ca.__version__, cpu])
+    return "\n".join([cc, version, " ".join(flags), ca.CasadiMeta.version(), cpu])
 
 
 def _fallback(funs: list[ca.Function], reason: str) -> list[ca.Function]:
@@ -262,6 +263,16 @@ def compiled(fun: ca.Function) -> ca.Function:
     return compiled_library(fun.name(), [fun])[0]
 
 
+def _bind(buf: Any, kind: str, i: int, arr: np.ndarray) -> None:
+    """Point input (``kind="arg"``) or output (``"res"``) ``i`` of a CasADi FunctionBuffer
+    at the memory of the contiguous array ``arr``.
+
+    ``buf`` is typed Any: CasADi's stubs give ``set_arg``/``set_res`` a third ``size``
+    argument that its Python binding does not take (it reads the size from the buffer).
+    """
+    (buf.set_arg if kind == "arg" else buf.set_res)(i, arr.data)  # a memoryview of arr
+
+
 class NumpyCaller:
     """Low-overhead numpy evaluation of a CasADi Function through its buffer interface.
 
@@ -287,10 +298,10 @@ class NumpyCaller:
             if arr.size != self._sizes[i]:
                 raise ValueError(f"input {i} of {self.fun.name()} needs {self._sizes[i]} values")
             ins.append(arr)
-            self._buf.set_arg(i, memoryview(arr))
+            _bind(self._buf, "arg", i, arr)
         outs = [np.empty((c, r)) for r, c in self._shapes]  # CasADi is column-major
         for i, o in enumerate(outs):
-            self._buf.set_res(i, memoryview(o))
+            _bind(self._buf, "res", i, o)
         self._eval()
         return [o.T for o in outs]
 
@@ -320,9 +331,9 @@ class BufferedCaller:
                 raise ValueError(f"output {i} of {fun.name()} is sparse; "
                                  "BufferedCaller needs dense")
         for i, a in enumerate(self.arg.values()):
-            self._buf.set_arg(i, memoryview(a))
+            _bind(self._buf, "arg", i, a)
         for i, r in enumerate(self.res.values()):
-            self._buf.set_res(i, memoryview(r))
+            _bind(self._buf, "res", i, r)
 
     def __call__(self) -> None:
         """Evaluate with the current contents of :attr:`arg`; results in :attr:`res`."""

@@ -103,8 +103,9 @@ def drive_jets() -> ca.Function:
         c = crank_angle(side, qv[i], thm, home, n_ratio)
         u = crank_slider(c, q)
         r, psi = hand_geometry(u, thm, q)
-        outs["u"].append(u), outs["ud"].append(dt(u))
-        outs["r"].append(r), outs["rd"].append(dt(r)), outs["rdd"].append(dtt(r))
+        for name, value in (("u", u), ("ud", dt(u)), ("r", r), ("rd", dt(r)),
+                            ("rdd", dtt(r))):
+            outs[name].append(value)
         outs["psi"].append(psi)
         outs["drive"].append(side * q["Rg"] ** 2 * (dtt(psi) + dtt(thm)))
         outs["du_dc"].append(ca.jacobian(u, qv[i]) * n_ratio)
@@ -227,7 +228,7 @@ def motor_effort(side: int | None = None) -> ca.Function:
     """
     x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
     side_in = [ca.SX.sym("side")] if side is None else []
-    side = side_in[0] if side is None else side
+    side_x = side_in[0] if side is None else side  # the input, or the fixed side
     p, drive, m = ca.SX.sym("p", N_PARAM), ca.SX.sym("drive", 3), ca.SX.sym("motor", 5)
     home, n_arm, n_spr = drive[0], drive[1], drive[2]
     q = unpack(p)
@@ -235,7 +236,7 @@ def motor_effort(side: int | None = None) -> ca.Function:
     qv = ca.vertcat(arm, arm, thm)
     qd = ca.jacobian(qv, t)
     qdd = ca.jacobian(qd, t)
-    tau, _ = motor_load()(x, side, qv, qd, qdd, p, home, n_arm, n_spr)
+    tau, _ = motor_load()(x, side_x, qv, qd, qdd, p, home, n_arm, n_spr)
     to_shaft = ca.vertcat(1, 1, n_spr)  # (phi_L, phi_R, theta_m) -> motor shafts
     w, a = qd * to_shaft, qdd * to_shaft
     V, i = steady_voltage_current(w, a, tau, m)

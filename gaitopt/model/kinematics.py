@@ -160,8 +160,9 @@ def rotation(angle: Any) -> Any:
     """Rotation matrix (2 x 2) by ``angle`` (rad), body frame to wall frame for theta_b:
     numpy for a float, CasADi for a symbol."""
     if isinstance(angle, (ca.SX, ca.MX, ca.DM)):
-        c, s = ca.cos(angle), ca.sin(angle)
-        return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
+        cs: Any = ca.cos(angle)  # the type of angle
+        sn: Any = ca.sin(angle)
+        return ca.vertcat(ca.horzcat(cs, -sn), ca.horzcat(sn, cs))
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
 

@@ -231,7 +231,8 @@ def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUB
                     + ca.repmat(r, 2, 1) * ca.vertcat(ca.cos(X[0, :]), ca.sin(X[0, :])))
         thbs.append(model.body_angle(side, X[0, :], psi, thm))  # section 3
         x, hand = model.reset_map(side)(ta[side] + half, X[:, -1], hand, p)  # (9)-(12)
-        xs.append(X), feet.append(hand)
+        xs.append(X)
+        feet.append(hand)
     stride = ca.Function(
         f"sim_stride_{tag}",
         [x_in, hand_in, p, coefs[model.LEFT], kins[model.LEFT], coefs[model.RIGHT],

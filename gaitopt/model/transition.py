@@ -260,7 +260,9 @@ def transition_stride(samples: int = 20, substeps: int = 2) -> ca.Function:
         k = _side_terms(side, s_end, pA, pB, win)
         x, hand = switch_state(side, X[:, -1], hand, k["r"], k["rd"], k["r_o"],
                                k["psi"] + k["psi_o"], k["thm"])  # (9)-(12)
-        xs.append(X), feet.append(hand), ts.append(t)
+        xs.append(X)
+        feet.append(hand)
+        ts.append(t)
     return ca.Function(f"transition_rk4_{samples}x{substeps}", [x_in, hand_in, pA, pB, win],
                        [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs), x,
                         ca.horzcat(*feet), ca.horzcat(*ts)],

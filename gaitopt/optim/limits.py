@@ -120,10 +120,10 @@ def limits(problem: Problem, robot: RobotParams) -> Limits:
         b_hi, by[f"{name}_hi"] = _tightest(hi[name], lower=False)
         bounds[name] = (b_lo, b_hi)
     for name, unit, k in (("tp", "s", 1), ("Am", "deg", 1 / DEG), ("Om", "deg", 1 / DEG)):
-        lo, hi = bounds[name]
-        if lo > hi:
+        b_lo, b_hi = bounds[name]
+        if b_lo > b_hi:
             key = f"{name}_{unit}"
-            raise InputError(f"bounds.{key}: empty range [{lo * k:.4g}, {hi * k:.4g}] {unit} "
+            raise InputError(f"bounds.{key}: empty range [{b_lo * k:.4g}, {b_hi * k:.4g}] {unit} "
                              "after applying the robot's limits")
     by.update({"phim_lo": "problem bounds", "phim_hi": "problem bounds",
                "sprawl_lo": spr_lo_by, "sprawl_hi": spr_hi_by})

@@ -279,7 +279,8 @@ class GaitOptimizer:
             return
         self._fill(sol, min(ok, key=lambda r: r.objective), lim)
         miss = abs((sol.heading_deg - problem.heading_deg + 180) % 360 - 180)
-        short = not fastest and abs(sol.speed - problem.speed) > 0.005 * problem.speed
+        short = (problem.speed is not None  # (not the fastest)
+                 and abs(sol.speed - problem.speed) > 0.005 * problem.speed)
         if miss > 0.5 or short:
             sol.status = INFEASIBLE
             sol.message = (f"{problem.target_text} is not reachable within the bounds;"
@@ -306,14 +307,15 @@ class GaitOptimizer:
 
     def _fill(self, sol: GaitSolution, run: Start, lim: Limits) -> None:
         """Gait, orbit, periodicity, Floquet multipliers and verification of one solution."""
-        w, XL, XR = self._stride.split(run.z)
+        z, par, lam_g, lam_x = run.arrays()
+        w, XL, XR = self._stride.split(z)
         sol.gait = solved_gait(w, lim.phim_free)
-        out = dict(zip(REPORT, (np.array(a) for a in self._report(run.z, run.par))))
+        out = dict(zip(REPORT, (np.array(a) for a in self._report(z, par))))
         g = out["g"].ravel()
         sol.velocity = out["v"].ravel()
         sol.periodicity_residual = float(np.max(np.abs(g[self._rows.slices["defects"]])))
         sol.orbit = {"XL": XL, "XR": XR}
-        sol.multipliers = {"lam_g": run.lam_g, "lam_x": run.lam_x}
+        sol.multipliers = {"lam_g": lam_g, "lam_x": lam_x}
         sol.floquet_multipliers = np.linalg.eigvals(out["floquet"])
         sol.stable = bool(np.all(np.abs(sol.floquet_multipliers) < 1))
         steps = sol.problem.verify_steps
@@ -328,7 +330,7 @@ class GaitOptimizer:
         sol.outside_validated = sol.gait.outside_validated(rob)
         b = run.bounds
         sol.active_constraints = active_constraints(
-            g, run.lam_g, b["lbg"], b["ubg"], self._rows, terms.BLOCKS, run.z, run.lam_x,
+            g, lam_g, b["lbg"], b["ubg"], self._rows, terms.BLOCKS, z, lam_x,
             b["lbx"], b["ubx"], lim, rob)
 
 

@@ -96,7 +96,10 @@ class RobustNLP:
             groups.append((c, tuple(dataclasses.replace(b, name=f"{b.name}[{k}]",
                                                         label=f"{b.label} (scenario {k + 1})")
                                     for b in terms.BLOCKS if b.per_scenario)))
-        exprs, slices, at, blocks = [], {}, 0, []
+        exprs: list[ca.MX] = []
+        slices: dict[str, slice] = {}
+        blocks: list[terms.Block] = []
+        at = 0
         for c, bl in groups:
             g, rows = terms.constraints(c, bl)
             for name, sl in rows.slices.items():
@@ -244,7 +247,7 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
     def run(par: np.ndarray, bounds: dict, label: str, solver: ca.Function = nlp.solver,
             enough: Any = None) -> list[Start]:
         """The starts in turn, until ``enough(start)`` says the latest one is the answer."""
-        out = []
+        out: list[Start] = []
         for i, w in enumerate(picked):
             if out and enough is not None and enough(out[-1]):
                 break
@@ -312,11 +315,12 @@ def solve_robust(opt: Any, problem: Problem) -> RobustSolution:
 def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
           robots: list[RobotParams], problem: Problem) -> None:
     """Gait, scenarios (orbits, multipliers, verification, effort, grabs) and active limits."""
-    w, t, s, nodes = nlp.split(run.z)
+    z, par, lam_g, lam_x = run.arrays()
+    w, t, s, nodes = nlp.split(z)
     sol.gait = solved_gait(w, lim.phim_free)
-    V = np.array(nlp.v(run.z, run.par))
-    eff = [np.abs(np.array(a)) for a in nlp.effort(run.z, run.par)]
-    gr = [np.array(a).ravel() for a in nlp.grabs(run.z, run.par)]
+    V = np.array(nlp.v(z, par))
+    eff = [np.abs(np.array(a)) for a in nlp.effort(z, par)]
+    gr = [np.array(a).ravel() for a in nlp.grabs(z, par)]
     K = nlp.K
     psi = problem.heading_deg * DEG
     d = np.array([math.cos(psi), math.sin(psi)])
@@ -345,24 +349,26 @@ def _fill(sol: RobustSolution, nlp: RobustNLP, run: Start, lim: Limits,
     mags = [np.abs(sc.floquet_multipliers).max() for sc in sol.scenarios]
     sol.floquet_multipliers = sol.scenarios[int(np.argmax(mags))].floquet_multipliers
     sol.stable = all(sc.stable for sc in sol.scenarios)
-    g = np.array(nlp.g(run.z, run.par)).ravel()
+    g = np.array(nlp.g(z, par)).ravel()
     sol.periodicity_residual = float(max(np.max(np.abs(g[nlp.rows.slices[f"defects[{k}]"]]))
                                          for k in range(K)))
     sol.orbit = {"XL": nodes[worst][0], "XR": nodes[worst][1]}
-    rob = sol.robot
-    sol.peak_motor_speed_rpm = peak_motor_speed_rpm(sol.gait, rob)
+    nominal = sol.robot
+    if nominal is None:  # robust_solve makes every solution with its robot
+        raise ValueError("a robust solution needs its nominal robot")
+    sol.peak_motor_speed_rpm = peak_motor_speed_rpm(sol.gait, nominal)
     sol.peak_voltage_V = {m: max(sc.peak_voltage_V[m] for sc in sol.scenarios) for m in MOTORS}
     sol.peak_current_A = {m: max(sc.peak_current_A[m] for sc in sol.scenarios) for m in MOTORS}
     sol.grabs = max((sc.grabs for sc in sol.scenarios),
                     key=lambda gs: max(x["rise_speed"] for x in gs))
-    sol.outside_validated = sol.gait.outside_validated(rob)
+    sol.outside_validated = sol.gait.outside_validated(nominal)
     b = run.bounds
-    act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], nlp.rows, nlp.blocks, run.z,
-                             run.lam_x, b["lbx"], b["ubx"], lim, rob)
+    act = active_constraints(g, lam_g, b["lbg"], b["ubg"], nlp.rows, nlp.blocks, z,
+                             lam_x, b["lbx"], b["ubx"], lim, nominal)
     i_s = model.N_GAIT + 1
     if b["lbx"][i_s] == b["ubx"][i_s]:  # the tolerance, fixed: what it costs
         tol = math.atan(s)
         act.append(ActiveConstraint("heading_tol", "heading tolerance", math.degrees(tol),
-                                    math.degrees(tol), float(terms.V_REF * run.lam_x[i_s]
+                                    math.degrees(tol), float(terms.V_REF * lam_x[i_s]
                                                              / math.cos(tol) ** 2 * DEG), "deg"))
     sol.active_constraints = sorted(act, key=lambda a: -abs(a.sensitivity * (a.bound or 1.0)))

@@ -69,6 +69,18 @@ class Start:
     lam_x: np.ndarray | None = None
     bounds: dict = field(default_factory=dict)
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(z, par, lam_g, lam_x) of a start that IPOPT ran.
+
+        Raises
+        ------
+        ValueError
+            The start was never solved (its seed could not be simulated).
+        """
+        if self.z is None or self.par is None or self.lam_g is None or self.lam_x is None:
+            raise ValueError(f"this start was not solved ({self.status or 'no solve'})")
+        return self.z, self.par, self.lam_g, self.lam_x
+
 
 def ipopt_run(ipopt: Any, start: dict[str, np.ndarray], seed: np.ndarray) -> Start:
     """Run ``ipopt`` from ``start`` (x0, p, the bounds and optionally the multipliers) and

@@ -37,7 +37,7 @@ MIN_SPEED = 1e-4  # m/s: an orbit slower than this along its heading stands stil
 #: update solved in one extended KKT system, 20 % faster here than IPOPT's default
 #: Sherman-Morrison-Woodbury solves, same iterates; the parameters' multipliers, never
 #: used, are not computed).
-IPOPT_OPTIONS = {"expand": True, "print_time": False, "calc_lam_p": False,
+IPOPT_OPTIONS: dict[str, Any] = {"expand": True, "print_time": False, "calc_lam_p": False,
                  "ipopt.print_level": 0,
                  "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
                  "ipopt.max_iter": 150, "ipopt.hessian_approximation": "limited-memory",
@@ -180,7 +180,8 @@ class Context:
                     raise ValueError("the stride's samples must be grouped by phase")
                 out = model.motor_effort(sd).map(b - a)(tr.points[:, a:b],
                                                         tr.point_times[:, a:b], *consts)
-                Vs.append(out[0]), Is.append(out[1])
+                Vs.append(out[0])
+                Is.append(out[1])
             V, i = ca.horzcat(*Vs), ca.horzcat(*Is)
             rows = [(0 if sd > 0 else 1, j) for j, sd in enumerate(sides)]
             firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]

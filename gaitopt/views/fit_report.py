@@ -27,15 +27,15 @@ def fit_summary(result: FitResult) -> str:
         lines.append(f"RMS residual: {1000 * result.rms_residual_m:.3f} mm "
                      f"({'x only' if result.method == 'lateral' else 'x and y'}); "
                      f"identifiable: {'yes' if result.identifiable else 'NO'}")
-    for r in result.runs:
-        se = r.stderr
-        off = f"{r.time_offset_s:.4f} s" + (f" +- {1000 * se['time_offset_s']:.1f} ms"
-                                            if math.isfinite(se.get("time_offset_s", math.nan))
-                                            else "")
-        rot = f", rotation {r.rotation_deg:+.2f} deg" if "rotation_deg" in se else ""
-        lines.append(f"run {r.file}: {r.samples} samples, gait starts at {off}, origin "
-                     f"({r.origin_m[0]:.4f}, {r.origin_m[1]:.4f}) m{rot}, RMS residual "
-                     f"{1000 * r.rms_residual_m:.3f} mm")
+    for run in result.runs:
+        rse = run.stderr
+        off = f"{run.time_offset_s:.4f} s" + (f" +- {1000 * rse['time_offset_s']:.1f} ms"
+                                              if math.isfinite(rse.get("time_offset_s", math.nan))
+                                              else "")
+        rot = f", rotation {run.rotation_deg:+.2f} deg" if "rotation_deg" in rse else ""
+        lines.append(f"run {run.file}: {run.samples} samples, gait starts at {off}, origin "
+                     f"({run.origin_m[0]:.4f}, {run.origin_m[1]:.4f}) m{rot}, RMS residual "
+                     f"{1000 * run.rms_residual_m:.3f} mm")
     for w in result.warnings:
         lines.append(f"WARNING: {w}")
     return "\n".join(lines)

@@ -64,6 +64,7 @@ def plot_sweep(result: SweepResult, max_lines: int = 6):
                      + (f"\n{fixed}" if fixed else ""), fontsize=9)
         return fig
     ax_s, ax_h = fig.subplots(2, 1, sharex=True)
+    groups: list[tuple[str | None, np.ndarray]]  # (legend label, points of the line)
     if len(swept) >= 2 and not g.zip:
         rest = np.ones(len(result), dtype=bool)
         for n in swept[2:]:
