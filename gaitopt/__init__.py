@@ -72,20 +72,29 @@ MOVED = {
 }
 
 
-class _MovedModules:
+if TYPE_CHECKING:  # a Loader for type checkers; at run time importlib.abc is not imported
+    from collections.abc import Sequence
+    from importlib.abc import Loader as _LoaderBase
+    from types import ModuleType
+else:
+    _LoaderBase = object
+
+
+class _MovedModules(_LoaderBase):
     """Resolve an old module name of :data:`MOVED` to the module at its new place.
 
     A meta path finder and loader (the protocols of importlib.abc.MetaPathFinder and
     Loader, without importing importlib.abc).
     """
 
-    def find_spec(self, fullname: str, path: object, target: object = None) -> object:
+    def find_spec(self, fullname: str, path: Sequence[str] | None,
+                  target: ModuleType | None = None) -> importlib.machinery.ModuleSpec | None:
         """A spec loaded by this object for an old name of :data:`MOVED`, else None."""
         if fullname in MOVED:
             return importlib.machinery.ModuleSpec(fullname, self)
         return None
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> object:
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
         """The module at the new place, with a DeprecationWarning naming it."""
         import warnings
 
@@ -93,7 +102,7 @@ class _MovedModules:
                       DeprecationWarning, stacklevel=2)
         return importlib.import_module(MOVED[spec.name])
 
-    def exec_module(self, module: object) -> None:
+    def exec_module(self, module: ModuleType) -> None:
         """Nothing: the module at the new place is already executed."""
 
 

@@ -69,7 +69,8 @@ class Model:
         return 2.0 * math.pi / self.tp
 
 
-def gait_from_degrees(Am_deg: float, Om_deg: float, phim_deg: float, tp: float):
+def gait_from_degrees(Am_deg: float, Om_deg: float, phim_deg: float, tp: float
+                      ) -> tuple[float, float, float, float]:
     """(Am, Om, phim, tp) in rad, rad, rad, s from degrees and seconds."""
     return math.radians(Am_deg), math.radians(Om_deg), math.radians(phim_deg), float(tp)
 

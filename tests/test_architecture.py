@@ -79,7 +79,7 @@ def layer(name: str) -> str | None:
 
 
 def test_every_part_has_a_layer():
-    parts = {layer(m) for m in MODULES} - {None}
+    parts = {p for p in (layer(m) for m in MODULES) if p is not None}
     assert parts <= set(LAYERS), f"give these a layer in LAYERS: {sorted(parts - set(LAYERS))}"
     packages = {p.parent.name for p in PACKAGE.glob("*/__init__.py")}
     assert len(packages) >= 3
@@ -95,6 +95,7 @@ def test_imports_go_only_downwards(name):
             pytest.fail(f"{name} imports the top-level package gaitopt (its face): import "
                         "from the module that defines the name")
         theirs = layer(imp)
+        assert own is not None and theirs is not None  # gaitopt.<part>...: a part's layer
         if theirs == own:
             continue
         assert LAYERS[theirs] < LAYERS[own], (

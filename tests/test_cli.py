@@ -176,10 +176,16 @@ def test_console_script_no_traceback():
 
 def test_output_into_a_closed_pipe_is_not_a_traceback():
     """`gaitopt simulate | head -1`: the reader quits early; no traceback, exit 141 (SIGPIPE)."""
-    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3); from gaitopt.cli "
-                             "import main; raise SystemExit(main(['simulate']))"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # the child waits for a byte on stdin, sent once its stdout is closed: no race on time
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read(1); from "
+                             "gaitopt.cli import main; raise SystemExit(main(['simulate']))"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    assert proc.stdin is not None and proc.stdout is not None and proc.stderr is not None
     proc.stdout.close()  # the reader is gone before the summary is printed
-    _, err = proc.communicate(timeout=120)
+    proc.stdin.write(b"go")
+    proc.stdin.close()
+    err = proc.stderr.read()
+    proc.wait(timeout=120)
     assert "Traceback" not in err.decode(), err.decode()
     assert proc.returncode == 141

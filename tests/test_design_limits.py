@@ -123,6 +123,7 @@ def test_default_vertical_gait_is_limited_by_the_arm_motor_voltage(vertical):
     assert "arm_motor_voltage" in names(vertical)
     vlim = ROBOT.voltage_margin * ROBOT.voltage_max
     assert max(vertical.peak_voltage_V.values()) == pytest.approx(vlim, rel=1e-6)
+    assert vertical.gait is not None and kin.gait is not None
     assert vertical.gait.tp > kin.gait.tp + 0.05 and vertical.speed < kin.speed
     assert max(kin.peak_voltage_V.values()) > ROBOT.voltage_max, "unconstrained: past supply"
     assert "limited by: arm motor voltage" in vertical.limited_by()
@@ -143,6 +144,7 @@ def test_current_limit_is_active_and_slows_the_gait(vertical):
     sol = GaitOptimizer(low).solve(Problem(heading_deg=90))
     assert sol.success and "arm_motor_current" in names(sol)
     assert max(sol.peak_current_A.values()) == pytest.approx(2.4, rel=1e-6)
+    assert sol.gait is not None and vertical.gait is not None
     assert sol.gait.tp > vertical.gait.tp and sol.speed < vertical.speed
 
 
@@ -169,6 +171,7 @@ def test_claw_limit_is_active_and_keeps_the_grabs_below_it(opt):
 def test_claw_close_time_bounds_the_step():
     slow = ROBOT.replace(claw_close_time=0.35)
     sol = GaitOptimizer(slow).solve(Problem(heading_deg=90))
+    assert sol.gait is not None
     assert sol.gait.tp == pytest.approx(2 * (0.35 + ROBOT.claw_overlap), rel=1e-6)
     assert "claw close time" in names(sol)
     act = {a.name: a for a in sol.active_constraints}["claw close time"]

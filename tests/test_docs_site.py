@@ -19,6 +19,7 @@ import os
 import re
 from html import unescape
 from pathlib import Path
+from typing import NoReturn
 
 import pytest
 
@@ -36,7 +37,7 @@ PAGES = {
 }
 
 
-def _unavailable(reason: str) -> None:
+def _unavailable(reason: str) -> NoReturn:
     if REQUIRED:
         pytest.fail(f"{reason} (GAITOPT_REQUIRE_DOCS_CHECK=1)")
     pytest.skip(reason)

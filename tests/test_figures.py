@@ -11,7 +11,8 @@ import shutil
 
 import numpy as np
 import pytest
-from PIL import Image
+from cli_run import exit_status
+from PIL import GifImagePlugin, Image
 
 import gaitopt
 from gaitopt import cli
@@ -50,7 +51,7 @@ def run(capsys, monkeypatch, *argv: str) -> tuple[int, str, str]:
     try:
         code = cli.main(list(argv))
     except SystemExit as exc:
-        code = exc.code
+        code = exit_status(exc)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -185,6 +186,7 @@ def test_animation_frames_and_gif(tmp_path):
     path = write_animation(res, tmp_path / "climb.gif", fps=5, show_progress=False)
     n_expected = math.floor(2 * 1.0 / 2 * 5) + 1  # frames at 0, 0.2, ..., 1.0 s
     with Image.open(path) as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.format == "GIF" and im.n_frames == n_expected
         assert im.info["duration"] == 200  # ms per frame: plays in real time
         assert im.width >= 300 and im.height >= 300
@@ -237,6 +239,7 @@ def test_cli_writes_figure_and_animation(tmp_path, capsys, monkeypatch):
                          "--fps", "4", "-o", str(tmp_path / "a.gif"))
     assert code == 0, err
     with Image.open(tmp_path / "a.gif") as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.n_frames == 3  # 0, 0.25, 0.5 s
     assert "3 frames" in out
 

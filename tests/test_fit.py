@@ -54,6 +54,7 @@ def test_prediction_matches_the_scipy_model_between_nodes():
     gait = Gait.from_degrees(10, 5, 180, 1.5)  # a Fig. 10-like lateral gait
     tau = np.arange(-0.4, 5.6, 1 / 37.0)
     tr = Predictor(9, ("F",)).simulate(param_vector(gait, rob), 0.1)
+    assert tr is not None
     ref = sm.com_at(gait.Am, gait.Om, gait.phim, gait.tp, rob, tau, theta_b0=0.1)
     assert np.abs(tr.at(tau)[0] - ref).max() < 2e-4  # m; noise in the tests is 3 mm
     sim = simulate(gait, rob, steps=2, theta_b0=0.1)
@@ -68,16 +69,22 @@ def test_sensitivities_are_exact():
     pred = Predictor(5, names)
     p = param_vector(gait, rob)
     tau = np.array([-0.2, 0.137, 0.83, 1.41, 2.2, 3.77])  # rest, inside steps
-    com, rate, dpar = pred.simulate(p, 0.0).at(tau)
+    def run(q: np.ndarray):
+        tr = pred.simulate(q, 0.0)
+        assert tr is not None
+        return tr
+
+    com, rate, dpar = run(p).at(tau)
+    assert dpar is not None
     for j, name in enumerate(names):
         h = 1e-6 * max(abs(p[model.INDEX[name]]), 1.0)
         q1, q2 = p.copy(), p.copy()
         q1[model.INDEX[name]] += h
         q2[model.INDEX[name]] -= h
-        fdiff = (pred.simulate(q1, 0.0).at(tau)[0] - pred.simulate(q2, 0.0).at(tau)[0]) / (2 * h)
+        fdiff = (run(q1).at(tau)[0] - run(q2).at(tau)[0]) / (2 * h)
         assert np.allclose(dpar[..., j], fdiff, rtol=1e-5, atol=1e-9), name
     e = 1e-6
-    tr = pred.simulate(p, 0.0)
+    tr = run(p)
     fdt = (tr.at(tau + e)[0] - tr.at(tau - e)[0]) / (2 * e)
     assert np.allclose(rate[1:], fdt[1:], rtol=1e-5, atol=1e-8)
     assert np.all(rate[0] == 0)  # at rest
@@ -97,13 +104,14 @@ def test_levenberg_marquardt_on_a_known_problem():
                         xtol=1e-14, ftol=1e-14, gtol=1e-14)
     res = levenberg_marquardt(fun, np.array([1.0, 1.0, 0.0]), np.full(3, -np.inf),
                               np.full(3, np.inf))
-    assert res.converged
+    assert res is not None and res.converged
     assert np.allclose(res.z, ref.x, rtol=1e-7)
     lo = np.array([-np.inf, 1.5, -np.inf])
     res_b = levenberg_marquardt(fun, np.array([1.0, 2.0, 0.0]), lo, np.full(3, np.inf))
     ref_b = least_squares(lambda z: fun(z)[0], [1, 2, 0], jac=lambda z: fun(z)[1],
                           bounds=(lo, np.inf), xtol=1e-14, ftol=1e-14, gtol=1e-14)
-    assert res_b.converged and res_b.z[1] == 1.5
+    assert res_b is not None and res_b.converged
+    assert res_b.z[1] == 1.5  # exactly on the bound: the step is clipped to it
     assert np.allclose(res_b.z, ref_b.x, rtol=1e-6)
 
 

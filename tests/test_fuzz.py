@@ -19,16 +19,19 @@ import os
 import re
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import exit_status
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import gaitopt as g
 from gaitopt import sweep as sw
 from gaitopt.cli.app import main
+from gaitopt.controller import load_table
 from gaitopt.core.robot import default_robot_path
 
 settings.register_profile("ci", max_examples=50, deadline=None, derandomize=True,
@@ -78,10 +81,11 @@ def cli(argv: list[str], folder: Path) -> tuple[int, str, str]:
     before = _files(folder)
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code: int | None
         try:
             code = main(argv)
         except SystemExit as exc:
-            code = exc.code
+            code = exit_status(exc)
         except ReachedSolver:
             code = None
     text = err.getvalue()
@@ -137,13 +141,16 @@ small_ints = st.sampled_from(["1", "2", "0", "-1", "3", "x", "1.5", "100001", "9
 
 def options(spec: dict[str, st.SearchStrategy]) -> st.SearchStrategy[list[str]]:
     """Each option present or not, with a value drawn from its strategy."""
-    def build(chosen):
-        argv = []
+    def build(chosen: list[tuple[str, str | None]]) -> list[str]:
+        argv: list[str] = []
         for flag, value in chosen:
             argv += [flag] if value is None else [flag, value]
         return argv
 
-    parts = [st.one_of(st.none(), s.map(lambda v, f=flag: (f, v))) for flag, s in spec.items()]
+    def flagged(flag: str) -> Callable[[str | None], tuple[str, str | None]]:
+        return lambda v: (flag, v)
+
+    parts = [st.one_of(st.none(), s.map(flagged(flag))) for flag, s in spec.items()]
     return st.tuples(*parts).map(lambda t: build([c for c in t if c is not None]))
 
 
@@ -186,7 +193,7 @@ def test_fuzz_export(opts):
     with folder_with({"t.csv": b"old table", "t.json": b"old sidecar"}) as d:
         code, _, _ = cli(["export", *opts, "-o", str(d / "t.csv")], d)
         if code == 0:  # what was written is a pair the controller accepts
-            g.controller.load_table(d / "t.csv", g.load_robot())
+            load_table(d / "t.csv", g.load_robot())
 
 
 ranges = st.one_of(
@@ -212,7 +219,7 @@ def test_fuzz_sweep(opts):
                      "--strides": small_ints, "--json": st.none()}))
 @settings(max_examples=60 * SCALE)
 def test_fuzz_optimize(opts):
-    argv = []
+    argv: list[str] = []
     for a in opts:  # "--velocity" takes two values
         argv += a.split(" ") if " " in a and not a.startswith(" ") else [a]
     with folder_with() as d:

@@ -22,12 +22,12 @@ def test_bad_arguments_raise_valueerror_naming_them():
     gait = gaitopt.Gait.from_degrees(0, -5, 180, 2)
     cases = [
         (lambda: gaitopt.simulate(gait, steps=0), "steps"),
-        (lambda: gaitopt.simulate(gait, steps=2.0), "steps"),
+        (lambda: gaitopt.simulate(gait, steps=2.0), "steps"),  # type: ignore[arg-type]
         (lambda: gaitopt.simulate(gait, theta_b0=math.nan), "theta_b0"),
         (lambda: gaitopt.simulate(gait, method="euler"), "method"),
         (lambda: gaitopt.Gait.from_degrees(0, -5, 180, 0), "tp"),
         (lambda: gaitopt.Gait.from_degrees(math.nan, -5, 180, 1), "Am"),
-        (lambda: gaitopt.Gait.from_degrees(0, -5, "180", 1), "phim"),
+        (lambda: gaitopt.Gait.from_degrees(0, -5, "180", 1), "phim"),  # type: ignore[arg-type]
         (lambda: gaitopt.simulate(gaitopt.Gait.from_degrees(10, 30, 180, 1)), "sprawl"),
         (lambda: gaitopt.load_robot("/nonexistent.toml"), "robot file"),
         (lambda: gaitopt.load_robot().replace(mass=3.0), "mass"),
@@ -152,4 +152,4 @@ def test_every_public_function_is_documented(modname):
 def test_misspelled_keyword_is_rejected():
     gait = gaitopt.Gait.from_degrees(0, -5, 180, 2)
     with pytest.raises(TypeError):
-        gaitopt.simulate(gait, step=4)  # type: ignore[call-arg]
+        gaitopt.simulate(gait, step=4)  # type: ignore[call-arg]  # the misspelling under test

@@ -67,7 +67,7 @@ def lateral_swing(r: g.SimResult, strides: int = 1) -> float:
     return float(x.max() - x.min())
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
+def wrap(a: float | np.ndarray) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 

@@ -76,10 +76,13 @@ def test_dual_warm_start_lands_on_the_primal_warm_starts_gait(gait_library):
             assert e.multipliers["lam_g"].shape == (rows,)
             assert np.abs(e.multipliers["lam_g"]).max() > 0  # some limit is active
     problem = again._problem(-60.0)
-    start = again._start(-60.0, 1.0).solution(problem)
+    entry = again._start(-60.0, 1.0)
+    assert entry is not None
+    start = entry.solution(problem)
     primal = again.optimizer.solve(problem, warm=start)
     dual = again.optimizer.solve(problem, warm=start, warm_duals=True)
     assert primal.success and dual.success
+    assert dual.gait is not None and primal.gait is not None
     assert dual.speed == pytest.approx(primal.speed, rel=1e-7)
     assert dual.gait.tp == pytest.approx(primal.gait.tp, rel=1e-6)
     assert dual.heading_deg == pytest.approx(-60, abs=1e-6)

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -242,7 +243,8 @@ def test_resume_refuses_other_settings_even_behind_a_failed_row(tmp_path):
     robot_file = tmp_path / "r.toml"
     robot_file.write_text(default_robot_path().read_text().replace("m = 5.0", "m = 5.5"))
     grid_f = dict(GRID, F=[2.5])  # F swept: its default shapes no row's inputs
-    cases = [({"steps": 10}, GRID, "--steps: 8 in the file, 10 now"),
+    cases: list[tuple[dict[str, Any], dict[str, list[float]], str]] = [
+             ({"steps": 10}, GRID, "--steps: 8 in the file, 10 now"),
              ({"robot": g.load_robot(robot_file)}, GRID, "the robot file"),
              ({"robot": g.load_robot().replace(F=3.0)}, grid_f,
               "the default F (N): 2.5 in the file, 3 now")]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,7 +83,7 @@ def test_export_writes_the_table_before_its_sidecar(tmp_path, capsys, monkeypatc
     for crash_at in (1, 2):
         for p, data in old.items():
             p.write_bytes(data)
-        calls = []
+        calls: list[Path] = []
 
         def crashing(path, _real=real, _calls=calls, _at=crash_at):
             _calls.append(path)

@@ -85,6 +85,7 @@ def test_a_schedule_continues_from_the_actual_state():
                              hand0=first.final_foothold, after=A)
     np.testing.assert_allclose(both.footholds[6:], rest.footholds, atol=1e-12)
     m = both.schedule.legs[1].transition_strides
+    assert m is not None
     assert both.strides == 3 + m + 2 and int(both.stride_transition.sum()) == m
     # no reset to upright: the second leg starts from the first one's moving state
     i = 3 * 2 * 21  # the first sample of stride 4

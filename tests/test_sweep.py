@@ -77,8 +77,8 @@ def test_grid_order_is_the_product_with_the_last_parameter_fastest():
 
 # ------------------------------------------------------------------ rows = single simulations
 def test_rows_equal_single_simulations():
-    grid = {"Am": [0, 10], "Om": [-5, 5], "tp": [1, 1.5], "F": [2.5, 6], "C": [17.5, 40],
-            "theta_b0": [0, -20]}
+    grid: dict[str, list[float]] = {"Am": [0, 10], "Om": [-5, 5], "tp": [1, 1.5],
+                                    "F": [2.5, 6], "C": [17.5, 40], "theta_b0": [0, -20]}
     res = sw.sweep(grid, chunk_size=7, threads=2)  # chunks that do not divide the grid
     rows = read_rows(res.to_csv())
     assert len(rows) == len(res) == 64
@@ -106,7 +106,7 @@ def test_other_step_counts_and_serial_evaluation():
 
 def test_failed_points_are_rows_with_their_reason():
     # Om 40: the sprawl range leaves the arm geometry; tp 4 s with C = 1000 N s/m: RK4 diverges
-    grid = {"Om": [-5, 40], "tp": [2, 4], "C": [17.5, 1000]}
+    grid: dict[str, list[float]] = {"Om": [-5, 40], "tp": [2, 4], "C": [17.5, 1000]}
     res = sw.sweep(grid)
     rows = read_rows(res.to_csv())
     assert len(rows) == 8

@@ -96,11 +96,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     library = GaitLibrary(robot, headings_deg=headings, progress=terminal_progress)
     plan = plan_path(goal, via, tol=args.tol, max_time=args.max_time, robot=robot,
                      library=library)
-    if plot is not None and plan.simulation is not None:
+    sim = plan.simulation
+    if plot is not None and sim is not None:
         from gaitopt.views.path_plot import plot_path
 
         write_atomic(plot, lambda tmp: plot_path(
-            plan.simulation, waypoints=via, goal=goal, tol=args.tol,
+            sim, waypoints=via, goal=goal, tol=args.tol,
             title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
     exported = None
     if args.export and plan.success and plan.schedule is not None:

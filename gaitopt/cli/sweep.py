@@ -83,7 +83,7 @@ def register(subparsers: Any) -> None:
 def cmd_sweep(args: Any) -> int:
     """``gaitopt sweep``: run a sweep into a CSV (and a figure); returns the exit status."""
     values: dict[str, object] = {}
-    settings: dict[str, object] = {}
+    settings: dict[str, Any] = {}  # steps, zip: checked below
     if args.grid is not None:
         values, settings = load_grid_file(args.grid)
     for n in PARAMS:

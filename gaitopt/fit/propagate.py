@@ -77,6 +77,8 @@ def predicted_velocity(result: FitResult, gait: Gait, steps: int = 8,
         param_vector(gait, result.robot), theta_b0)
     if tr is None:
         raise InputError("the simulation of this gait diverged on the calibrated robot")
+    if tr.dfootholds is None:  # the Predictor computes them for its parameters
+        raise RuntimeError("the calibrated simulation gave no foothold sensitivities")
     v, _ = steady_velocity(tr.footholds, gait.tp)
     J, _ = steady_velocity(tr.dfootholds, gait.tp)  # linear in the footholds: d v / d params
     J = J * np.array([s.factor for s in specs])  # per file unit

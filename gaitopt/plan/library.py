@@ -41,6 +41,7 @@ from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import write_text_atomic
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
+from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.core.version import __version__
 from gaitopt.model.codegen import cache_dir
@@ -99,7 +100,7 @@ class Entry:
 
     def solution(self, problem: Problem) -> GaitSolution:
         """As a :class:`GaitSolution` (the warm start of :meth:`GaitOptimizer.solve`)."""
-        return GaitSolution(status=self.status, message="library entry", problem=problem,
+        return GaitSolution(status=Status(self.status), message="library entry", problem=problem,
                             gait=self.gait, velocity=self.velocity, orbit=self.orbit,
                             multipliers=self.multipliers)
 
@@ -317,7 +318,7 @@ class GaitLibrary:
                 done += 1
                 if self.progress:
                     self.progress(done, total, f"gait library: {f:g} of the fastest on {h:g} deg")
-                if best.status != SUCCESS:
+                if best.status != SUCCESS or best.gait is None:  # (a success has a gait)
                     entries[(h, f)] = Entry(h, f, best.status)
                     continue
                 sol = self.optimizer.solve(self._problem(h, f * best.speed, best.gait.tp),
@@ -336,8 +337,8 @@ class GaitLibrary:
         for i, h in enumerate(self.headings):
             for j, f in enumerate(self.fractions):
                 e = self.entries[(h, f)]
-                if e.ok:
-                    g = e.gait
+                g = e.gait
+                if e.ok and g is not None:
                     vals[i, j] = [g.Am * math.cos(g.phim), g.Am * math.sin(g.phim), g.Om, g.tp,
                                   *e.stride]
         return {"vals": vals}
@@ -397,7 +398,7 @@ class GaitLibrary:
         if best is None:
             best = self._warm_solve(problem, heading_deg, 1.0)
             self._solved[(key[0], 1.0)] = best
-        if fraction < 1.0 and best.status == SUCCESS:
+        if fraction < 1.0 and best.status == SUCCESS and best.gait is not None:
             sol = self._warm_solve(self._problem(heading_deg, fraction * best.speed,
                                                  best.gait.tp), heading_deg, fraction)
         else:
@@ -443,7 +444,7 @@ class GaitLibrary:
             e = self.entries[(h, 1.0)]
             out.append({"heading_deg": h, "status": e.status,
                         "speed": float(np.hypot(*e.velocity)) if e.ok else None,
-                        "gait": e.gait.degrees() if e.ok else None,
+                        "gait": e.gait.degrees() if e.ok and e.gait is not None else None,
                         "fractions": [f for f in self.fractions if self.entries[(h, f)].ok]})
         return out
 

@@ -131,7 +131,7 @@ class Plan(Result):
                           "schedule": "Am, Om, phim in deg; tp in s"}}
 
 
-def check_point(name: str, p: Sequence[float]) -> np.ndarray:
+def check_point(name: str, p: Sequence[float] | np.ndarray) -> np.ndarray:
     """A target as a finite (x, y) within :data:`MAX_DISTANCE` m, else InputError."""
     try:
         v = np.asarray(p, dtype=float).reshape(-1)
@@ -220,7 +220,7 @@ class _Planner:
         hs, es, best = [], [], None
         for _ in range(8):
             run, g, why = self._try_heading(base, start, target, h)
-            if run is None:
+            if run is None or g is None:  # (a run always comes with its gait)
                 return None, why
             pts = run.footholds[0::2]
             dist, k, _ = polyline_distance(pts, target)
@@ -230,7 +230,8 @@ class _Planner:
             n_leg = max(1, k + 1 - int(run.stride_transition.sum()))
             if best is None or dist < best[0]:
                 best = (dist, g, n_leg)
-            hs.append(h), es.append(cross)
+            hs.append(h)
+            es.append(cross)
             if dist < 0.002:
                 break
             # secant on the signed cross-track error (a left miss turns the heading left)
@@ -308,7 +309,7 @@ class _Planner:
         for _ in range(12):
             g = self.gait(x[0], float(x[1]))
             end = self._end(base, g, n)
-            if end is None or (e_prev is not None
+            if g is None or end is None or (e_prev is not None
                                and np.hypot(*(end - target)) > np.hypot(*e_prev) * 1.5):
                 if x_prev is None:
                     return best
@@ -343,7 +344,8 @@ class _Planner:
         return None if got is None else self._end(base, got[0], n)
 
 
-def plan_path(goal: Sequence[float], via: Sequence[Sequence[float]] = (), tol: float = 0.05,
+def plan_path(goal: Sequence[float] | np.ndarray,
+              via: Sequence[Sequence[float] | np.ndarray] = (), tol: float = 0.05,
               max_time: float | None = None, robot: RobotParams | None = None,
               library: GaitLibrary | None = None, theta_b0: float = 0.0) -> Plan:
     """Plan a climb from the first left-hand foothold (0, 0) through ``via`` to ``goal``.

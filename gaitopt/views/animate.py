@@ -304,9 +304,12 @@ class ClimbAnimation:
         out = Path(path)
         ffmpeg = require_ffmpeg(out, "output")
         if ffmpeg is None:
-            writer: animation.AbstractMovieWriter = animation.PillowWriter(fps=self.fps)
+            # fps is a float (frames per simulated second, 1..60): matplotlib's stubs say int,
+            # its writers take any rate (Pillow: 1000/fps ms a frame; ffmpeg: -r fps)
+            writer: animation.AbstractMovieWriter = animation.PillowWriter(
+                fps=self.fps)  # type: ignore[arg-type]
         else:
-            writer = animation.FFMpegWriter(fps=self.fps, codec="h264",
+            writer = animation.FFMpegWriter(fps=self.fps, codec="h264",  # type: ignore[arg-type]
                                             extra_args=["-pix_fmt", "yuv420p"])
         def run(tmp: Path) -> None:
             with writer.saving(self.fig, str(tmp), dpi=self.dpi):

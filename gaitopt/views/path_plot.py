@@ -20,7 +20,8 @@ LEG_COLORS = ("tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", 
 
 
 def plot_path(result: ScheduleResult, ax: Axes | None = None, *, title: str | None = None,
-              waypoints: Sequence[Sequence[float]] = (), goal: Sequence[float] | None = None,
+              waypoints: Sequence[Sequence[float] | np.ndarray] = (),
+              goal: Sequence[float] | np.ndarray | None = None,
               tol: float | None = None, obstacles: Sequence[Sequence[float]] = (),
               overlays: Sequence[dict[str, Any]] = (), bodies: bool = True) -> Figure:
     """Draw a simulated schedule on the wall (x across, y up, m).
@@ -80,11 +81,12 @@ def plot_path(result: ScheduleResult, ax: Axes | None = None, *, title: str | No
         ax.plot(*w, "^", color="tab:blue", ms=9, zorder=6,
                 label="waypoints" if i == 0 else None)
         if tol:
-            ax.add_patch(Circle(w, tol, fill=False, color="tab:blue", ls=":", zorder=2))
+            ax.add_patch(Circle((w[0], w[1]), tol, fill=False, color="tab:blue", ls=":",
+                                zorder=2))
     if goal is not None:
         ax.plot(*goal, "*", color="gold", mec="k", ms=15, zorder=7, label="goal")
         if tol:
-            ax.add_patch(Circle(goal, tol, fill=False, color="k", ls=":", zorder=2,
+            ax.add_patch(Circle((goal[0], goal[1]), tol, fill=False, color="k", ls=":", zorder=2,
                                 label=f"tolerance {tol * 100:g} cm"))
     for j, (x0, y0, x1, y1) in enumerate(obstacles):
         ax.add_patch(Rectangle((min(x0, x1), min(y0, y1)), abs(x1 - x0), abs(y1 - y0),

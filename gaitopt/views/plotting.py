@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Literal
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -9,20 +11,24 @@ from matplotlib.patches import Polygon
 
 from gaitopt import model
 from gaitopt.simulation import SimResult, arm_state
-from gaitopt.views.report import signed_pair
+from gaitopt.views.report import result_robot, signed_pair
+
+if TYPE_CHECKING:  # for the annotation only: a plot of one simulation needs no planner
+    from gaitopt.plan.schedule import ScheduleResult
 
 LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"
 
 
 def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right: float,
-              theta_m: float, result: SimResult, attached: int, alpha: float = 1.0) -> None:
+              theta_m: float, result: SimResult | ScheduleResult, attached: int,
+              alpha: float = 1.0) -> None:
     """Draw the body rectangle and both arms at one instant (world frame, m).
 
     The geometry is :func:`gaitopt.model.kinematics.body_pose` (section 3); the attached arm
     is drawn solid, the swinging one dashed.
     """
-    pose = model.body_pose(result.robot, com, theta_b, u_left, u_right, theta_m)
+    pose = model.body_pose(result_robot(result), com, theta_b, u_left, u_right, theta_m)
     ax.add_patch(Polygon(pose["corners"], closed=True, facecolor="0.85", edgecolor="0.3",
                          alpha=alpha, zorder=2))
     for j, (side, color) in enumerate(((model.LEFT, LEFT_COLOR), (model.RIGHT, RIGHT_COLOR))):
@@ -32,15 +38,16 @@ def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right:
 
 
 def wall_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
-    """The figure and axes to draw a climb into: ``ax`` and its figure, or a new figure of
-    ``figsize`` (inches) with one axes."""
+    """The figure and axes to draw a climb into: ``ax`` and its (root) figure, or a new
+    figure of ``figsize`` (inches) with one axes."""
     if ax is not None:
-        return ax.figure, ax
+        fig = ax.figure
+        return (fig if isinstance(fig, Figure) else fig.figure), ax  # a subfigure's root
     fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.add_subplot()
 
 
-def label_wall(ax: Axes, adjustable: str = "datalim") -> None:
+def label_wall(ax: Axes, adjustable: Literal["box", "datalim"] = "datalim") -> None:
     """The wall's frame on ``ax``: equal scales, x across and y up the wall (m), a grid."""
     ax.set_aspect("equal", adjustable=adjustable)
     ax.set_xlabel("x, across the wall (m)")

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.core.robot import RobotParams
 from gaitopt.robotio.feasibility import effort_text, grab_table
 from gaitopt.simulation import SimResult, Trajectory, arm_state
 
@@ -48,9 +49,23 @@ def dumps(obj: dict[str, Any]) -> str:
     return json.dumps(_clean(obj), allow_nan=False)
 
 
+def result_robot(result: Any) -> RobotParams:
+    """The robot a simulation or schedule result was computed for.
+
+    Raises
+    ------
+    ValueError
+        The result carries none (``simulate`` and ``simulate_schedule`` always set it).
+    """
+    rob = result.robot
+    if not isinstance(rob, RobotParams):
+        raise ValueError(f"this {type(result).__name__} carries no robot")
+    return rob
+
+
 def sim_dict(result: SimResult) -> dict[str, Any]:
     """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s."""
-    rob = result.robot
+    rob = result_robot(result)
     return {
         "status": result.status,
         "message": result.message,
@@ -77,7 +92,7 @@ def sim_dict(result: SimResult) -> dict[str, Any]:
 def sim_summary(result: SimResult) -> str:
     """A short human-readable summary with a per-stride table."""
     gd = result.gait.degrees()
-    rob = result.robot
+    rob = result_robot(result)
     lines = [f"gait: Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
              f"tp {gd['tp']:g} s; {result.steps} steps from theta_b0 "
              f"{math.degrees(result.theta_b0):g} deg; robot {rob.name} "
@@ -139,7 +154,8 @@ def trajectory_csv(result: Trajectory, arms: dict, step: np.ndarray, lead_header
 
 def sim_csv(result: SimResult) -> str:
     """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
-    arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
+    arms = (arm_state(result, result.t) if len(result.t)
+            else {"uL": np.empty(0), "uR": np.empty(0), "thm": np.empty(0)})
     n_steps = len(result.footholds) - 1
     step = np.repeat(np.arange(n_steps), len(result.t) // max(1, n_steps))
     return trajectory_csv(result, arms, step, "t_s,step",

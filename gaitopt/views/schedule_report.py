@@ -7,7 +7,7 @@ import numpy as np
 from gaitopt.plan.planner import Plan
 from gaitopt.plan.schedule import ScheduleResult
 
-from .report import signed_pair, trajectory_csv
+from .report import result_robot, signed_pair, trajectory_csv
 
 
 def legs_table(legs: list[dict], final_footholds: list | None = None) -> list[str]:
@@ -39,7 +39,7 @@ def leg_end_footholds(result: ScheduleResult) -> list[np.ndarray]:
 
 def schedule_summary(result: ScheduleResult) -> str:
     """A short human-readable summary: the legs, where each ends, the final foothold and time."""
-    rob = result.robot
+    rob = result_robot(result)
     lines = [f"schedule: {len(result.schedule.legs)} legs, {result.strides} strides "
              f"({int(result.stride_transition.sum())} of them transition strides); robot "
              f"{rob.name} (F {rob.F:g} N, C {rob.C:g} N s/m)"]
