@@ -11,7 +11,7 @@ zipped, the lists paired element by element.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
@@ -118,7 +118,9 @@ def _values_from(obj: object, name: str) -> np.ndarray:
         items = list(obj)
     else:
         try:
-            items = list(obj)  # type: ignore[call-overload]
+            if not isinstance(obj, Iterable):
+                raise TypeError(f"{type(obj).__name__} is not iterable")
+            items = list(obj)
         except TypeError:
             raise InputError(f"{name} must be numbers ({unit_of(name)}), got "
                              f"{fmt(obj)}") from None

@@ -94,12 +94,12 @@ class SweepResult(Result):
         return np.array([not r for r in self.reason], dtype=bool)
 
     @property
-    def status(self) -> Status:  # type: ignore[override]
+    def status(self) -> Status:  # type: ignore[override]  # read-only: the base's is a field
         """``success``: the sweep ran to the end (a point that failed is a row with a reason)."""
         return Status.SUCCESS
 
     @property
-    def message(self) -> str:  # type: ignore[override]
+    def message(self) -> str:  # type: ignore[override]  # derived from the points, not stored
         """How many points were simulated and how many failed."""
         failed = int((~self.ok).sum())
         return (f"{len(self)} points, {self.steps} steps each: {len(self) - failed} simulated, "
