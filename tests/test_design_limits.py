@@ -1,4 +1,4 @@
-"""Designs the robot can execute (issue 11): motor effort, claw engagement, claw time, the
+"""Designs the robot can execute: motor effort, claw engagement, claw time, the
 validated range as constraints; what limits a gait; the closed loop as the final check."""
 
 from __future__ import annotations

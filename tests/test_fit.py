@@ -1,4 +1,4 @@
-"""Calibration (issue 10): recovery from synthetic climbs, uncertainty, identifiability, and
+"""Calibration to recorded climbs: recovery from synthetic climbs, uncertainty, identifiability, and
 an independent route (scipy least squares over the scipy model).
 
 The synthetic recordings come from ``tests/scipy_model.py`` (``fit_data.recording``), not

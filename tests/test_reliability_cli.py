@@ -1,5 +1,5 @@
-"""Issue 9, the command line: no silent overwrite, output failures, bounded work, the tp
-floor, sweep resumes that cannot mix settings, Ctrl-C, clearer messages."""
+"""Reliability of the command line: no silent overwrite, output failures, bounded work, the
+tp floor, sweep resumes that cannot mix settings, Ctrl-C, clearer messages."""
 
 from __future__ import annotations
 

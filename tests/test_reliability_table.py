@@ -1,5 +1,5 @@
-"""Issue 9, the robot side: a table proven to belong to its sidecar, sidecar and cell checks,
-the export's write order and the robot's [limits]."""
+"""Reliability of the setpoint table on the robot side: a table proven to belong to its
+sidecar, sidecar and cell checks, the export's write order and the robot's [limits]."""
 
 from __future__ import annotations
 

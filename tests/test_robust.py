@@ -1,5 +1,5 @@
-"""Robust gaits (issue 11 part 5): one gait for several model scenarios, checked by
-simulating each scenario with the independent scipy model."""
+"""Robust gaits: one gait for several model scenarios (the resistance F, C over a box),
+checked by simulating each scenario with the independent scipy model."""
 
 from __future__ import annotations
 
