@@ -18,8 +18,10 @@ import importlib.util
 import os
 import re
 from html import unescape
+from html.parser import HTMLParser
 from pathlib import Path
 from typing import NoReturn
+from urllib.parse import unquote, urlsplit
 
 import pytest
 
@@ -93,6 +95,68 @@ def test_checker_sees_a_broken_image_and_a_console_error(tmp_path, browser):
     assert report.broken_images == [(tmp_path / "missing.png").as_uri()]
     assert [i["naturalWidth"] for i in report.images] == [40, 0]
     assert any("boom" in e for e in report.console_errors), report.console_errors
+
+
+#: Attributes that name another file of the site: a link, an image, a script, a stylesheet.
+LINK_ATTRS = {"href", "src", "srcset", "data", "poster"}
+
+
+class _Links(HTMLParser):
+    """The href/src/... values of one HTML page."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.refs: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        for name, value in attrs:
+            if name in LINK_ATTRS and value:
+                if name == "srcset":  # "a.png 1x, b.png 2x"
+                    self.refs += [c.split()[0] for c in value.split(",") if c.strip()]
+                else:
+                    self.refs.append(value)
+
+
+def broken_local_links(site: Path) -> list[tuple[str, str]]:
+    """(page, reference) of every link or image in the site's HTML pages that names a local
+    file which does not exist. External URLs (with a scheme or //host), mailto:, data: and
+    same-page #anchors are not local files."""
+    broken = []
+    for page in sorted(site.rglob("*.html")):
+        parser = _Links()
+        parser.feed(page.read_text(encoding="utf-8", errors="replace"))
+        for ref in parser.refs:
+            parts = urlsplit(ref)
+            if parts.scheme or parts.netloc or not parts.path:
+                continue  # http(s):, mailto:, data:, javascript:, //host, #anchor, ?query
+            target = (page.parent / unquote(parts.path)).resolve()
+            if parts.path.endswith("/"):
+                target = target / "index.html"
+            if not target.exists():
+                broken.append((str(page.relative_to(site)), ref))
+    return broken
+
+
+def test_no_broken_local_link_or_image(site):
+    """Every link, image, script and stylesheet of every page names a file of the site."""
+    broken = broken_local_links(site)
+    assert not broken, f"{len(broken)} broken local links: {broken[:20]}"
+
+
+def test_link_check_sees_broken_links_and_images(tmp_path):
+    """The check itself can fail: a missing page, a missing image, a folder without index."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "ok.png").write_bytes(b"\x89PNG")
+    (tmp_path / "sub" / "page.html").write_text(
+        '<a href="../index.html#top">up</a><img src="../ok.png"><img src="../gone.png">'
+        '<a href="https://example.org/x.html">ext</a><a href="#here">anchor</a>'
+        '<a href="missing.html?x=1#y">m</a><a href="nofolder/">f</a>'
+        '<img srcset="../ok.png 1x, ../gone2x.png 2x"><a href="mailto:a@b">mail</a>')
+    (tmp_path / "index.html").write_text('<link rel="stylesheet" href="_static/s.css">')
+    assert sorted(broken_local_links(tmp_path)) == [
+        ("index.html", "_static/s.css"), ("sub/page.html", "../gone.png"),
+        ("sub/page.html", "../gone2x.png"), ("sub/page.html", "missing.html?x=1#y"),
+        ("sub/page.html", "nofolder/")]
 
 
 SMART_QUOTES = str.maketrans({"\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"',
