@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -387,34 +388,57 @@ def test_import_gaitopt_is_light_and_the_face_still_works():
     assert proc.returncode == 0, proc.stderr
 
 
+def _rows(path: Path) -> int:
+    try:
+        return path.read_bytes().count(b"\n") - 1
+    except OSError:
+        return -1
+
+
+def _loaded(pid: int, library: str) -> bool:
+    """True once process ``pid`` has mapped a shared library whose path contains ``library``
+    (Linux's /proc; elsewhere never, and that phase is sent at once instead)."""
+    try:
+        return library in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return not Path("/proc/self/maps").exists()
+
+
 def test_ctrl_c_at_any_moment_is_exit_130_and_one_line(tmp_path):
-    """SIGINT after a random delay (during the imports, the parsing, the work): exit 130 and
-    one line, or (delivered before Python installs its handler) killed by SIGINT, which a
-    shell reports as 130 too; never a traceback."""
-    rng = np.random.default_rng(9)
+    """SIGINT at once, during the imports (CasADi's library being loaded), and during the work
+    (after the first rows, after half of them): exit 130 and one line, or (delivered before
+    Python installs its handler) killed by SIGINT, which a shell reports as 130 too; never a
+    traceback. Each signal is sent on an observable event, so a loaded machine changes the
+    test's time, not the phase the signal lands in."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    argv = ["sweep", "--Om", "-5:15:0.1", "--tp", "1:2:0.25", "-o", str(tmp_path / "s.csv"),
-            "--force", "--threads", "1", "--chunk-size", "20"]
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "pass"], env=env, timeout=300)
-    start = time.perf_counter() - t0  # the interpreter's own start-up: its Ctrl-C is Python's
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", ENTRY, *argv], env=env, capture_output=True,
-                   timeout=300)
-    full = time.perf_counter() - t0
-    seen = set()
-    for delay in np.concatenate([[0.0], start + rng.uniform(0, 0.1, 3),
-                                 rng.uniform(start, full, 6)]):
-        proc = subprocess.Popen([sys.executable, "-c", ENTRY, *argv], env=env,
+    argv = ["sweep", "--Om", "-5:15:0.1", "--tp", "1:2:0.25", "--force", "--threads", "1",
+            "--chunk-size", "20"]
+    total = 201 * 5
+    phases: dict[str, Callable[[subprocess.Popen, Path], bool]] = {
+        "at once": lambda proc, out: True,
+        "imports": lambda proc, out: _loaded(proc.pid, "casadi"),
+        "first rows": lambda proc, out: _rows(out) >= 1,
+        "half the rows": lambda proc, out: _rows(out) >= total // 2,
+    }
+    seen: dict[str, set[int]] = {}
+    for k, phase in enumerate([*phases, *phases]):
+        out = tmp_path / f"s{k}.csv"
+        proc = subprocess.Popen([sys.executable, "-c", ENTRY, *argv, "-o", str(out)], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 300
+        while proc.poll() is None and not phases[phase](proc, out):
+            assert time.monotonic() < deadline, phase
+            time.sleep(0.002)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=300)
-        assert "Traceback" not in err, (delay, err)
+        assert "Traceback" not in err, (phase, err)
         if proc.returncode == 0:
-            continue  # it finished first
-        seen.add(proc.returncode)
-        assert proc.returncode in (130, -signal.SIGINT), (delay, proc.returncode, err)
+            assert _rows(out) == total, phase  # it finished first, the whole file
+            continue
+        seen.setdefault(phase, set()).add(proc.returncode)
+        assert proc.returncode in (130, -signal.SIGINT), (phase, proc.returncode, err)
         if proc.returncode == 130:
-            assert err.strip() == "gaitopt: interrupted", (delay, err)
-    assert 130 in seen
+            assert err.strip() == "gaitopt: interrupted", (phase, err)
+    # in the work, Python's handler is in place: the CLI's own one-line exit 130
+    assert seen.get("first rows") == {130}, seen
