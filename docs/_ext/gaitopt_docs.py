@@ -13,11 +13,15 @@
   figures page.
 * numpydoc's ``a, b : type`` entries of an Attributes section are split into one entry per
   name before napoleon reads them (napoleon splits them only in Parameters).
+* viewcode's source pages: an object whose ``__module__`` has no Python source (a type
+  alias such as ``Scenario = tuple[...]`` reports ``builtins``) is shown in the module that
+  documents it, so the module index links no page that viewcode cannot write.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import re
 import shutil
@@ -304,6 +308,36 @@ def make_figures(app: Sphinx) -> None:
         list(pool.map(one, NAMES))
 
 
+def viewcode_module(app: Sphinx, modname: str | None, fullname: str) -> str | None:
+    """The module whose source page shows ``modname.fullname`` (viewcode-follow-imported).
+
+    As viewcode's default, the object's ``__module__`` (an imported name is shown where it
+    is defined), except when that module has no Python source (``builtins`` for a type alias
+    like ``tuple[...]``, an extension module): then the documenting module itself. Without
+    this, viewcode lists such a module in ``_modules/index.html`` with a link to a page it
+    never writes.
+    """
+    from sphinx.errors import PycodeError
+    from sphinx.pycode import ModuleAnalyzer
+
+    if modname is None:
+        return None
+    try:
+        value: Any = importlib.import_module(modname)
+        for attr in fullname.split("."):
+            value = getattr(value, attr)
+    except Exception:  # noqa: BLE001 - anything an import can raise: viewcode's own default
+        return None
+    found = getattr(value, "__module__", None)
+    if not isinstance(found, str):
+        return None
+    try:
+        ModuleAnalyzer.for_module(found)
+    except PycodeError:
+        return modname
+    return found
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     """Register the directive and the build-time generation steps."""
     app.add_config_value("gaitopt_figures_quick", False, "env")
@@ -311,4 +345,5 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.connect("config-inited", copy_notebooks)
     app.connect("builder-inited", make_figures)
     app.connect("autodoc-process-docstring", split_combined_attributes, priority=400)
+    app.connect("viewcode-follow-imported", viewcode_module)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
