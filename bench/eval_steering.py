@@ -34,12 +34,12 @@ PLANS = (
 def main() -> None:
     from gaitopt.controller import load_table
     from gaitopt.core.robot import load_robot
+    from gaitopt.export.setpoint_table import write_setpoints
     from gaitopt.plan.library import GaitLibrary
     from gaitopt.plan.planner import plan_path
     from gaitopt.plan.steer import plan_table, steering_for
-    from gaitopt.robotio.closedloop import run_closed_loop
-    from gaitopt.robotio.export import write_setpoints
-    from gaitopt.robotio.sensors import SensorModel
+    from gaitopt.sim.closedloop import run_closed_loop
+    from gaitopt.sim.sensors import SensorModel
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=12, help="sensor-noise seeds per plan")
@@ -60,7 +60,7 @@ def main() -> None:
         open_miss = float(np.hypot(*(res.final_foothold - goal)))
         misses = []
         for seed in range(seeds):
-            steering = steering_for(load_table(path, robot).meta, robot, lib)
+            steering = steering_for(load_table(path, robot).sidecar, robot, lib)
             res = run_closed_loop(path, robot, plant_robot=plant, backlash_deg=4.5,
                                   on_switch=steering, sensors=SensorModel(seed=seed))
             misses.append(float(np.hypot(*(res.final_foothold - goal))))

@@ -153,3 +153,16 @@ def test_misspelled_keyword_is_rejected():
     gait = gaitopt.Gait.from_degrees(0, -5, 180, 2)
     with pytest.raises(TypeError):
         gaitopt.simulate(gait, step=4)  # type: ignore[call-arg]  # the misspelling under test
+
+
+def test_the_faces_type_imports_are_its_lazy_names():
+    """The package face imports its names on first use (``_LAZY``); its TYPE_CHECKING block
+    tells type checkers the same names from the same modules, so the two cannot drift."""
+    import ast
+
+    tree = ast.parse(inspect.getsource(gaitopt))
+    block = next(n for n in tree.body if isinstance(n, ast.If)
+                 and isinstance(n.test, ast.Name) and n.test.id == "TYPE_CHECKING")
+    typed = {a.name: n.module for n in block.body if isinstance(n, ast.ImportFrom)
+             for a in n.names}
+    assert typed == gaitopt._LAZY

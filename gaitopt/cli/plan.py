@@ -105,14 +105,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
             title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
     exported = None
     if args.export and plan.success and plan.schedule is not None:
+        from gaitopt.export import write_setpoints
         from gaitopt.plan.steer import plan_table
-        from gaitopt.robotio.export import write_setpoints
 
         table = plan_table(plan, robot, library, rate=args.rate, claw_overlap=args.claw_overlap)
         out = write_setpoints(table, args.export, force=args.force)
-        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {table.meta['rows']} "
-                    f"rows at {table.meta['rate_hz']:g} Hz, {table.meta['strides']} strides in "
-                    f"{len(table.meta['schedule'])} legs (the sidecar carries the plan for "
+        side = table.sidecar
+        exported = (f"wrote {out} and {out.with_suffix('.json').name}: {side.rows} "
+                    f"rows at {side.rate_hz:g} Hz, {side.strides} strides in "
+                    f"{side.legs} legs (the sidecar carries the plan for "
                     "'gaitopt controller --steer')")
     if args.json:
         d = plan.to_dict()

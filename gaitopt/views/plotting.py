@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -10,11 +10,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from gaitopt import model
-from gaitopt.simulation import SimResult, arm_state
+from gaitopt.sim.results import ScheduleResult, SimResult
+from gaitopt.sim.sinusoid import arm_state
 from gaitopt.views.report import result_robot, signed_pair
-
-if TYPE_CHECKING:  # for the annotation only: a plot of one simulation needs no planner
-    from gaitopt.plan.schedule import ScheduleResult
 
 LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"
@@ -107,7 +105,7 @@ def plot_closed_loop(res) -> Figure:
 
     Parameters
     ----------
-    res : gaitopt.robotio.closedloop.ClosedLoopResult
+    res : gaitopt.sim.closedloop.ClosedLoopResult
 
     Returns
     -------
