@@ -404,6 +404,13 @@ def _loaded(pid: int, library: str) -> bool:
         return not Path("/proc/self/maps").exists()
 
 
+def _default_sigint() -> None:
+    """In the child before exec: Ctrl-C's default action, as a terminal gives a command (a
+    test run started in the background of a shell inherits SIGINT ignored, and Python then
+    installs no handler of its own)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_at_any_moment_is_exit_130_and_one_line(tmp_path):
     """SIGINT at once, during the imports (CasADi's library being loaded), and during the work
     (after the first rows, after half of them): exit 130 and one line, or (delivered before
@@ -424,7 +431,8 @@ def test_ctrl_c_at_any_moment_is_exit_130_and_one_line(tmp_path):
     for k, phase in enumerate([*phases, *phases]):
         out = tmp_path / f"s{k}.csv"
         proc = subprocess.Popen([sys.executable, "-c", ENTRY, *argv, "-o", str(out)], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=_default_sigint)
         deadline = time.monotonic() + 300
         while proc.poll() is None and not phases[phase](proc, out):
             assert time.monotonic() < deadline, phase
