@@ -44,7 +44,7 @@ def test_ideal_motors_track_exactly_at_the_tables_instants(tables):
     """Achieved and setpoint are compared at the same instant: ideal motors have no error."""
     res = run_closed_loop(tables["fig10_Om10_Am15"], ROBOT, ideal=True)
     assert res.t.shape == (res.phi.shape[1],) and res.t[0] == 0.0
-    np.testing.assert_array_equal(res.phi, res.phi_ref)
+    np.testing.assert_array_equal(res.phi, res.phi_ref)  # exact: ideal motors copy the reference
     np.testing.assert_allclose(res.u, res.u_ref, atol=1e-12)
     np.testing.assert_allclose(res.theta_m, res.theta_m_ref, atol=1e-12)
     tr = res.tracking()

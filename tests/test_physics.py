@@ -242,7 +242,9 @@ def test_simulation_switch_samples_continuous(args, method):
     per = len(r.t) // r.steps
     end = np.arange(per - 1, len(r.t) - 1, per)  # last sample of steps 0..steps-2
     start = end + 1  # first sample of the next step, same time
-    np.testing.assert_array_equal(r.t[end], r.t[start])
+    # the same instant (each step's times are its start plus fractions of its duration, so a
+    # last bit may differ between the two sums: 1e-12 s)
+    np.testing.assert_allclose(r.t[end], r.t[start], rtol=0, atol=1e-12)
     assert np.all(r.hand[end] == -r.hand[start])
     np.testing.assert_allclose(r.com[start], r.com[end], rtol=0, atol=1e-12)
     assert np.abs(wrap(r.theta_b[start] - r.theta_b[end])).max() < 1e-12
