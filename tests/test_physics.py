@@ -242,8 +242,9 @@ def test_simulation_switch_samples_continuous(args, method):
     per = len(r.t) // r.steps
     end = np.arange(per - 1, len(r.t) - 1, per)  # last sample of steps 0..steps-2
     start = end + 1  # first sample of the next step, same time
-    # the same instant (each step's times are its start plus fractions of its duration, so a
-    # last bit may differ between the two sums: 1e-12 s)
+    # the same instant, the end of one step and the start of the next: to 1e-12 s, which is
+    # all the physics needs (today both are (k + 1) tp/2 bit for bit; the test need not
+    # depend on how the sample times are summed)
     np.testing.assert_allclose(r.t[end], r.t[start], rtol=0, atol=1e-12)
     assert np.all(r.hand[end] == -r.hand[start])
     np.testing.assert_allclose(r.com[start], r.com[end], rtol=0, atol=1e-12)
