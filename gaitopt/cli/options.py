@@ -5,18 +5,28 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
+from pathlib import Path
 from typing import Any, NoReturn
 
 from gaitopt.controller.sidecar import MAX_ROWS
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_output_path, fmt
-from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.core.fileio import (
+    check_output_path,
+    fmt,
+    is_device,
+    is_stdout,
+    output_group,
+)
+from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
 from gaitopt.core.schedule import MAX_STRIDES
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
-#: Upper bounds of --F (N) and --C (N s/m): 200 times the paper robot's weight, and a damping
-#: time m / C of 5 ns; beyond them even the CVODES reference integrator fails.
-MAX_F, MAX_C = 1e4, 1e9
+#: Upper bounds of --F (N) and --C (N s/m): the robot file's physical ranges of
+#: resistance.F and resistance.C (200 times the paper robot's weight, and a damping time m / C
+#: of 5 ns; beyond them even the CVODES reference integrator fails), which the sweep's grid
+#: values meet too.
+MAX_F, MAX_C = physical_range("resistance", "F")[1], physical_range("resistance", "C")[1]
 
 #: What each exit status of the ``gaitopt`` command means (``gaitopt --help`` and the
 #: documentation's CLI reference are generated from this).
@@ -48,7 +58,16 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
+        # a value quoted back (invalid int value: '1000...') is cut to 40 characters
+        message = re.sub(r"'([^']{41,})'", lambda m: repr(m.group(1)[:37] + "..."), message)
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def report_stream(written: bool, *outputs: str | Path | None) -> Any:
+    """Where a command prints its report: stderr when it has ``written`` its outputs and one of
+    them is the standard output (``--csv /dev/stdout``: the data stays clean for a pipe),
+    else stdout (a failed command wrote nothing and keeps stderr to its one line)."""
+    return sys.stderr if written and any(is_stdout(o) for o in outputs) else sys.stdout
 
 
 def add_robot_options(p: argparse.ArgumentParser) -> None:
@@ -57,9 +76,9 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--robot", metavar="FILE", help="robot description TOML (default: the paper's "
                    "robot, robot/ko2016.toml)")
     g.add_argument("--F", type=float, metavar="N", help="resultant Coulomb friction, N, "
-                   "0..1e4 (default: the robot file's, 2.5 N)")
+                   f"0..{MAX_F:g} (default: the robot file's, 2.5 N)")
     g.add_argument("--C", type=float, metavar="N_S_PER_M", help="resultant viscous damping, "
-                   "N s/m, 0..1e9 (default: the robot file's, 17.5 N s/m)")
+                   f"N s/m, 0..{MAX_C:g} (default: the robot file's, 17.5 N s/m)")
 
 
 def add_gait_options(p: argparse.ArgumentParser) -> None:
@@ -80,11 +99,12 @@ def robot_from_args(args: argparse.Namespace) -> RobotParams:
     """The robot of ``--robot`` with the ``--F`` and ``--C`` overrides (InputError if bad)."""
     robot = load_robot(args.robot)
     changes = {}
-    for name, unit, hi in (("F", "N", MAX_F), ("C", "N s/m", MAX_C)):
+    for name in ("F", "C"):
         v = getattr(args, name)
         if v is not None:
-            if not (math.isfinite(v) and 0 <= v <= hi):
-                raise InputError(f"--{name} = {fmt(v)} must be a number in 0..{hi:g} {unit}")
+            problem = resistance_problem(name, v, shown=f"--{name}")
+            if problem:
+                raise InputError(problem)
             changes[name] = float(v)
     return robot.replace(**changes) if changes else robot
 
@@ -113,7 +133,8 @@ def add_export_options(p: argparse.ArgumentParser, gait: bool = True,
                        "(motor voltage and current, claw engagement, claw closing time: "
                        "assumed values of the robot file); the motor speed limits always apply")
     g.add_argument("--force", action="store_true", help="overwrite existing files (the table, "
-                   "its sidecar and --plot)")
+                   "its sidecar and --plot); a device or FIFO (/dev/null, /dev/stdout) is "
+                   "written into without it, the table only (no sidecar beside a device)")
 
 
 def check_export_args(args: argparse.Namespace) -> None:
@@ -129,10 +150,27 @@ def check_export_args(args: argparse.Namespace) -> None:
                          "number >= 0 s (and below tp/2)")
 
 
+def write_table(table: Any, path: str | Path, force: bool) -> str:
+    """Write a setpoint table and its sidecar (``path`` .csv and .json); returns "wrote ...".
+
+    A device or FIFO (``/dev/null``, ``/dev/stdout``; :func:`gaitopt.core.fileio.is_device`)
+    gets the table only, written into it: a sidecar cannot sit beside a device (a controller
+    needs the pair of files, so export to a file for the robot).
+    """
+    from gaitopt.export import write_setpoints
+
+    if is_device(path):
+        write_setpoints(table, path, force=force)
+        return f"wrote the table into {path} (a device: no sidecar)"
+    with output_group():  # both files written before either is moved into place
+        out = write_setpoints(table, path, force=force)
+    return f"wrote {out} and {out.with_suffix('.json').name}"
+
+
 def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
     """Write the setpoint table of ``gait`` (or of ``schedule``, a
     :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
-    from gaitopt.export import schedule_setpoints, setpoints, write_setpoints
+    from gaitopt.export import schedule_setpoints, setpoints
 
     option = {"optimize": "--export"}.get(args.command, "-o")
     check_output_path(path, option, (".csv",), force=args.force)
@@ -148,20 +186,28 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
         table = setpoints(gait, robot, strides=4 if args.strides is None else args.strides,
                           rate=args.rate, claw_overlap=args.claw_overlap,
                           check_hardware=hardware)
-    out = write_setpoints(table, path, force=args.force)
+    wrote = write_table(table, path, force=args.force)
     side = table.sidecar
     ramp = side.ramp
     pk = side.peak_motor_speed_rpm
     legs = side.legs
-    line = (f"wrote {out} and {out.with_suffix('.json').name}: {side.rows} rows at "
+    line = (f"{wrote}: {side.rows} rows at "
             f"{side.rate_hz:g} Hz, ramp {ramp['total_s']:.3f} s (positioning "
             f"{ramp['position_s']:.3f} s + spin-up {ramp['spin_up_s']:.3f} s), then "
             f"{side.strides} strides{f' in {legs} legs' if legs > 1 else ''}; peak "
             f"motor speeds arm {pk['arm']:.0f} rpm, sprawl {pk['sprawl']:.0f} rpm")
-    hw = side.hardware_check
-    if isinstance(hw, dict):
+    checks = side.hardware_check if isinstance(side.hardware_check, list) else [
+        side.hardware_check]
+    for k, hw in enumerate(c for c in checks if isinstance(c, dict)):
         V, i = hw["peak_voltage_V"], hw["peak_current_A"]
-        line += (f"; peak voltage {max(V.values()):.1f} V, current {max(i.values()):.2f} A")
+        leg = f" (leg {k + 1})" if len(checks) > 1 else ""
+        line += (f"; peak voltage{leg} {max(V.values()):.1f} V, current {max(i.values()):.2f} A"
+                 f" (RMS {max(hw['rms_current_A'].values()):.2f} A)")
+        if hw.get("slipping"):
+            line += (f"\nslipping grabs{leg}: the claws slide before they hold ("
+                     + ", ".join(f"{g['hand']} {1e3 * g['slip_m']:.0f} mm" for g in hw["grabs"])
+                     + f" per grab); the climb keeps {100 * hw['headway_kept']:.0f} % of the "
+                     "model's along its heading (claw.min_headway)")
     if side.extrapolated:
         line += "\nextrapolated: " + "; ".join(side.outside_validated)
     return line

@@ -33,9 +33,11 @@ def fit_summary(result: FitResult) -> str:
                                               if math.isfinite(rse.get("time_offset_s", math.nan))
                                               else "")
         rot = f", rotation {run.rotation_deg:+.2f} deg" if "rotation_deg" in rse else ""
-        lines.append(f"run {run.file}: {run.samples} samples, gait starts at {off}, origin "
-                     f"({run.origin_m[0]:.4f}, {run.origin_m[1]:.4f}) m{rot}, RMS residual "
-                     f"{1000 * run.rms_residual_m:.3f} mm")
+        used = (f" (fitted as {run.samples_used})" if run.samples_used
+                and run.samples_used != run.samples else "")
+        lines.append(f"run {run.file}: {run.samples} samples{used}, gait starts at {off}, "
+                     f"origin ({run.origin_m[0]:.4f}, {run.origin_m[1]:.4f}) m{rot}, RMS "
+                     f"residual {1000 * run.rms_residual_m:.3f} mm")
     for w in result.warnings:
         lines.append(f"WARNING: {w}")
     return "\n".join(lines)
