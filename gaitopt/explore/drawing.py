@@ -163,6 +163,7 @@ def gait_line(v: GaitView) -> str:
 
 
 def span(text: str, color: str, cls: str = "") -> str:
+    """``text`` (HTML-escaped) in a <span> of CSS colour ``color`` and class ``cls``."""
     klass = f" class='{cls}'" if cls else ""
     return f"<span{klass} style='color:{color}'>{html.escape(text)}</span>"
 
