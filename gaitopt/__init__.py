@@ -25,6 +25,25 @@ import importlib
 import importlib.machinery
 import sys
 
+TYPE_CHECKING = False  # type checkers take it as true (importing typing costs start-up time)
+if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only (same modules)
+    from gaitopt.core.errors import InputError as InputError
+    from gaitopt.core.gait import Gait as Gait
+    from gaitopt.core.problem import Problem as Problem
+    from gaitopt.core.problem import load_problem as load_problem
+    from gaitopt.core.robot import RobotParams as RobotParams
+    from gaitopt.core.robot import load_robot as load_robot
+    from gaitopt.core.version import __version__ as __version__
+    from gaitopt.export.setpoint_table import setpoints as setpoints
+    from gaitopt.export.setpoint_table import write_setpoints as write_setpoints
+    from gaitopt.optim.optimizer import GaitOptimizer as GaitOptimizer
+    from gaitopt.optim.optimizer import GaitSolution as GaitSolution
+    from gaitopt.optim.optimizer import optimize as optimize
+    from gaitopt.sim.closedloop import run_closed_loop as run_closed_loop
+    from gaitopt.sim.results import ClosedLoopResult as ClosedLoopResult
+    from gaitopt.sim.results import SimResult as SimResult
+    from gaitopt.sim.sinusoid import simulate as simulate
+
 #: Public names, imported on first use: name -> module.
 _LAZY = {
     "InputError": "gaitopt.core.errors", "Gait": "gaitopt.core.gait",
@@ -63,34 +82,46 @@ MOVED = {
 }
 
 
-class _MovedModules:
+if TYPE_CHECKING:  # a Loader for type checkers; at run time importlib.abc is not imported
+    from collections.abc import Sequence
+    from importlib.abc import Loader as _LoaderBase
+    from types import ModuleType
+    from typing import Any
+else:
+    _LoaderBase = object
+
+
+class _MovedModules(_LoaderBase):
     """Resolve an old module name of :data:`MOVED` to the module at its new place.
 
     A meta path finder and loader (the protocols of importlib.abc.MetaPathFinder and
     Loader, without importing importlib.abc).
     """
 
-    def find_spec(self, fullname: str, path: object, target: object = None) -> object:  # noqa: D102
+    def find_spec(self, fullname: str, path: Sequence[str] | None,
+                  target: ModuleType | None = None) -> importlib.machinery.ModuleSpec | None:
+        """A spec loaded by this object for an old name of :data:`MOVED`, else None."""
         if fullname in MOVED:
             return importlib.machinery.ModuleSpec(fullname, self)
         return None
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> object:  # noqa: D102
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        """The module at the new place, with a DeprecationWarning naming it."""
         import warnings
 
         warnings.warn(f"{spec.name} moved to {MOVED[spec.name]}; import it from there",
                       DeprecationWarning, stacklevel=2)
         return importlib.import_module(MOVED[spec.name])
 
-    def exec_module(self, module: object) -> None:  # noqa: D102
-        pass  # the module at the new place is already executed
+    def exec_module(self, module: ModuleType) -> None:
+        """Nothing: the module at the new place is already executed."""
 
 
 if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
     sys.meta_path.append(_MovedModules())
 
 
-def __getattr__(name: str) -> object:
+def __getattr__(name: str) -> Any:  # a lazy name's value or a submodule
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value

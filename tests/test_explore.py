@@ -21,9 +21,11 @@ import re
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 import pytest
+from cli_run import exit_status
 
 import gaitopt
 from gaitopt.core.errors import InputError
@@ -46,7 +48,7 @@ def cli(capsys, *argv: str) -> tuple[int, str, str]:
     try:
         code = main(list(argv))
     except SystemExit as exc:
-        code = exc.code
+        code = exit_status(exc)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -95,6 +97,7 @@ def test_floquet_multipliers_and_orbit_agree_with_the_optimiser():
     """The Newton fixed point of the stride map from a forward run is the optimiser's
     periodic orbit, and its multipliers are the optimiser's (an independent route)."""
     sol = gaitopt.GaitOptimizer().solve(gaitopt.Problem(heading_deg=60))
+    assert sol.gait is not None
     d = sol.gait.degrees()
     v = gait_view(replace(BASE, Am=d["Am"], Om=d["Om"], phim=d["phim"], tp=d["tp"]), ROBOT)
     np.testing.assert_allclose(np.sort(np.abs(v.floquet)),
@@ -241,7 +244,8 @@ def test_loopback_is_the_default_and_anything_else_warns():
     assert page_url("0.0.0.0", 8000) == "http://127.0.0.1:8000/"
     assert page_url("::1", 8000) == "http://[::1]:8000/"
     assert check_port(0) == 0
-    for bad in (-1, 65536, 1.5, True):
+    bad_ports: tuple[Any, ...] = (-1, 65536, 1.5, True)
+    for bad in bad_ports:
         with pytest.raises(InputError, match="--port"):
             check_port(bad)
 
@@ -317,7 +321,8 @@ def test_page_logic_keeps_the_last_good_gait_and_reports_a_bug_in_one_line(caplo
 
     from gaitopt.explore import page as page_mod
 
-    page = page_mod.ExplorerPage(Document(), ROBOT, _NoWorker())
+    stand_in: Any = _NoWorker()  # Worker's submit only
+    page = page_mod.ExplorerPage(Document(), ROBOT, stand_in)
     assert page.view is not None and page.view.settings == BASE
     # the optimiser's build and the cloud never finish here: the page is busy, and redraws
     assert "building the optimiser" in page.busy.text and "velocity cloud" in page.busy.text
@@ -350,7 +355,7 @@ def test_page_logic_keeps_the_last_good_gait_and_reports_a_bug_in_one_line(caplo
 
 
 # ------------------------------------------------------------------------------ the page
-def _unavailable(reason: str) -> None:
+def _unavailable(reason: str) -> NoReturn:
     if REQUIRED:
         pytest.fail(f"{reason} (GAITOPT_REQUIRE_EXPLORE_CHECK=1)")
     pytest.skip(reason)

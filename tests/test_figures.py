@@ -11,7 +11,8 @@ import shutil
 
 import numpy as np
 import pytest
-from PIL import Image
+from cli_run import exit_status
+from PIL import GifImagePlugin, Image
 
 import gaitopt
 from gaitopt import cli
@@ -19,6 +20,8 @@ from gaitopt.core.errors import InputError
 from gaitopt.model import body_pose
 from gaitopt.views import figures
 from gaitopt.views.animate import ClimbAnimation, frame_states, frame_times, write_animation
+
+pytestmark = pytest.mark.slow  # the paper's figures and animation: behind the marker
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -48,7 +51,7 @@ def run(capsys, monkeypatch, *argv: str) -> tuple[int, str, str]:
     try:
         code = cli.main(list(argv))
     except SystemExit as exc:
-        code = exc.code
+        code = exit_status(exc)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -97,7 +100,9 @@ def test_fig3_more_resistance_faster_and_less_swing(fig3):
         assert np.all(np.diff(fig3[mode]["speed"][up]) > 1e-3), mode
         assert np.all(np.diff(fig3[mode]["swing"][up]) < -1e-3), mode
     one = np.flatnonzero(np.isclose(fig3["scales"], 1))[0]
-    assert fig3["F"]["speed"][one] == fig3["C"]["speed"][one] == fig3["FC"]["speed"][one]
+    # at scale 1 the three modes are the same robot: equal to rounding (separate batches)
+    assert fig3["F"]["speed"][one] == pytest.approx(fig3["C"]["speed"][one], rel=1e-12)
+    assert fig3["F"]["speed"][one] == pytest.approx(fig3["FC"]["speed"][one], rel=1e-12)
     # Am = 0 is left-right symmetric: the climb goes straight up
     assert np.allclose(fig3["FC"]["speed"][up], fig3["FC"]["vy"][up], rtol=1e-3)
 
@@ -181,6 +186,7 @@ def test_animation_frames_and_gif(tmp_path):
     path = write_animation(res, tmp_path / "climb.gif", fps=5, show_progress=False)
     n_expected = math.floor(2 * 1.0 / 2 * 5) + 1  # frames at 0, 0.2, ..., 1.0 s
     with Image.open(path) as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.format == "GIF" and im.n_frames == n_expected
         assert im.info["duration"] == 200  # ms per frame: plays in real time
         assert im.width >= 300 and im.height >= 300
@@ -233,6 +239,7 @@ def test_cli_writes_figure_and_animation(tmp_path, capsys, monkeypatch):
                          "--fps", "4", "-o", str(tmp_path / "a.gif"))
     assert code == 0, err
     with Image.open(tmp_path / "a.gif") as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.n_frames == 3  # 0, 0.25, 0.5 s
     assert "3 frames" in out
 

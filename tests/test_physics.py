@@ -67,7 +67,7 @@ def lateral_swing(r: g.SimResult, strides: int = 1) -> float:
     return float(x.max() - x.min())
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
+def wrap(a: float | np.ndarray) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -242,7 +242,10 @@ def test_simulation_switch_samples_continuous(args, method):
     per = len(r.t) // r.steps
     end = np.arange(per - 1, len(r.t) - 1, per)  # last sample of steps 0..steps-2
     start = end + 1  # first sample of the next step, same time
-    np.testing.assert_array_equal(r.t[end], r.t[start])
+    # the same instant, the end of one step and the start of the next: to 1e-12 s, which is
+    # all the physics needs (today both are (k + 1) tp/2 bit for bit; the test need not
+    # depend on how the sample times are summed)
+    np.testing.assert_allclose(r.t[end], r.t[start], rtol=0, atol=1e-12)
     assert np.all(r.hand[end] == -r.hand[start])
     np.testing.assert_allclose(r.com[start], r.com[end], rtol=0, atol=1e-12)
     assert np.abs(wrap(r.theta_b[start] - r.theta_b[end])).max() < 1e-12

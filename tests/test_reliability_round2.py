@@ -19,7 +19,9 @@ import subprocess
 import sys
 import threading
 import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -41,6 +43,12 @@ ROOT = Path(__file__).resolve().parents[1]
 ENTRY = "import sys; from gaitopt.cli import main; sys.exit(main())"  # the console script
 GAIT_ARGS = ["--Am", "0", "--Om", "-5", "--phim", "180", "--tp", "2"]
 _NUMBER = re.compile(r"(?<![\w.])[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?(?![\w.])")
+
+
+def noting(seen: list, item: object, then: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """For a stand-in: append ``item`` to ``seen``, then return ``then(*args, **kwargs)``."""
+    seen.append(item)
+    return then(*args, **kwargs)
 
 
 def one_line(code, err, codes=(2,)):
@@ -185,10 +193,10 @@ def test_two_outputs_are_all_or_nothing(devices, inputs, capsys, tmp_path):
 
 def test_output_group_commits_devices_first_then_files_in_order(tmp_path, devices):
     a, b = tmp_path / "a.csv", tmp_path / "a.json"
-    order = []
+    order: list[str] = []
     real = os.replace
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(os, "replace", lambda s, d: (order.append(Path(d).name), real(s, d)))
+        mp.setattr(os, "replace", lambda s, d: noting(order, Path(d).name, real, s, d))
         with fileio.output_group():
             fileio.write_text_atomic(a, "table")
             fileio.write_text_atomic(b, "sidecar")
@@ -799,9 +807,9 @@ def test_a_sweep_estimated_over_an_hour_says_so_before_it_starts(tmp_path, capsy
             sweep_run.estimate_seconds(3, 8, 2))
     big = sw.make_grid({"Om": "0:30:0.0001", "tp": "0.5:2:0.1"})  # 4.8 million points
     assert sweep_run.estimate_seconds(len(big), 200, 2) > sweep_run.LONG_SWEEP_S / 10
-    timed = []
+    timed: list[object] = []
     monkeypatch.setattr(sweep_run, "measured_estimate",
-                        lambda *a, **k: (timed.append(a[0]), 7200.0)[1])
+                        lambda *a, **k: noting(timed, a[0], lambda: 7200.0))
     with pytest.warns(sweep_run.LongSweepWarning, match=re.escape(f"about {duration(7200)}")):
         assert sweep_run.announce_estimate(big, robot, 200, 2) == 7200.0
     assert timed == [big]  # a long one is timed on a sample of its own points
@@ -818,10 +826,10 @@ def test_a_sweep_estimated_over_an_hour_says_so_before_it_starts(tmp_path, capsy
     monkeypatch.setattr(sweep_run, "_chunks", first_chunk)
     monkeypatch.setattr(sweep_run, "POINT_STEP_S", 1000.0)  # 8 points x 8 steps: "long"
     monkeypatch.setattr(sweep_run, "measured_estimate",
-                        lambda *a, **k: (events.append("timed"), 7200.0)[1])
+                        lambda *a, **k: noting(events, "timed", lambda: 7200.0))
     real_warn = warnings.warn
     monkeypatch.setattr(sweep_run.warnings, "warn",
-                        lambda *a, **k: (events.append("warned"), real_warn(*a, **k)))
+                        lambda *a, **k: noting(events, "warned", real_warn, *a, **k))
     code, _, err = run(capsys, "sweep", "--Om", "-5:30:5", "-o", str(tmp_path / "s.csv"))
     assert code == 130 and events == ["timed", "warned", "work"]
     assert "estimated to take about 2.0 h, more than an hour" in err and "--resume" in err
@@ -834,10 +842,10 @@ def test_the_estimate_times_a_sample_spread_over_the_grid(monkeypatch):
     from gaitopt import sweep as sw
     from gaitopt.sweep import run as sweep_run
 
-    seen = []
+    seen: list[np.ndarray] = []
     real = sweep_run.evaluate_block
     monkeypatch.setattr(sweep_run, "evaluate_block",
-                        lambda block, *a: (seen.append(block.copy()), real(block, *a))[1])
+                        lambda block, *a: noting(seen, block.copy(), real, block, *a))
     grid = sw.make_grid({"Om": "-5:15:0.01"})  # 2001 points
     est = sweep_run.measured_estimate(grid, g.load_robot(), 4, 1, start=1000)
     assert est > 0 and [b.shape[1] for b in seen] == [1, sweep_run.SAMPLE_POINTS]

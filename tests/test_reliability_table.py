@@ -1,11 +1,12 @@
-"""Issue 9, the robot side: a table proven to belong to its sidecar, sidecar and cell checks,
-the export's write order and the robot's [limits]."""
+"""Reliability of the setpoint table on the robot side: a table proven to belong to its
+sidecar, sidecar and cell checks, the export's write order and the robot's [limits]."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,7 +83,7 @@ def test_export_writes_the_table_before_its_sidecar(tmp_path, capsys, monkeypatc
     for crash_at in (1, 2):
         for p, data in old.items():
             p.write_bytes(data)
-        calls = []
+        calls: list[Path] = []
 
         def crashing(path, _real=real, _calls=calls, _at=crash_at):
             _calls.append(path)

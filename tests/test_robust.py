@@ -1,25 +1,22 @@
-"""Robust gaits (issue 11 part 5): one gait for several model scenarios, checked by
-simulating each scenario with the independent scipy model."""
+"""Robust gaits: one gait for several model scenarios (the resistance F, C over a box),
+checked by simulating each scenario with the independent scipy model."""
 
 from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy_model as ref
+from cli_run import run
 
-sys.path.insert(0, str(Path(__file__).parent))
-import scipy_model as ref  # noqa: E402
-from cli_run import run  # noqa: E402
-
-import gaitopt as g  # noqa: E402
-from gaitopt.core.errors import InputError  # noqa: E402
-from gaitopt.core.problem import Problem, box_scenarios, load_problem, parse_robust  # noqa: E402
-from gaitopt.optim.optimizer import GaitOptimizer  # noqa: E402
-from gaitopt.optim.robust import scenario_robot  # noqa: E402
+import gaitopt as g
+from gaitopt.core.errors import InputError
+from gaitopt.core.problem import Problem, box_scenarios, load_problem, parse_robust
+from gaitopt.optim.optimizer import GaitOptimizer
+from gaitopt.optim.robust import scenario_robot
 
 ROBOT = g.load_robot()
 BOX = parse_robust("F=0.7:1.3,C=0.7:1.3")
@@ -80,6 +77,7 @@ def test_nominal_optimum_misses_the_tolerance_and_robustness_costs_speed(lateral
     assert tol.sensitivity > 0, "a wider tolerance buys speed"
 
 
+@pytest.mark.slow  # about 20 s: the robust NLP's closest-tolerance solve
 def test_unreachable_tolerance_is_infeasible_with_the_smallest_one(capsys):
     code, out, err = run(capsys, "optimize", "--heading", "0", "--robust", "C=0.7:1.3",
                          "--heading-tol", "0.5", "--json", "--starts", "2", "--problem",

@@ -77,8 +77,8 @@ def test_grid_order_is_the_product_with_the_last_parameter_fastest():
 
 # ------------------------------------------------------------------ rows = single simulations
 def test_rows_equal_single_simulations():
-    grid = {"Am": [0, 10], "Om": [-5, 5], "tp": [1, 1.5], "F": [2.5, 6], "C": [17.5, 40],
-            "theta_b0": [0, -20]}
+    grid: dict[str, list[float]] = {"Am": [0, 10], "Om": [-5, 5], "tp": [1, 1.5],
+                                    "F": [2.5, 6], "C": [17.5, 40], "theta_b0": [0, -20]}
     res = sw.sweep(grid, chunk_size=7, threads=2)  # chunks that do not divide the grid
     rows = read_rows(res.to_csv())
     assert len(rows) == len(res) == 64
@@ -106,7 +106,7 @@ def test_other_step_counts_and_serial_evaluation():
 
 def test_failed_points_are_rows_with_their_reason():
     # Om 40: the sprawl range leaves the arm geometry; tp 4 s with C = 1000 N s/m: RK4 diverges
-    grid = {"Om": [-5, 40], "tp": [2, 4], "C": [17.5, 1000]}
+    grid: dict[str, list[float]] = {"Om": [-5, 40], "tp": [2, 4], "C": [17.5, 1000]}
     res = sw.sweep(grid)
     rows = read_rows(res.to_csv())
     assert len(rows) == 8
@@ -152,7 +152,9 @@ def test_an_evaluation_error_falls_back_to_single_points(monkeypatch):
     monkeypatch.setattr(simulation, "profile", failing)
     res = sw.sweep(grid)
     assert failed, "the batched call was not tried"
-    np.testing.assert_array_equal(res.velocity, ref.velocity)
+    # gait by gait against the batch: the same compiled stride, mapped or not; equal to
+    # rounding (1e-13 m/s: 1e-12 of the speeds), not bit for bit across the two paths
+    np.testing.assert_allclose(res.velocity, ref.velocity, rtol=0, atol=1e-13)
     assert res.ok.tolist() == ref.ok.tolist()
     assert [bool(r) for r in res.reason] == [bool(r) for r in ref.reason]
 
@@ -298,6 +300,7 @@ def test_dask_rows_equal_the_local_sweep(thread_cluster, tmp_path):
     assert p.read_text() == local
 
 
+@pytest.mark.slow  # starts a local cluster of worker processes (several seconds)
 @needs_dask
 def test_dask_process_workers_import_gaitopt():
     from distributed import Client, LocalCluster

@@ -7,7 +7,7 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from gaitopt.controller.sidecar import MAX_ROWS
 from gaitopt.core.errors import InputError
@@ -57,7 +57,7 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         # a value quoted back (invalid int value: '1000...') is cut to 40 characters
         message = re.sub(r"'([^']{41,})'", lambda m: repr(m.group(1)[:37] + "..."), message)
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")

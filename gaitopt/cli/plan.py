@@ -108,11 +108,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
                      library=library)
     exported = None
     with output_group():  # the plot and the table (and its sidecar), or none of them
-        if plot is not None and plan.simulation is not None:
+        sim = plan.simulation
+        if plot is not None and sim is not None:
             from gaitopt.views.path_plot import plot_path
 
             write_atomic(plot, lambda tmp: plot_path(
-                plan.simulation, waypoints=via, goal=goal, tol=args.tol,
+                sim, waypoints=via, goal=goal, tol=args.tol,
                 title=plan_title(plan)).savefig(tmp, dpi=130, format="png"))
         if args.export and plan.success and plan.schedule is not None:
             from gaitopt.plan.steer import plan_table

@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt
 from gaitopt.core.robot import load_robot
+
+if TYPE_CHECKING:  # the annotation only: the closed loop is imported when it runs
+    from gaitopt.sim.grab_failures import GrabFailures
 
 from .options import (
     EXIT_FAILED,
@@ -118,7 +122,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _grab_failures(args: argparse.Namespace) -> object | None:
+def _grab_failures(args: argparse.Namespace) -> GrabFailures | None:
     """The :class:`gaitopt.sim.closedloop.GrabFailures` of the controller's options, or None."""
     nth = tuple(args.fail_grab or ())
     p = args.fail_grab_prob

@@ -105,7 +105,7 @@ def fmt(v: object) -> str:
     try:
         return f"{float(v):.6g}"
     except OverflowError:  # (str() of it may exceed Python's 4300-digit limit)
-        digits = int(abs(v).bit_length() * math.log10(2)) + 1
+        digits = int(abs(int(v)).bit_length() * math.log10(2)) + 1  # (a huge int)
         if abs(v) < 10 ** (digits - 1):
             digits -= 1
         return f"a {digits}-digit integer"
@@ -270,7 +270,7 @@ def remove_stale_temporaries(target: Path, age_s: float = STALE_TMP_S) -> list[P
     same target removes those more than a day old (younger ones may belong to a writer still
     running). Returns the paths removed.
     """
-    removed = []
+    removed: list[Path] = []
     now = time.time()
     prefix = _tmp_prefix(target)
     try:
@@ -433,7 +433,7 @@ def _fsync(path: str) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | Path, writer: Callable[[Path], None],
+def write_atomic(path: str | Path, writer: Callable[[Path], object],
                  suffix: str | None = None) -> None:
     """Call ``writer(tmp_path)`` and move the result to ``path`` atomically (into it, for a
     device; ``suffix``: of the temporary, see :func:`atomic_path`).

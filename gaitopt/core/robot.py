@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_toml_bytes
@@ -238,8 +239,9 @@ class RobotParams:
         for key in changes:
             if key not in names:
                 raise InputError(f"unknown robot parameter {key!r}; allowed: {sorted(names)}")
+        values: dict[str, Any] = dict(changes)  # each checked by __post_init__
         try:
-            return dataclasses.replace(self, **changes)
+            return dataclasses.replace(self, **values)
         except InputError as exc:  # the changed value is at fault, not the file
             text = str(exc).split(": ", 1)[-1]
             raise InputError(f"robot {self.name} with {', '.join(changes)} replaced: "
@@ -366,7 +368,7 @@ def load_robot(path: str | Path | None = None) -> RobotParams:
 
 def _parse(p: Path) -> RobotParams:
     data, raw = read_toml_bytes(p, "robot file")
-    values: dict[str, object] = {}
+    values: dict[str, Any] = {}  # float or (lower, upper), per RobotParams field
     check_keys(data, sorted(set(SCHEMA) | set(RANGES) | {"name"}), f"robot file {p}")
     name = data.get("name", p.stem)
     if not isinstance(name, str):
@@ -414,4 +416,4 @@ def _parse(p: Path) -> RobotParams:
                                  f"{fmt(v[1])}]: both must be "
                                  f"{range_text(section, key, unit)}") from None
     return RobotParams(name=name, source=str(p), sha256=hashlib.sha256(raw).hexdigest(),
-                       **values)  # type: ignore[arg-type]
+                       **values)

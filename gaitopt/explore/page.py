@@ -35,7 +35,7 @@ from bokeh.model import DataModel
 from bokeh.models import CDSView, ColumnDataSource, CustomJS, GroupFilter, IndexFilter, Range1d
 from bokeh.models.annotations import Span
 from bokeh.models.widgets import Button, Div, Slider, TextInput
-from bokeh.plotting import figure
+from bokeh.plotting import figure as _bokeh_figure
 from jinja2 import Template
 
 from gaitopt.core.errors import InputError
@@ -65,6 +65,12 @@ from gaitopt.explore.drawing import (
 )
 from gaitopt.explore.fields import Field, Settings, default_settings, fields_for
 from gaitopt.explore.gait_view import GaitView, gait_view
+
+
+def figure(**options: Any) -> Any:
+    """A Bokeh figure. Bokeh's stubs list its figure's model properties but not the plotting
+    options it takes too (tools, x_axis_label, ...), so the options go through untyped."""
+    return _bokeh_figure(**options)
 
 log = logging.getLogger("gaitopt.explore")
 

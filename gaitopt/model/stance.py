@@ -245,7 +245,8 @@ def stride_functions(samples: int = DEFAULT_SAMPLES, substeps: int = DEFAULT_SUB
             s = model.claw_slip(g["hook"], claw[0], claw[1])
             hand = hand - s * g["e_arm"]
             slips.append(ca.vertcat(s, g["hook"]))
-        xs.append(X), feet.append(hand)
+        xs.append(X)
+        feet.append(hand)
     ins = [x_in, hand_in, p, coefs[model.LEFT], kins[model.LEFT], coefs[model.RIGHT],
            kins[model.RIGHT]]
     names_in = ["x", "hand", "p", "cL", "kL", "cR", "kR"]

@@ -556,9 +556,10 @@ def plan_table(plan: Any, robot: RobotParams, library: GaitLibrary, rate: float 
                claw_overlap: float | None = None) -> Any:
     """The setpoint table of a plan, its sidecar carrying what the steering needs.
 
-    The table is the plan's schedule through :func:`gaitopt.export.setpoint_table.schedule_setpoints`
-    (one table, transitions included); the sidecar's ``plan`` holds the goal, waypoints,
-    tolerance, each leg's target and the gait library's settings.
+    The table is the plan's schedule through
+    :func:`gaitopt.export.setpoint_table.schedule_setpoints` (one table, transitions
+    included); the sidecar's ``plan`` holds the goal, waypoints, tolerance, each leg's target
+    and the gait library's settings.
 
     Returns
     -------

@@ -2,28 +2,31 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from gaitopt import model
-from gaitopt.sim.results import SimResult
+from gaitopt.sim.results import ScheduleResult, SimResult
 from gaitopt.sim.sinusoid import arm_state
-from gaitopt.views.report import signed_pair
+from gaitopt.views.report import result_robot, signed_pair
 
 LEFT_COLOR = "tab:blue"
 RIGHT_COLOR = "tab:red"
 
 
 def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right: float,
-              theta_m: float, result: SimResult, attached: int, alpha: float = 1.0) -> None:
+              theta_m: float, result: SimResult | ScheduleResult, attached: int,
+              alpha: float = 1.0) -> None:
     """Draw the body rectangle and both arms at one instant (world frame, m).
 
     The geometry is :func:`gaitopt.model.kinematics.body_pose` (section 3); the attached arm
     is drawn solid, the swinging one dashed.
     """
-    pose = model.body_pose(result.robot, com, theta_b, u_left, u_right, theta_m)
+    pose = model.body_pose(result_robot(result), com, theta_b, u_left, u_right, theta_m)
     ax.add_patch(Polygon(pose["corners"], closed=True, facecolor="0.85", edgecolor="0.3",
                          alpha=alpha, zorder=2))
     for j, (side, color) in enumerate(((model.LEFT, LEFT_COLOR), (model.RIGHT, RIGHT_COLOR))):
@@ -33,15 +36,16 @@ def draw_body(ax: Axes, com: np.ndarray, theta_b: float, u_left: float, u_right:
 
 
 def wall_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
-    """The figure and axes to draw a climb into: ``ax`` and its figure, or a new figure of
-    ``figsize`` (inches) with one axes."""
+    """The figure and axes to draw a climb into: ``ax`` and its (root) figure, or a new
+    figure of ``figsize`` (inches) with one axes."""
     if ax is not None:
-        return ax.figure, ax
+        fig = ax.figure
+        return (fig if isinstance(fig, Figure) else fig.figure), ax  # a subfigure's root
     fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.add_subplot()
 
 
-def label_wall(ax: Axes, adjustable: str = "datalim") -> None:
+def label_wall(ax: Axes, adjustable: Literal["box", "datalim"] = "datalim") -> None:
     """The wall's frame on ``ax``: equal scales, x across and y up the wall (m), a grid."""
     ax.set_aspect("equal", adjustable=adjustable)
     ax.set_xlabel("x, across the wall (m)")
@@ -146,9 +150,9 @@ def plot_closed_loop(res) -> Figure:
                  f"achieved {signed_pair(va, 4)} m/s", fontsize=10)
     gd = res.gait.degrees()
     opts = res.settings
+    backlash = f"; backlash ±{opts['backlash_deg']:g}°" if opts.get("backlash_deg") else ""
     fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: Am {gd['Am']:.3g}°, Om "
                  f"{gd['Om']:.3g}°, φm {gd['phim']:.4g}°, tp {gd['tp']:.4g} s"
-                 f"{'; ideal motors' if opts.get('ideal') else ''}"
-                 f"{'; backlash ±%g°' % opts['backlash_deg'] if opts.get('backlash_deg') else ''}",
+                 f"{'; ideal motors' if opts.get('ideal') else ''}{backlash}",
                  fontsize=11)
     return fig

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from gaitopt.core.results import Trajectory
-from gaitopt.core.robot import HANDS, MOTORS
+from gaitopt.core.robot import HANDS, MOTORS, RobotParams
 from gaitopt.sim.feasibility import effort_text, grab_table
 from gaitopt.sim.results import SimResult
 from gaitopt.sim.sinusoid import arm_state
@@ -51,6 +51,20 @@ def dumps(obj: dict[str, Any]) -> str:
     return json.dumps(_clean(obj), allow_nan=False)
 
 
+def result_robot(result: Any) -> RobotParams:
+    """The robot a simulation or schedule result was computed for.
+
+    Raises
+    ------
+    ValueError
+        The result carries none (``simulate`` and ``simulate_schedule`` always set it).
+    """
+    rob = result.robot
+    if not isinstance(rob, RobotParams):
+        raise ValueError(f"this {type(result).__name__} carries no robot")
+    return rob
+
+
 def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any]:
     """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s.
 
@@ -59,7 +73,7 @@ def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any
     ``clean`` (the same run with clean grabs), ``clean_velocity`` and ``headway_kept`` (the
     share of the clean climb along its heading that the slipping one keeps).
     """
-    rob = result.robot
+    rob = result_robot(result)
     d = {
         "status": result.status,
         "message": result.message,
@@ -109,7 +123,7 @@ def sim_summary(result: SimResult, clean: SimResult | None = None) -> str:
     """A short human-readable summary with a per-stride table (and, with slipping grabs,
     the climb they cost against ``clean``)."""
     gd = result.gait.degrees()
-    rob = result.robot
+    rob = result_robot(result)
     lines = [f"gait: Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
              f"tp {gd['tp']:g} s; {result.steps} steps from theta_b0 "
              f"{math.degrees(result.theta_b0):g} deg; robot {rob.name} "
@@ -121,11 +135,13 @@ def sim_summary(result: SimResult, clean: SimResult | None = None) -> str:
         lines.append(f"FAILED: {result.message}")
         return "\n".join(lines)
     vx, vy = (round(float(v), 4) + 0.0 for v in result.velocity)  # no "-0.0000"
-    span = "all steps" if result.transient_included else f"steps 3-{result.steps - result.steps % 2}"
+    span = ("all steps" if result.transient_included
+            else f"steps 3-{result.steps - result.steps % 2}")
     lines.append(f"steady velocity: vx {vx:+.4f} m/s, vy {vy:+.4f} m/s; speed {result.speed:.4f}"
                  f" m/s, heading {result.heading_deg:.1f} deg (over {span})")
     if result.transient_included:
-        lines.append("note: fewer than 4 steps, so the velocity includes the first-stride transient")
+        lines.append("note: fewer than 4 steps, so the velocity includes the first-stride "
+                     "transient")
     if len(result.stride_velocity):
         lines.append(f"{'stride':>6} {'vx (m/s)':>10} {'vy (m/s)':>10} {'speed (m/s)':>12}"
                      f" {'heading (deg)':>14}")
@@ -179,8 +195,10 @@ def trajectory_csv(result: Trajectory, arms: dict, step: np.ndarray, lead_header
 
 def sim_csv(result: SimResult) -> str:
     """The sampled trajectory as CSV text, one row per sample (SI units in the header)."""
-    arms = arm_state(result, result.t) if len(result.t) else {"uL": [], "uR": [], "thm": []}
-    step = np.repeat(np.arange(len(result.footholds) - 1), len(result.t) // max(1, len(result.footholds) - 1))
+    arms = (arm_state(result, result.t) if len(result.t)
+            else {"uL": np.empty(0), "uR": np.empty(0), "thm": np.empty(0)})
+    n_steps = len(result.footholds) - 1
+    step = np.repeat(np.arange(n_steps), len(result.t) // max(1, n_steps))
     return trajectory_csv(result, arms, step, "t_s,step",
                           lambda i: f"{result.t[i]:.6f},{step[i] + 1}")
 
