@@ -18,7 +18,7 @@ import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt_json, is_finite_number, read_input
@@ -44,7 +44,8 @@ def _number(d: dict, key: str, where: str, lo: float, hi: float, integer: bool =
         u = f" {unit}" if unit else ""
         raise InputError(f"{where}: {key} must be {kind} in [{lo:g}, {hi:g}]{u}, "
                          f"got {fmt_json(v)}")
-    return int(v) if integer else float(v)
+    num = cast(float, v)  # a finite int or float (checked above)
+    return int(num) if integer else float(num)
 
 
 @dataclass(frozen=True)
@@ -238,12 +239,13 @@ class Sidecar:
             raise InputError(f"{where}: plan must be a JSON object {{...}}, got "
                              f"{fmt_json(plan)}")
         known = {f.name for f in dataclasses.fields(cls)} | {"format"}
-        info = {}
+        info: dict[str, Any] = {}
         for key, kinds, what in _INFO:  # what the exporter records: typed when present
             if key in meta:
                 v = meta[key]
+                items = v if isinstance(v, list) else []
                 if not isinstance(v, kinds) or (key in ("outside_validated", "stride_start_s")
-                                                and not all(_is_item(key, x) for x in v)):
+                                                and not all(_is_item(key, x) for x in items)):
                     raise InputError(f"{where}: {key} must be {what}, got {fmt_json(v)}")
                 info[key] = v
         return cls(rate_hz=rate, rows=rows, strides=strides, gait=gait, robot=rob, ramp=ramp,

@@ -263,7 +263,7 @@ def compiled(fun: ca.Function) -> ca.Function:
     return compiled_library(fun.name(), [fun])[0]
 
 
-def _bind(buf: Any, kind: str, i: int, arr: np.ndarray) -> None:
+def bind_buffer(buf: Any, kind: str, i: int, arr: np.ndarray) -> None:
     """Point input (``kind="arg"``) or output (``"res"``) ``i`` of a CasADi FunctionBuffer
     at the memory of the contiguous array ``arr``.
 
@@ -298,10 +298,10 @@ class NumpyCaller:
             if arr.size != self._sizes[i]:
                 raise ValueError(f"input {i} of {self.fun.name()} needs {self._sizes[i]} values")
             ins.append(arr)
-            _bind(self._buf, "arg", i, arr)
+            bind_buffer(self._buf, "arg", i, arr)
         outs = [np.empty((c, r)) for r, c in self._shapes]  # CasADi is column-major
         for i, o in enumerate(outs):
-            _bind(self._buf, "res", i, o)
+            bind_buffer(self._buf, "res", i, o)
         self._eval()
         return [o.T for o in outs]
 
@@ -331,9 +331,9 @@ class BufferedCaller:
                 raise ValueError(f"output {i} of {fun.name()} is sparse; "
                                  "BufferedCaller needs dense")
         for i, a in enumerate(self.arg.values()):
-            _bind(self._buf, "arg", i, a)
+            bind_buffer(self._buf, "arg", i, a)
         for i, r in enumerate(self.res.values()):
-            _bind(self._buf, "res", i, r)
+            bind_buffer(self._buf, "res", i, r)
 
     def __call__(self) -> None:
         """Evaluate with the current contents of :attr:`arg`; results in :attr:`res`."""

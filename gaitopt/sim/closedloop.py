@@ -141,7 +141,9 @@ class ClosedLoop:
         self.rec["phi"][0], self.rec["u"][0], self.rec["thm"][0] = phi, geo0["u"].ravel(), y
         self.rec["com"][0] = self.hand + r0 * np.array([math.cos(x[0]), math.sin(x[0])])
         self.rec["side"][0] = self.side
-        self.footholds, self.switch_times, self.splices = [self.hand.copy()], [], []
+        self.footholds: list[np.ndarray] = [self.hand.copy()]
+        self.switch_times: list[float] = []
+        self.splices: list[float] = []
         self.claws = np.ascontiguousarray(table.claw.T)  # (n, 2)
         self.prev_claw = self.claws[0]
         self.new = 1  # index of the swinging hand (right while the left one holds)
@@ -389,7 +391,7 @@ def _claws(loop: ClosedLoop, on_switch: Callable[[SwitchReading], Any] | None,
     why the run ends."""
     ev = loop.pending
     hold = ev is not None and recover is not None  # unconfirmed grab: keep holding
-    if hold and loop.k >= ev.tick + loop.detect_ticks:
+    if ev is not None and recover is not None and loop.k >= ev.tick + loop.detect_ticks:
         ev.detected_t = float(loop.table.t[loop.k])  # the servo says: nothing gripped
         loop.pending = None
         segment = recover(ev, loop.table)  # the table from the next tick on

@@ -58,6 +58,8 @@ def grab_table(result: SimResult) -> list[dict[str, Any]]:
     states = np.vstack([result.theta[last], result.theta_dot[last]])
     sides = np.where(k % 2 == 0, model.LEFT, model.RIGHT)
     rob = result.robot
+    if rob is None:
+        raise ValueError("the result carries no robot: simulate records it")
     out = model.grabs(param_vector(result.gait, rob), result.t[last], states, sides,
                       (rob.claw_catch_speed, rob.claw_slip_time))
     return [{"step": int(i + 1), "hand": "R" if sides[i] == model.LEFT else "L",
@@ -88,7 +90,7 @@ class GaitCheck(Result):
         The climb with clean grabs (the model's) and with slipping grabs, m/s.
     headway_kept : float
         The share of the clean climb along its heading that slipping grabs keep
-        (slip_velocity . v / |v|^2; 1 for clean grabs).
+        (``slip_velocity . v / |v|^2``; 1 for clean grabs).
     violations : list of str
         One line per violated limit, naming the robot-file key.
     outside_validated : list of str

@@ -162,12 +162,15 @@ class ScheduleResult(Trajectory, Result):
 
     def arm_state(self) -> dict[str, np.ndarray]:
         """Arm lengths uL, uR (m) and sprawl theta_m (rad) at the samples (eqs. 13, 14)."""
+        if self.robot is None:
+            raise ValueError("the result carries no robot: simulate_schedule records it")
+        robot = self.robot
         S = stance.DEFAULT_SAMPLES
         per = 2 * (S + 1)
         out = {k: np.empty(len(self.t)) for k in ("uL", "uR", "thm")}
         sig = np.concatenate([np.linspace(0, 0.5, S + 1), np.linspace(0.5, 1, S + 1)])
         for j, st in enumerate(self.stride_list):
-            pA, pB, win = stride_parameters(st, self.robot)
+            pA, pB, win = stride_parameters(st, robot)
             k = phase_motion().map(per)(sig[None, :], pA, pB, win)
             sl = slice(j * per, (j + 1) * per)
             for i, name in enumerate(("uL", "uR", "thm")):
@@ -186,7 +189,8 @@ class ScheduleResult(Trajectory, Result):
 
 @dataclass
 class ClosedLoopResult(Result):
-    """Outcome of :func:`gaitopt.sim.closedloop.run_closed_loop` (SI units unless a name says otherwise).
+    """Outcome of :func:`gaitopt.sim.closedloop.run_closed_loop` (SI units unless a name says
+    otherwise).
 
     The arrays are sampled at the table's instants ``t`` (the last axis): the achieved
     state at t[j] next to the setpoint at t[j]; ``voltage`` is the PWM held over the tick

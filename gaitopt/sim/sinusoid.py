@@ -25,7 +25,7 @@ from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
 from gaitopt.model import stance
-from gaitopt.model.codegen import compiled_library
+from gaitopt.model.codegen import bind_buffer, compiled_library
 from gaitopt.model.params import param_columns
 from gaitopt.sim.core import MAX_STEPS, Piece, StrideRun, run_strides
 from gaitopt.sim.results import BatchResult, SimResult
@@ -95,14 +95,14 @@ class SinusoidProfile:
         self.res = {stride.name_out(i): np.zeros(stride.nnz_out(i))
                     for i in range(stride.n_out())}
         self.thb0 = np.zeros(start.nnz_in(1))
-        self._start_buf.set_arg(0, memoryview(self.arg["p"]))
-        self._start_buf.set_arg(1, memoryview(self.thb0))
+        bind_buffer(self._start_buf, "arg", 0, self.arg["p"])
+        bind_buffer(self._start_buf, "arg", 1, self.thb0)
         for i, name in enumerate(("x", "cL", "kL", "cR", "kR")):  # start -> stride, shared
-            self._start_buf.set_res(i, memoryview(self.arg[name]))
+            bind_buffer(self._start_buf, "res", i, self.arg[name])
         for i in range(stride.n_in()):
-            self._stride_buf.set_arg(i, memoryview(self.arg[stride.name_in(i)]))
+            bind_buffer(self._stride_buf, "arg", i, self.arg[stride.name_in(i)])
         for i in range(stride.n_out()):
-            self._stride_buf.set_res(i, memoryview(self.res[stride.name_out(i)]))
+            bind_buffer(self._stride_buf, "res", i, self.res[stride.name_out(i)])
         self.per = stride.size_out(0)[1] // (2 * n)  # samples + 1
         per = self.per
         self._steps = {"X": self.res["X"].reshape(n, 2, per, 2),  # [gait, step, sample, comp]
@@ -220,8 +220,9 @@ def column_problems(P: np.ndarray, theta_b0: np.ndarray, robot: RobotParams) -> 
                 & (lo < q["Om"] - q["Am"]) & (q["Om"] + q["Am"] < hi))
     reasons = [""] * P.shape[1]
     for i in np.flatnonzero(~good):
-        reasons[i] = point_problem(*(float(q[k][i]) for k in ("Am", "Om", "phim", "tp", "F", "C")),
-                                   float(theta_b0[i]), robot) or "invalid input"
+        am, om, phim, tp, f, c = (float(q[k][i]) for k in ("Am", "Om", "phim", "tp", "F", "C"))
+        reasons[i] = point_problem(am, om, phim, tp, f, c, float(theta_b0[i]),
+                                   robot) or "invalid input"
     return reasons
 
 
@@ -455,6 +456,13 @@ def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, sampl
 
 def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
     """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
-    p = model.param_vector(result.gait, result.robot)
+    p = model.param_vector(result.gait, _robot_of(result))
     k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
     return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
+
+
+def _robot_of(result: SimResult) -> RobotParams:
+    """The robot a result was simulated for (every simulation records it)."""
+    if result.robot is None:
+        raise ValueError("the result carries no robot: simulate records it")
+    return result.robot
