@@ -15,7 +15,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.version import __version__
 
 from . import EXIT_INTERRUPTED
 from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
@@ -28,15 +27,46 @@ COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "ga
                              "gaitopt.cli.fit")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``gaitopt`` command."""
+#: The subcommand(s) each module of :data:`COMMANDS` registers: a command line that names one
+#: imports that module alone (the others' libraries are not on its path); any other command
+#: line, and ``gaitopt --help``, builds the whole parser.
+COMMAND_MODULES: dict[str, str] = {
+    "simulate": "gaitopt.cli.simulate", "optimize": "gaitopt.cli.optimize",
+    "plan": "gaitopt.cli.plan", "export": "gaitopt.cli.robot",
+    "controller": "gaitopt.cli.robot", "sweep": "gaitopt.cli.sweep",
+    "figure": "gaitopt.cli.figures", "animate": "gaitopt.cli.figures", "fit": "gaitopt.cli.fit",
+}
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed version, looked up only when asked for (reading the
+    package metadata costs a command line that does not need it about 0.05 s)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        from gaitopt.core.version import __version__
+
+        print(f"gaitopt {__version__}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``gaitopt`` command.
+
+    With ``argv`` whose first word is a subcommand (:data:`COMMAND_MODULES`), only that
+    subcommand's module is registered: the same parse of that command line, without
+    importing the other commands' libraries.
+    """
     parser = Parser(prog="gaitopt", description="Gait design for the two-arm dynamic climbing "
                     "robot of Ko et al. (2016).",
                     epilog="exit status: " + "; ".join(f"{code} {meaning}"
                                                        for code, meaning in EXIT_CODES.items()))
-    parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="show program's version number and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for modname in COMMANDS:
+    first = argv[0] if argv else None
+    modules = ((COMMAND_MODULES[first],) if first in COMMAND_MODULES else COMMANDS)
+    for modname in modules:
         importlib.import_module(modname).register(sub)
     return parser
 
@@ -64,8 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     command = "gaitopt"
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
+        words = list(sys.argv[1:] if argv is None else argv)
+        parser = build_parser(words)
+        args = parser.parse_args(words)
         command = f"gaitopt {args.command}"
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning

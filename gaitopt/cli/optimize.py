@@ -128,8 +128,6 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
     from gaitopt.core.progress import terminal_progress
     from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
-    from gaitopt.sim.sinusoid import simulate
-    from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, opt_summary
 
     plot = (check_output_path(args.plot, "--plot", (".png",), force=args.force)
@@ -141,6 +139,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     check_reachable(problem, robot, args)
     sol = optimize(problem, robot, progress=terminal_progress)
     if sol.gait is not None and plot is not None and sol.status != FAILED:
+        from gaitopt.sim.sinusoid import simulate
+        from gaitopt.views.plotting import plot_climb  # matplotlib: only for a figure
+
         res = simulate(sol.gait, robot, steps=8)
         title = (f"{'optimised' if sol.success else 'closest reachable'} gait for "
                  f"{problem.target_text}")

@@ -7,21 +7,31 @@ simulation (:mod:`gaitopt.sim.closedloop`) runs this loop against motor models a
 climbing model.
 """
 
-from gaitopt.core.schedule import MAX_STRIDES
+from __future__ import annotations
 
-from .loop import PositionLoop
-from .sidecar import FORMAT, MAX_ROWS, Sidecar, read_sidecar
-from .table import (
-    REQUIRED,
-    Table,
-    allowed_ranges,
-    check_ranges,
-    load_table,
-    parse_table,
-    splice_table,
-    table_sha256,
-)
+import importlib
+
+#: Where each public name lives; imported on first use (PEP 562), so that a reader of one
+#: module (the sidecar's row limit, say) does not load the loop and the table parser.
+_LAZY = {"MAX_STRIDES": "gaitopt.core.schedule", "PositionLoop": ".loop",
+         "FORMAT": ".sidecar", "MAX_ROWS": ".sidecar", "Sidecar": ".sidecar",
+         "read_sidecar": ".sidecar",
+         **{name: ".table" for name in ("REQUIRED", "Table", "allowed_ranges", "check_ranges",
+                                        "load_table", "parse_table", "splice_table",
+                                        "table_sha256")}}
 
 __all__ = ["FORMAT", "MAX_ROWS", "MAX_STRIDES", "REQUIRED", "PositionLoop", "Sidecar",
            "Table", "allowed_ranges", "check_ranges", "load_table", "parse_table",
            "read_sidecar", "splice_table", "table_sha256"]
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'gaitopt.controller' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

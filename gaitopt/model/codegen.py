@@ -21,6 +21,7 @@ warning per process.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import platform
 import shutil
@@ -28,9 +29,10 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -39,6 +41,7 @@ CFLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
 #: Age (s) after which a leftover temporary build folder in the cache is removed.
 STALE_TMP_S = 24 * 3600
 _loaded: dict[str, list[ca.Function]] = {}
+_by_recipe: dict[str, list[ca.Function]] = {}
 _warned = False
 _swept: set[Path] = set()
 
@@ -170,12 +173,18 @@ def compiled_library(name: str, funs: list[ca.Function],
         Functions themselves when no compiler is available, the cache cannot be written or
         compiling fails (a warning says so once), or ``GAITOPT_NO_COMPILE=1`` is set.
     """
+    return _compile(name, funs, on_compile)[0]
+
+
+def _compile(name: str, funs: list[ca.Function], on_compile: Callable[[], None] | None
+             ) -> tuple[list[ca.Function], Path | None]:
+    """:func:`compiled_library` and the library's path (None when not compiled)."""
     funs = list(funs)
     if os.environ.get("GAITOPT_NO_COMPILE") == "1":
-        return funs
+        return funs, None
     cc = find_compiler()
     if cc is None:
-        return _fallback(funs, "no C compiler found")
+        return _fallback(funs, "no C compiler found"), None
     with tempfile.TemporaryDirectory() as tmp:
         cfile = f"{name}.c"
         gen = ca.CodeGenerator(cfile, {"with_header": False})
@@ -184,20 +193,109 @@ def compiled_library(name: str, funs: list[ca.Function],
         gen.generate(tmp + os.sep)
         source = Path(tmp, cfile).read_bytes()
     key = hashlib.sha256(source + build_identity(cc).encode()).hexdigest()[:16]
-    if key in _loaded:
-        return _loaded[key]
     lib = cache_dir() / f"{name}_{key}.so"
+    if key in _loaded:
+        return _loaded[key], lib
     if not _verified(lib):  # missing, damaged or never finished: (re)build it
         if on_compile is not None:
             on_compile()
         error = _build(cc, source, lib)
         if error is not None:
-            return _fallback(funs, error)
+            return _fallback(funs, error), None
     try:
         ext = [ca.external(f.name(), str(lib)) for f in funs]
     except RuntimeError as exc:  # verified but unloadable (e.g. another architecture)
-        return _fallback(funs, f"loading {lib.name} failed ({str(exc).splitlines()[0][:200]})")
+        return _fallback(funs, f"loading {lib.name} failed "
+                         f"({str(exc).splitlines()[0][:200]})"), None
     _loaded[key] = ext
+    return ext, lib
+
+
+@cache
+def source_identity() -> str:
+    """SHA-256 of gaitopt's own source files (every module of the package).
+
+    A CasADi graph built by gaitopt is a function of this code, its inputs and the CasADi
+    version: :func:`recipe_library` keys its index by it, so an edited module makes the
+    graph be built (and its source hashed) again.
+    """
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+def recipe_library(name: str, recipe: Any, names: Sequence[str],
+                   build: Callable[[], list[ca.Function]],
+                   on_compile: Callable[[], None] | None = None) -> list[ca.Function]:
+    """:func:`compiled_library` found by what the Functions are made from, without making them.
+
+    Building a large graph and generating its C source only to hash it (the key of
+    :func:`compiled_library`) costs a new process more than the work it then does. Here an
+    index entry ``<cache>/index/<name>_<recipe key>.json`` names the library; the recipe key
+    hashes ``recipe`` (the inputs of the graph: robot values, sizes, options), gaitopt's
+    source (:func:`source_identity`), the CasADi version and the build identity (compiler,
+    flags, CPU). When the entry is there and its library verified, the Functions are loaded
+    from the library by name and ``build`` is not called; otherwise ``build()`` makes them,
+    :func:`compiled_library` compiles (or finds) their library, keyed by the generated
+    source as always, and the entry is written.
+
+    Parameters
+    ----------
+    name : str
+        Name of the library and of its index entries.
+    recipe : JSON-serialisable
+        Everything besides gaitopt's code that the Functions depend on.
+    names : sequence of str
+        The Functions' names, in the order ``build`` returns them.
+    build : callable
+        Makes the Functions (only on an index miss).
+    on_compile : callable, optional
+        As for :func:`compiled_library`.
+
+    Returns
+    -------
+    list of casadi.Function
+        As :func:`compiled_library` returns them (the built Functions themselves when they
+        cannot be compiled).
+    """
+    names = list(names)
+    if os.environ.get("GAITOPT_NO_COMPILE") == "1":
+        return build()
+    cc = find_compiler()
+    if cc is None:
+        return _fallback(build(), "no C compiler found")
+    text = json.dumps({"name": name, "names": names, "recipe": recipe,
+                       "code": source_identity(), "build": build_identity(cc)},
+                      sort_keys=True, default=str)
+    rkey = hashlib.sha256(text.encode()).hexdigest()[:16]
+    entry = cache_dir() / "index" / f"{name}_{rkey}.json"
+    if str(entry) in _by_recipe:
+        return _by_recipe[str(entry)]
+    try:
+        lib = cache_dir() / json.loads(entry.read_text(encoding="utf-8"))["library"]
+        if lib.parent == cache_dir() and _verified(lib):
+            ext = [ca.external(n, str(lib)) for n in names]
+            _by_recipe[str(entry)] = ext
+            return ext
+    except (OSError, ValueError, KeyError, TypeError, RuntimeError):
+        pass  # no entry, a damaged one, or a library gone: build and index again
+    funs = build()
+    if [f.name() for f in funs] != names:
+        raise ValueError(f"recipe_library {name}: built {[f.name() for f in funs]}, "
+                         f"expected {names}")
+    ext, lib = _compile(name, funs, on_compile)
+    if lib is not None:
+        try:
+            entry.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile("w", dir=entry.parent, prefix=".tmp",
+                                             suffix=".json", delete=False) as fh:
+                json.dump({"library": lib.name, "names": names}, fh)
+            os.replace(fh.name, entry)
+        except OSError:
+            pass  # an unwritable index only costs the graph and the source next time
+        _by_recipe[str(entry)] = ext
     return ext
 
 

@@ -35,8 +35,16 @@ from gaitopt.core.problem import Problem
 from gaitopt.core.robot import MOTORS, RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
-from gaitopt.optim.compiled_nlp import compiled_nlp, solver
+from gaitopt.optim.compiled_nlp import solver
 from gaitopt.optim.limits import DEG, Limits, check_nodes, limits
+from gaitopt.optim.nlp_cache import (
+    Built,
+    StrideLayout,
+    load_or_build,
+    robot_values,
+    rows_layout,
+    rows_of,
+)
 from gaitopt.optim.report import grab_list, peak_motor_speed_rpm, solved_gait, verified_velocity
 from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
@@ -68,9 +76,11 @@ class GaitOptimizer:
         ``progress(done, total, text)`` called during a solve (the CLI draws a bar with it).
     compiled : bool
         Evaluate the NLP's per-iteration functions as compiled C
-        (:mod:`gaitopt.optim.compiled_nlp`: the same NLP and answers, about 1.7x faster per
-        solve). The first build for a robot compiles for about 10 s, once per machine; the
-        gait library uses it. Without a compiler the evaluator is used (``self.compiled``
+        (:mod:`gaitopt.optim.compiled_nlp`: the same NLP and answers, about 2x faster per
+        solve), loaded with the NLP's graph and layout from the disk cache
+        (:mod:`gaitopt.optim.nlp_cache`: tens of ms instead of building it). The first build
+        for a robot's limits compiles for 10-60 s, once per machine; the gait library and
+        :func:`optimize` use it. Without a compiler the evaluator is used (``self.compiled``
         says which one runs).
     on_compile : callable, optional
         Called just before that one-off compile; default: ``progress(0, 1, COMPILING)``.
@@ -98,27 +108,49 @@ class GaitOptimizer:
 
     # ------------------------------------------------------------------ NLP
     def _build(self) -> None:
+        if self.compiled and self._load_compiled():
+            return
+        self.compiled = False
+        built = self._graph()
+        self._stride = built.layout["transcription"]
+        self._rows = built.layout["rows"]
+        self._nlp, self._compiled_fns = built.nlp, None
+        self._report = built.extra[0].expand()
+        self._solver = solver("gait_nlp", built.nlp, IPOPT_OPTIONS, None)
+        self._dual_solver: ca.Function | None = None  # built on first use
+
+    def _graph(self) -> Built:
+        """The NLP as a CasADi graph: expressions, the report, the transcription and rows."""
         tr = stride(self.nodes)
-        self._stride = tr
         par = terms.symbols(phys=tr.phys)
         ctx = terms.Context.of(tr, par, self.robot)
-        g, self._rows = terms.constraints(ctx)
+        g, rows = terms.constraints(ctx)
         nlp = {"x": tr.z, "f": terms.objective(ctx), "g": g, "p": par["all"]}
         eff, grab = ctx.effort(), ctx.grabs()
         _, floquet, _ = stride_map(self.nodes)(tr.XL[:, 0], tr.w, tr.phys)
         report = ca.Function("gait_report", [tr.z, par["all"]],
                              [g, tr.velocity, eff["V"], eff["i"], grab["v"], grab["rise"],
                               grab["speed"], grab["hook"], floquet], ["z", "p"], list(REPORT))
-        built = None
-        if self.compiled:
-            built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._on_compile)
-            self.compiled = built is not None
-        self._nlp, self._compiled_fns = nlp, built[0] if built else None
-        self._report = built[1][0] if built else report.expand()
-        self._solver = solver("gait_nlp", nlp, IPOPT_OPTIONS, self._compiled_fns)
-        self._dual_solver: ca.Function | None = None  # built on first use (compiled: now, 5 ms)
-        if self.compiled:
-            self.dual_solver()
+        return Built(nlp, [report], {"transcription": tr, "rows": rows})
+
+    def _load_compiled(self) -> bool:
+        """The compiled NLP from the disk cache (:mod:`gaitopt.optim.nlp_cache`), else built,
+        compiled and saved; False when it cannot be compiled."""
+        def build() -> Built:
+            b = self._graph()
+            tr = b.layout["transcription"]
+            return Built(b.nlp, b.extra, {"n_z": tr.n_z, "rows": rows_layout(b.layout["rows"])})
+
+        got = load_or_build("gait_nlp", {"robot": robot_values(self.robot), "nodes": self.nodes},
+                            build, ["gait_report"], IPOPT_OPTIONS, self._on_compile)
+        if got is None:
+            return False
+        self._stride = StrideLayout(self.nodes, int(got.layout["n_z"]))
+        self._rows = rows_of(got.layout["rows"])
+        self._nlp, self._compiled_fns, self._report = got.oracle, got.cache, got.extra[0]
+        self._solver = solver("gait_nlp", got.oracle, IPOPT_OPTIONS, got.cache)
+        self._dual_solver = None  # built on first use (compiled: 5 ms)
+        return True
 
     def dual_solver(self) -> ca.Function:
         """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
@@ -333,6 +365,13 @@ class GaitOptimizer:
 
 
 def optimize(problem: Problem, robot: RobotParams | None = None,
-             progress: Callable[[int, int, str], None] | None = None) -> GaitSolution:
-    """Build an optimiser for ``robot`` and solve ``problem`` (see :class:`GaitOptimizer`)."""
-    return GaitOptimizer(robot, problem.nodes_per_phase, progress).solve(problem)
+             progress: Callable[[int, int, str], None] | None = None,
+             compiled: bool = True) -> GaitSolution:
+    """Build an optimiser for ``robot`` and solve ``problem`` (see :class:`GaitOptimizer`).
+
+    ``compiled`` (default): the NLP compiled to C and loaded from the disk cache, compiled
+    once per machine and robot limits on first use (``progress`` says so); False: CasADi's
+    evaluator, built in this process (same answers).
+    """
+    return GaitOptimizer(robot, problem.nodes_per_phase, progress,
+                         compiled=compiled).solve(problem)

@@ -12,12 +12,33 @@ whether the robot can execute a gait (motor effort, claw engagement) from its si
 What they return is in :mod:`~gaitopt.sim.results`.
 """
 
-from gaitopt.sim.closedloop import run_closed_loop
-from gaitopt.sim.core import MAX_STEPS, Piece, StrideProfile, StrideRun, run_strides
-from gaitopt.sim.results import BatchResult, ClosedLoopResult, ScheduleResult, SimResult
-from gaitopt.sim.schedule import simulate_schedule
-from gaitopt.sim.sinusoid import arm_state, simulate, simulate_batch, steady_velocity
+from __future__ import annotations
+
+import importlib
+
+#: Where each public name lives; imported on first use (PEP 562), so that a caller of the
+#: sinusoidal simulation does not pay for the closed loop and its controller.
+_LAZY = {"run_closed_loop": "closedloop",
+         "MAX_STEPS": "core", "Piece": "core", "StrideProfile": "core", "StrideRun": "core",
+         "run_strides": "core",
+         "BatchResult": "results", "ClosedLoopResult": "results", "ScheduleResult": "results",
+         "SimResult": "results",
+         "simulate_schedule": "schedule",
+         "arm_state": "sinusoid", "simulate": "sinusoid", "simulate_batch": "sinusoid",
+         "steady_velocity": "sinusoid"}
 
 __all__ = ["MAX_STEPS", "BatchResult", "ClosedLoopResult", "Piece", "ScheduleResult",
            "SimResult", "StrideProfile", "StrideRun", "arm_state", "run_closed_loop",
            "run_strides", "simulate", "simulate_batch", "simulate_schedule", "steady_velocity"]
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"gaitopt.sim.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'gaitopt.sim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -25,7 +25,7 @@ from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.model import stance
-from gaitopt.model.codegen import compiled_library
+from gaitopt.model.codegen import recipe_library
 from gaitopt.model.params import param_columns
 from gaitopt.sim.core import MAX_STEPS, Piece, StrideRun, run_strides
 from gaitopt.sim.results import BatchResult, SimResult
@@ -45,15 +45,20 @@ def simulation_unit(samples: int = stance.DEFAULT_SAMPLES,
                     use_compiled: bool = True, slip: bool = False) -> tuple[Any, Any]:
     """The start and stride Functions of a simulation, compiled to C for RK4 (one library).
 
-    Built once per process and setting; the library is cached on disk
-    (:func:`gaitopt.model.codegen.compiled_library`). CVODES runs in CasADi's evaluator.
+    Built once per process and setting; the library is cached on disk and found by its
+    recipe (:func:`gaitopt.model.codegen.recipe_library`: a new process loads it without
+    building the graph). CVODES runs in CasADi's evaluator.
     ``slip``: the stride with the claws' slip event after each grab
     (:func:`gaitopt.model.stance.stride_functions`).
     """
-    start, stride = stance.stride_functions(samples, substeps, method, slip)
-    if use_compiled and method == "rk4":
-        name = f"sim_{'slip_' if slip else ''}{method}_{samples}x{substeps}"
-        start, stride = compiled_library(name, [start, stride])
+    if not (use_compiled and method == "rk4"):
+        return stance.stride_functions(samples, substeps, method, slip)
+    tag = f"{'slip_' if slip else ''}{method}_{samples}x{substeps}"
+    # found by its recipe: a new process loads the library without building the graph
+    start, stride = recipe_library(
+        f"sim_{tag}", {"samples": samples, "substeps": substeps, "method": method,
+                       "slip": slip}, [f"sim_start_{tag}", f"sim_stride_{tag}"],
+        lambda: list(stance.stride_functions(samples, substeps, method, slip)))
     return start, stride
 
 
