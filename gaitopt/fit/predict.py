@@ -27,7 +27,7 @@ the COM as a continuous function of gait time tau:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import casadi as ca
@@ -35,7 +35,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.model import stance
-from gaitopt.model.codegen import NumpyCaller, compiled_library
+from gaitopt.model.codegen import BufferedCaller, NumpyCaller, compiled_library
 from gaitopt.sim.core import Piece, run_strides
 
 #: RK4 steps (interpolation nodes) per step in the fit's prediction (as many as the
@@ -185,18 +185,47 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
                        ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
 
 
+def stride_function(nodes: int, names: tuple[str, ...]) -> ca.Function:
+    """The left step then the right one (:func:`step_function`) as one Function: a stride.
+
+    ``f(xs, hand, Sh, p) -> (Y_L, dY_L, hand_L, Sh_L, Y_R, dY_R, xs_next, hand_next,
+    Sh_next)``: each step's nodes and sensitivities, the foothold grabbed after the left step
+    (with its sensitivities) and the state and foothold after the stride.
+    """
+    left, right = (step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT))
+    k = len(names)
+    xs, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
+    p = ca.MX.sym("p", model.N_PARAM)
+    YL, dYL, xs1, h1, Sh1 = left(xs, hand, Sh, p)
+    YR, dYR, xs2, h2, Sh2 = right(xs1, h1, Sh1, p)
+    tag = f"{nodes}_" + ("_".join(names) or "none")
+    return ca.Function(f"fit_stride_{tag}", [xs, hand, Sh, p],
+                       [YL, dYL, h1, Sh1, YR, dYR, xs2, h2, Sh2],
+                       ["xs", "hand", "Sh", "p"],
+                       ["Y_L", "dY_L", "hand_L", "Sh_L", "Y_R", "dY_R", "xs_next", "hand_next",
+                        "Sh_next"])
+
+
 @cache
-def step_callers(nodes: int, names: tuple[str, ...],
-                 use_compiled: bool = True) -> dict[int, NumpyCaller]:
-    """Both sides' :func:`step_function`, compiled to C as one library (cached on disk), with
-    numpy calling interfaces, by side."""
+def step_units(nodes: int, names: tuple[str, ...],
+               use_compiled: bool = True) -> dict[int | str, ca.Function]:
+    """Both sides' :func:`step_function` and the :func:`stride_function`, compiled to C as
+    one library (cached on disk): by side, and the stride under ``"stride"``."""
     # (every Function in the graph has a side- and parameter-specific name: functions of one
     # library must not share a name)
     funs = [step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT)]
+    funs.append(stride_function(nodes, names))
     if use_compiled:
         tag = "_".join(names) or "none"
         funs = compiled_library(f"fit_steps_{nodes}_{tag}", funs)
-    return {model.LEFT: NumpyCaller(funs[0]), model.RIGHT: NumpyCaller(funs[1])}
+    return {model.LEFT: funs[0], model.RIGHT: funs[1], "stride": funs[2]}
+
+
+def step_callers(nodes: int, names: tuple[str, ...],
+                 use_compiled: bool = True) -> dict[int, NumpyCaller]:
+    """:func:`step_units` with numpy calling interfaces, by side."""
+    units = step_units(nodes, names, use_compiled)
+    return {side: NumpyCaller(units[side]) for side in (model.LEFT, model.RIGHT)}
 
 
 @cache
@@ -248,6 +277,8 @@ class Prediction:
     footholds: np.ndarray
     half: float
     dfootholds: np.ndarray | None = None
+    _Y_rows: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    _dY_rows: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def steps(self) -> int:
@@ -288,21 +319,36 @@ class Prediction:
         rest = tau < 0
         db = np.where(rest, 0.0, db)  # at rest: the initial pose, standing still
         b = np.where(rest, np.array([1.0, 0.0, 0.0, 0.0]).reshape((4,) + (1,) * tau.ndim), b)
-        Y = self.Y
-        p0, v0 = Y[step, :2, j], Y[step, 2:, j]
-        p1, v1 = Y[step, :2, j + 1], Y[step, 2:, j + 1]
+        row = step * (n + 1) + j  # node j of its step, in the nodes of all steps
+        Y = self._rows()
+        y0, y1 = Y[row], Y[row + 1]  # (..., 4): COM x, y, then its velocity, at both ends
+        p0, v0, p1, v1 = y0[..., :2], y0[..., 2:], y1[..., :2], y1[..., 2:]
         com = (b[0][..., None] * p0 + (b[1] * h)[..., None] * v0 + b[2][..., None] * p1
                + (b[3] * h)[..., None] * v1)
         rate = (db[0][..., None] * p0 + (db[1] * h)[..., None] * v0 + db[2][..., None] * p1
                 + (db[3] * h)[..., None] * v1) / h
         if not sensitivities:
             return com, rate, None
-        D = self.dY
-        dpar = (b[0][..., None, None] * D[step, :2, j]
-                + (b[1] * h)[..., None, None] * D[step, 2:, j]
-                + b[2][..., None, None] * D[step, :2, j + 1]
-                + (b[3] * h)[..., None, None] * D[step, 2:, j + 1])
+        D = self._sensitivity_rows()
+        d0, d1 = D[row], D[row + 1]  # (..., 4, k)
+        dpar = (b[0][..., None, None] * d0[..., :2, :]
+                + (b[1] * h)[..., None, None] * d0[..., 2:, :]
+                + b[2][..., None, None] * d1[..., :2, :]
+                + (b[3] * h)[..., None, None] * d1[..., 2:, :])
         return com, rate, dpar
+
+    def _rows(self) -> np.ndarray:
+        """Y as one row per node of every step, (steps (nodes + 1), 4) (made once)."""
+        if self._Y_rows is None:
+            self._Y_rows = np.ascontiguousarray(self.Y.transpose(0, 2, 1)).reshape(-1, 4)
+        return self._Y_rows
+
+    def _sensitivity_rows(self) -> np.ndarray:
+        """dY as one (4, k) block per node of every step (made once)."""
+        if self._dY_rows is None:
+            k = self.dY.shape[3]
+            self._dY_rows = np.ascontiguousarray(self.dY.transpose(0, 2, 1, 3)).reshape(-1, 4, k)
+        return self._dY_rows
 
 
 class SensitivityProfile:
@@ -313,16 +359,26 @@ class SensitivityProfile:
     The state it carries is xs = (theta, theta_dot, vec S), the foothold (hand, vec Sh)
     with their sensitivities; per step it gives ``Y`` (4 x nodes+1: COM and COM velocity at
     the nodes), ``dY`` (their sensitivities, 4 x nodes+1 x k) and ``dfeet`` (the
-    sensitivities of the foothold grabbed at the step's end, 2 x k).
+    sensitivities of the foothold grabbed at the step's end, 2 x k). Both step Functions
+    are bound once to fixed buffers (:class:`gaitopt.model.codegen.BufferedCaller`), so a
+    step is one compiled call; set the parameter vector with :meth:`begin`. Not
+    thread-safe: one profile per thread.
     """
 
     n = 1
     hint = ""
 
-    def __init__(self, callers: dict[int, NumpyCaller], p: np.ndarray, k: int,
-                 nodes: int) -> None:
-        self._step, self.p, self.k, self.n1 = callers, p, k, nodes + 1
-        self._dur = np.full((1, 2), float(p[model.INDEX["tp"]]) / 2)
+    def __init__(self, units: dict[int | str, ca.Function], k: int, nodes: int) -> None:
+        self._left = BufferedCaller(units[model.LEFT])  # a run that ends after a left step
+        self._stride = BufferedCaller(units["stride"])
+        self.k, self.n1 = k, nodes + 1
+        self._dur = np.zeros((1, 2))
+
+    def begin(self, p: np.ndarray) -> None:
+        """Set the parameter vector p (SI) of the run."""
+        self._left.arg["p"][:] = p
+        self._stride.arg["p"][:] = p
+        self._dur[:] = float(p[model.INDEX["tp"]]) / 2
 
     def durations(self, j: int) -> np.ndarray:
         """Both steps last tp / 2, s."""
@@ -331,17 +387,27 @@ class SensitivityProfile:
     def stride(self, j: int, x: np.ndarray, hand: np.ndarray, steps: int = 2) -> Piece:
         """Stride j (the left step, then the right one unless ``steps`` is 1)."""
         k, n1 = self.k, self.n1
-        xs, h, Sh = x[0], hand[0, :2], hand[0, 2:]
-        Y, dY = np.full((1, 2, 4, n1), np.nan), np.full((1, 2, 4, n1, k), np.nan)
-        feet, dfeet = np.full((1, 2, 2), np.nan), np.full((1, 2, 2, k), np.nan)
-        for i, side in enumerate((model.LEFT, model.RIGHT)[:steps]):
-            y, dy, xs, h, Sh = self._step[side](xs, h, Sh, self.p)
-            xs, h, Sh = xs.ravel(), h.ravel(), Sh.ravel()
-            Y[0, i] = y
-            dY[0, i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
+        Y, dY = np.empty((1, 2, 4, n1)), np.empty((1, 2, 4, n1, k))
+        feet, dfeet = np.empty((1, 2, 2)), np.empty((1, 2, 2, k))
+        c = self._stride if steps == 2 else self._left
+        c.arg["xs"][:], c.arg["hand"][:], c.arg["Sh"][:] = x[0], hand[0, :2], hand[0, 2:]
+        c()
+        res = c.res  # CasADi's buffers are column-major: Y (4, n1), dY vec(4 x k) x n1
+        outs: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...]
+        if steps == 2:
+            outs = ((res["Y_L"], res["dY_L"], res["hand_L"], res["Sh_L"]),
+                    (res["Y_R"], res["dY_R"], res["hand_next"], res["Sh_next"]))
+            xs = res["xs_next"]
+        else:
+            outs = ((res["Y"], res["dY"], res["hand_next"], res["Sh_next"]),)
+            xs = res["xs_next"]
+            Y[0, 1], dY[0, 1], feet[0, 1], dfeet[0, 1] = np.nan, np.nan, np.nan, np.nan
+        for i, (y, dy, h, Sh) in enumerate(outs):
+            Y[0, i] = y.reshape(n1, 4).T
+            dY[0, i] = dy.reshape(n1, k, 4).transpose(2, 0, 1)
             feet[0, i] = h
             dfeet[0, i] = Sh.reshape(k, 2).T  # vec(2 x k) is column-major
-        return Piece(x=xs[None, :], hand=np.concatenate([h, Sh])[None, :], feet=feet,
+        return Piece(x=xs[None, :].copy(), hand=np.concatenate([h, Sh])[None, :], feet=feet,
                      steps={"Y": Y, "dY": dY, "dfeet": dfeet})
 
 
@@ -366,7 +432,8 @@ class Predictor:
     def __init__(self, steps: int, names: tuple[str, ...], nodes: int = DEFAULT_NODES,
                  use_compiled: bool = True) -> None:
         self.steps, self.names, self.nodes = int(steps), tuple(names), int(nodes)
-        self._step = step_callers(self.nodes, self.names, use_compiled)
+        self._profile = SensitivityProfile(step_units(self.nodes, self.names, use_compiled),
+                                           len(self.names), self.nodes)
         self._init = initial_state(self.names)
 
     def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None
@@ -381,7 +448,8 @@ class Predictor:
         th0, dth0 = self._init(theta_b0, p)
         S0 = np.vstack([np.asarray(dth0).reshape(1, k), np.zeros((1, k))])
         xs = np.concatenate([[float(th0), 0.0], S0.ravel(order="F")])
-        prof = SensitivityProfile(self._step, p, k, self.nodes)
+        prof = self._profile
+        prof.begin(p)
         run = run_strides(prof, xs[None, :], np.zeros((1, 2 + 2 * k)), steps,
                           ("Y", "dY", "dfeet"))
         if run.errors[0]:

@@ -33,6 +33,7 @@ from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.fit.data import Run, check_run
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
+from gaitopt.fit.offset_scan import offset_costs, scan_grid
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
 from gaitopt.fit.predict import DEFAULT_NODES, Prediction, Predictor
 from gaitopt.fit.result import FitResult, RunFit
@@ -44,6 +45,29 @@ METHODS = ("xy", "lateral")
 MAX_ROTATION = math.radians(20)
 #: How far before the first sample the gait may have started, in strides.
 EARLY_STRIDES = 2.0
+#: A full-fit start is abandoned once its cost has settled more than this many times above
+#: the best converged start's (:meth:`Calibration.solve`).
+ABANDON_RATIO = 4.0
+#: "Settled": an accepted step lowered the cost by less than this fraction of it.
+SETTLED = 0.1
+
+
+class _Screen:
+    """The test of :meth:`Calibration.solve` that ends a full-fit start in another basin:
+    its cost settled above ``ratio`` times the best converged cost of ``tried``."""
+
+    def __init__(self, tried: list[LMResult], ratio: float | None) -> None:
+        conv = [r.cost for r in tried if r.converged]
+        self.bound = ratio * min(conv) if conv and ratio is not None else math.inf
+        self.last = math.inf
+
+    def __call__(self, iterations: int, cost: float) -> str:
+        settled = self.last - cost < SETTLED * cost
+        self.last = cost
+        if settled and cost > self.bound:
+            return (f"abandoned after {iterations} iterations: the sum of squares settled "
+                    f"at {cost:.3g}, above {self.bound:.3g} (another basin)")
+        return ""
 
 
 @dataclass
@@ -156,12 +180,14 @@ class Calibration:
             origin = np.array([z[c["ox"]], z[c["oy"]] if "oy" in c else 0.0])
         return float(off), origin, float(z[c["rot"]]) if "rot" in c else 0.0
 
-    def run_residual(self, s: _Setup, tr: Prediction, z: np.ndarray, jac: bool = True
-                     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Residuals (predicted - measured, m) of one run and their Jacobian in z."""
+    def run_residual(self, s: _Setup, tr: Prediction, z: np.ndarray, jac: bool = True,
+                     params: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """Residuals (predicted - measured, m) of one run and their Jacobian in z
+        (``params`` False: the fitted parameters' columns left zero, for a nuisance-only
+        refinement)."""
         off, origin, phi = self.nuisance(s, z)
         rec = s.run.recording
-        com, rate, dpar = tr.at(rec.t - off, sensitivities=jac)
+        com, rate, dpar = tr.at(rec.t - off, sensitivities=jac and params)
         R, dR = rotation(phi)
         res = origin + com @ R.T - rec.xy
         keep = slice(0, 1) if self.method == "lateral" else slice(0, 2)
@@ -170,7 +196,8 @@ class Calibration:
             return r, None
         J = np.zeros((len(r), self.n_unknowns))
         k = len(self.names)
-        J[:, :k] = np.einsum("ij,njk->nik", R, dpar)[:, keep].reshape(len(r), k)
+        if dpar is not None:
+            J[:, :k] = np.einsum("ij,njk->nik", R, dpar)[:, keep].reshape(len(r), k)
         c = s.cols
         if "offset" in c:
             J[:, c["offset"]] = (-(rate @ R.T))[:, keep].ravel()
@@ -196,25 +223,22 @@ class Calibration:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
-        the mean difference); the grid spacing is half the sample period (at most tp / 100). The seed
+        the mean difference); the grid spacing is the sample period over the smallest
+        integer that makes it at most half the sample period and tp / 100, and the model is
+        evaluated once on the grid of gait times all offsets share
+        (:func:`gaitopt.fit.offset_scan.offset_costs`: O(L log L) for L samples). The seed
         from the first large motion in the data is added.
         """
         rec, (lo, hi) = s.run.recording, s.off_bounds
         if hi <= lo:
             return [lo]
-        dt = min(rec.sample_period / 2, s.run.gait.tp / 100)
-        grid = np.linspace(lo, hi, int(math.ceil((hi - lo) / dt)) + 1)
-        costs = np.empty(len(grid))
+        delta, n_off = scan_grid(lo, hi, rec.sample_period,
+                                 min(rec.sample_period / 2, s.run.gait.tp / 100))
+        grid = lo + delta * np.arange(n_off)
         axes = 1 if self.method == "lateral" else 2
-        for i0 in range(0, len(grid), 256):
-            g = grid[i0:i0 + 256]
-            com = tr.at(rec.t[None, :] - g[:, None], sensitivities=False)[0]
-            d = rec.xy[None, :, :axes] - com[..., :axes]
-            if s.run.origin is None:
-                d = d - d.mean(axis=1, keepdims=True)
-            else:
-                d = d - np.asarray(s.run.origin)[:axes]
-            costs[i0:i0 + 256] = np.sum(d * d, axis=(1, 2))
+        costs = offset_costs(rec.t, rec.xy[:, :axes], lo, delta, n_off,
+                             lambda tau: tr.at(tau, sensitivities=False)[0],
+                             None if s.run.origin is None else np.asarray(s.run.origin))
         interior = np.r_[True, costs[1:] <= costs[:-1]] & np.r_[costs[:-1] <= costs[1:], True]
         order = [i for i in np.argsort(costs) if interior[i]]
         picked: list[float] = []
@@ -269,7 +293,7 @@ class Calibration:
         def fun(zn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             zz = z.copy()
             zz[cols] = zn
-            r, J = self.run_residual(s, tr, zz)
+            r, J = self.run_residual(s, tr, zz, params=False)
             return r, J[:, cols]
 
         res = levenberg_marquardt(fun, z[cols], self.z_lo[cols], self.z_hi[cols], max_iter=50)
@@ -278,7 +302,8 @@ class Calibration:
 
     # ---------------------------------------------------------------- solve
     def solve(self, starts: int = 4, max_iter: int = 100,
-              progress: Callable[[int, int, str], None] | None = None) -> FitResult:
+              progress: Callable[[int, int, str], None] | None = None,
+              abandon_ratio: float | None = ABANDON_RATIO) -> FitResult:
         """Fit from several starts; the best converged one is the answer.
 
         Parameters
@@ -290,6 +315,12 @@ class Calibration:
             Levenberg-Marquardt iterations per full fit (>= 1).
         progress : callable, optional
             ``progress(done, total, text)``.
+        abandon_ratio : float or None
+            A start whose sum of squares has settled (an accepted step lowered it by less
+            than :data:`SETTLED` of itself) more than this many times above the best
+            converged start's is abandoned there: it has found another basin (typically the
+            gait shifted by a stride) and cannot be the answer. None: every start runs to
+            convergence (the same answer, slower).
         """
         for name, v in (("starts", starts), ("max_iter", max_iter)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -323,7 +354,8 @@ class Calibration:
             if key in seen:
                 continue
             seen.add(key)
-            res = levenberg_marquardt(self.residuals, z, self.z_lo, self.z_hi, max_iter=max_iter)
+            res = levenberg_marquardt(self.residuals, z, self.z_lo, self.z_hi, max_iter=max_iter,
+                                      stop=_Screen(tried, abandon_ratio))
             if res is not None:
                 tried.append(res)
         if progress is not None:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -41,6 +42,7 @@ from gaitopt.core.robot import MOTORS, RobotParams
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import ActiveConstraint, active_constraints
 from gaitopt.optim.limits import DEG, Limits, limits
+from gaitopt.optim.nlp_cache import StrideLayout
 from gaitopt.optim.report import grab_list, peak_motor_speed_rpm, solved_gait, verified_velocity
 from gaitopt.optim.robust_solution import RobustSolution, ScenarioResult
 from gaitopt.optim.seeds import Start, ipopt_run
@@ -68,67 +70,129 @@ def scenario_robot(robot: RobotParams, scenario: Scenario) -> RobotParams:
     return robot.replace(**{n: f * getattr(robot, n) for n, f in scenario})
 
 
+@cache
+def _scenario_parts(robot: RobotParams, nodes: int
+                    ) -> tuple[ca.Function, ca.Function, terms.Rows]:
+    """One scenario of the robust NLP as a Function expanded to scalar operations, the
+    Jacobian of its rows, and where its per-scenario blocks sit in its ``g``.
+
+    ``scenario(w, t, s, XL, XR, phys, direction, normal) -> (g, worst, tol, v, V, i, rise,
+    speed, hook)``: the per-scenario constraint rows (the orbit's defects, the hardware
+    limits), t - v . d, the two heading-tolerance rows |v . n| <= s v . d, the stride
+    velocity (m/s), motor voltage (V) and current (A) at every sample, and the grabbing
+    hand's rise, speed and hook speed at both switches (m/s).
+
+    ``scenario_jac(same inputs) -> jac``: the Jacobian of (g, worst, tol) with respect to
+    (w, t, s, vec XL, vec XR), in scalar operations.
+    """
+    w = ca.MX.sym("w", model.N_GAIT)
+    t, s = ca.MX.sym("t"), ca.MX.sym("s")
+    d, n = ca.MX.sym("direction", 2), ca.MX.sym("normal", 2)
+    tr = stride(nodes, w, tag="_k")
+    c = terms.Context.of(tr, {"direction": d, "normal": n, "speed": 0.0, "phys": tr.phys},
+                         robot)
+    g, rows = terms.constraints(c, tuple(b for b in terms.BLOCKS if b.per_scenario))
+    eff, grab = c.effort(), c.grabs()
+    fun = ca.Function("robust_scenario", [w, t, s, tr.XL, tr.XR, tr.phys, d, n],
+                      [g, t - c.along,
+                       ca.vertcat(c.across - s * c.along, -c.across - s * c.along),
+                       c.velocity, eff["V"], eff["i"], grab["rise"], grab["speed"],
+                       grab["hook"]],
+                      ["w", "t", "s", "XL", "XR", "phys", "direction", "normal"],
+                      ["g", "worst", "tol", "v", "V", "i", "rise", "speed", "hook"])
+    sx = fun.expand()
+    ins = sx.sx_in()
+    rows_out = ca.vertcat(*sx.call(ins)[:3])  # g, worst, tol
+    own = ca.vertcat(ins[0], ins[1], ins[2], ca.vec(ins[3]), ca.vec(ins[4]))
+    jac = ca.Function("robust_scenario_jac", ins, [ca.jacobian(rows_out, own)],
+                      sx.name_in(), ["jac"])
+    return sx, jac, rows
+
+
 class RobustNLP:
     """The multi-model NLP for K scenarios, built once per robot, node count and K.
 
     Decision vector: the gait (4), the worst-case speed t (m/s), the tangent of the heading
     tolerance s, then each scenario's node states. Parameters: the heading's d and n, the
     objective's weights on -t / V_REF and on s, each scenario's physical parameters.
+
+    The scenarios share one stride: a Function of one scenario (its orbit's defects and
+    hardware rows, its worst-case and tolerance rows, its velocity, effort and grabs, from
+    the gait, t, s, its node states and physical parameters), expanded to scalar operations
+    once and mapped over the K scenarios' columns (``Function.map``), so that building the
+    NLP and its derivatives costs the same for any K (one stride's graph, not K copies).
     """
 
     def __init__(self, robot: RobotParams, nodes: int, n_scenarios: int) -> None:
         self.robot, self.nodes, self.K = robot, nodes, n_scenarios
+        K, M = n_scenarios, nodes
         w = ca.MX.sym("w", model.N_GAIT)
         t, s = ca.MX.sym("t"), ca.MX.sym("s")
-        self.strides = [stride(nodes, w, tag=f"_{k}") for k in range(n_scenarios)]
         d, n = ca.MX.sym("direction", 2), ca.MX.sym("normal", 2)
         w_t, w_s = ca.MX.sym("w_t"), ca.MX.sym("w_s")
-        par = ca.vertcat(d, n, w_t, w_s, *[tr.phys for tr in self.strides])
+        scen, scen_jac, self._scenario_rows = _scenario_parts(robot, nodes)
+        X = ca.MX.sym("X", 4 * M, K)  # column k: vec(XL_k), vec(XR_k)
+        P = ca.MX.sym("phys", len(model.PHYS_NAMES), K)
+        par = ca.vertcat(d, n, w_t, w_s, ca.vec(P))
         self.n_fixed_par = 6
-        z = ca.vertcat(w, t, s, *[ca.vertcat(ca.vec(tr.XL), ca.vec(tr.XR))
-                                  for tr in self.strides])
-        ctxs = [terms.Context.of(tr, {"direction": d, "normal": n, "speed": 0.0,
-                                      "phys": tr.phys}, robot) for tr in self.strides]
+        z = ca.vertcat(w, t, s, ca.vec(X))
+        args = (w, t, s, ca.reshape(X[:2 * M, :], 2, M * K), ca.reshape(X[2 * M:, :], 2, M * K),
+                P, d, n)
+        out = scen.map(K)(*args)
+        res = dict(zip(scen.name_out(), out))
+        tr0 = stride(nodes, w, tag="_gait")  # the gait-only rows (sprawl, motor speed)
+        ctx0 = terms.Context.of(tr0, {"direction": d, "normal": n, "speed": 0.0,
+                                      "phys": tr0.phys}, robot)
         gait_blocks = tuple(b for b in terms.BLOCKS if not b.per_scenario and not b.target)
-        groups: list[tuple[terms.Context, tuple[terms.Block, ...]]] = [(ctxs[0], gait_blocks)]
-        for k, c in enumerate(ctxs):
-            groups.append((c, tuple(dataclasses.replace(b, name=f"{b.name}[{k}]",
-                                                        label=f"{b.label} (scenario {k + 1})")
-                                    for b in terms.BLOCKS if b.per_scenario)))
-        exprs, slices, at, blocks = [], {}, 0, []
-        for c, bl in groups:
-            g, rows = terms.constraints(c, bl)
-            for name, sl in rows.slices.items():
-                slices[name] = slice(sl.start + at, sl.stop + at)
-            at += rows.total
-            exprs.append(g)
-            blocks += bl
-        worst = ca.vertcat(*[t - c.along for c in ctxs])  # t <= v_k . d
-        tol = ca.vertcat(*[ca.vertcat(c.across - s * c.along, -c.across - s * c.along)
-                           for c in ctxs])  # |v_k . n| <= s v_k . d
-        for name, e in (("worst_case", worst), ("heading_tol", tol)):
+        g_gait, rows_gait = terms.constraints(ctx0, gait_blocks)
+        slices, at = dict(rows_gait.slices), rows_gait.total
+        blocks = list(gait_blocks)
+        per = self._scenario_rows.total
+        for k in range(K):  # the mapped rows, scenario by scenario (vec of rows x K)
+            for name, sl in self._scenario_rows.slices.items():
+                slices[f"{name}[{k}]"] = slice(sl.start + at + k * per, sl.stop + at + k * per)
+            blocks += [dataclasses.replace(b, name=f"{b.name}[{k}]",
+                                           label=f"{b.label} (scenario {k + 1})")
+                       for b in terms.BLOCKS if b.per_scenario]
+        at += K * per
+        for name, e in (("worst_case", res["worst"]), ("heading_tol", res["tol"])):
             slices[name] = slice(at, at + e.numel())
             at += e.numel()
-            exprs.append(e)
+        g_all = ca.vertcat(g_gait, ca.vec(res["g"]), ca.vec(res["worst"]), ca.vec(res["tol"]))
         self.rows = terms.Rows(slices)
         self.blocks = tuple(blocks)
         self.z, self.w, self.t, self.s, self.par = z, w, t, s, par
-        g_all = ca.vertcat(*exprs)
         f = w_t * (-t / terms.V_REF) + w_s * s
-        self._nlp, self._options = {"x": z, "f": f, "g": g_all, "p": par}, IPOPT_OPTIONS
+        self._nlp = {"x": z, "f": f, "g": g_all, "p": par}
+        # IPOPT's constraint Jacobian assembled from the mapped scenario Jacobians: each
+        # scenario's rows depend on the shared (w, t, s) and on its own node states only
+        J = ca.horzsplit(scen_jac.map(K)(*args), 2 + model.N_GAIT + 4 * M)
+        shared = [Jk[:, :2 + model.N_GAIT] for Jk in J]
+        own = [Jk[:, 2 + model.N_GAIT:] for Jk in J]
+        r = per
+
+        def rows(a: int, b: int) -> ca.MX:
+            return ca.horzcat(ca.vertcat(*[Jk[a:b, :] for Jk in shared]),
+                              ca.diagcat(*[Jk[a:b, :] for Jk in own]))
+
+        jac_gait = ca.horzcat(ca.jacobian(g_gait, w), ca.MX(g_gait.numel(), 2 + 4 * M * K))
+        jac_g = ca.vertcat(jac_gait, rows(0, r), rows(r, r + 1), rows(r + 1, r + 3))
+        jac_fun = ca.Function("nlp_jac_g", [z, par], [g_all, jac_g], ["x", "p"],
+                              ["g", "jac_g_x"])
+        self._options = {**IPOPT_OPTIONS, "expand": False,  # the scenario is already SX
+                         "cache": {"nlp_jac_g": jac_fun}}
         self.solver = ca.nlpsol("robust_nlp", "ipopt", self._nlp,
-                                {**IPOPT_OPTIONS, "ipopt.max_iter": ROBUST_MAX_ITER})
+                                {**self._options, "ipopt.max_iter": ROBUST_MAX_ITER})
         self._closest: ca.Function | None = None
-        self.g = ca.Function("g", [z, par], [g_all]).expand()
-        self.v = ca.Function("v", [z, par], [ca.horzcat(*[c.velocity for c in ctxs])]).expand()
-        eff = [c.effort() for c in ctxs]
-        grab = [c.grabs() for c in ctxs]
-        self.effort = ca.Function("effort", [z, par], [e["V"] for e in eff]
-                                  + [e["i"] for e in eff]).expand()
-        self.grabs = ca.Function("grabs", [z, par], [gr["rise"] for gr in grab]
-                                 + [gr["speed"] for gr in grab]
-                                 + [gr["hook"] for gr in grab]).expand()
+        self.g = ca.Function("g", [z, par], [g_all])
+        self.v = ca.Function("v", [z, par], [res["v"]])
+        split = {name: ca.horzsplit(res[name], res[name].size2() // K)
+                 for name in ("V", "i", "rise", "speed", "hook")}
+        self.effort = ca.Function("effort", [z, par], split["V"] + split["i"])
+        self.grabs = ca.Function("grabs", [z, par], split["rise"] + split["speed"]
+                                 + split["hook"])
         self.n_z = z.numel()
+        self.layout = StrideLayout(nodes, model.N_GAIT + 4 * M)  # one scenario's z
 
     @property
     def closest_solver(self) -> ca.Function:
@@ -173,7 +237,7 @@ def _initial_guess(nlp: RobustNLP, gait: np.ndarray, robots: list[RobotParams],
     parts, along = [], []
     for rob in robots:
         res = seeds.simulate_on_grid(gait, rob, nlp.nodes)
-        z0 = seeds.guess_from(res, gait, nlp.strides[0])
+        z0 = seeds.guess_from(res, gait, nlp.layout)
         if z0 is None:
             return None
         parts.append(z0[model.N_GAIT:])

@@ -22,6 +22,7 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.model.params import param_columns
 from gaitopt.model.stance import STEPS_PER_PHASE
 from gaitopt.optim.limits import DEG, Limits
+from gaitopt.optim.nlp_cache import StrideLayout
 from gaitopt.optim.shooting import Transcription
 from gaitopt.optim.terms import CONVERGED
 from gaitopt.sim.sinusoid import simulate, simulate_batch
@@ -141,7 +142,8 @@ def pick(grid: np.ndarray, score: np.ndarray, k: int) -> list[np.ndarray]:
     return chosen
 
 
-def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Transcription) -> np.ndarray | None:
+def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Transcription | StrideLayout
+                  ) -> np.ndarray | None:
     """Decision vector from a forward simulation: the node states of its last stride.
 
     Returns None when the simulation fails.
@@ -149,7 +151,8 @@ def initial_guess(gait: np.ndarray, robot: RobotParams, tr: Transcription) -> np
     return guess_from(simulate_on_grid(gait, robot, tr.nodes), gait, tr)
 
 
-def guess_from(res: Any, gait: np.ndarray, tr: Transcription) -> np.ndarray | None:
+def guess_from(res: Any, gait: np.ndarray, tr: Transcription | StrideLayout
+               ) -> np.ndarray | None:
     """The decision vector of :func:`initial_guess` from its simulation ``res`` (SimResult)."""
     m = tr.nodes
     if not res.success:
