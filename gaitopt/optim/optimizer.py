@@ -59,6 +59,11 @@ __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "
 #: (m/s), motor voltage (V) and current (A) at every sample (3 x P), the grabbing hand's
 #: velocity, rise and speed at both switches (m/s) and the Floquet matrix of the stride map.
 REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "hook", "floquet")
+#: A target speed more than this many times the seeding sweep's best speed along the heading
+#: is answered ``infeasible`` from the sweep (one polishing start instead of the multistart):
+#: the optimum on a heading is at most 1.11 times the sweep's best on the paper's robot (the
+#: sweep knows no hardware limits, so it often over-estimates).
+SWEEP_REACH_MARGIN = 1.25
 #: What a progress bar says while the gait NLP compiles.
 COMPILING = "compiling the gait NLP to C (once per machine and robot)"
 
@@ -240,6 +245,10 @@ class GaitOptimizer:
             goal, score = terms.GOALS["fastest"], vel @ d - 2 * np.abs(vel @ n)
         else:  # v = speed d as constraints; the objective is the regularisation alone
             goal, score = terms.GOALS["speed"], -np.hypot(*(vel - problem.speed * d).T)
+            early = self._infeasible_from_sweep(problem, grid, vel, score, d, lim)
+            if early is not None:
+                early.solve_time_s = time.perf_counter() - t0
+                return early
         picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), problem.starts)
         runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
                                 self._bounds(lim, goal), "start")
@@ -293,6 +302,40 @@ class GaitOptimizer:
         if fastest and sol.velocity @ np.array([math.cos(psi), math.sin(psi)]) < MIN_SPEED:
             return None  # no progress on the heading from here: let the cold solve decide
         sol.message = f"{problem.target_text}: {sol.speed:.4g} m/s (warm start)"
+        return sol
+
+    def _infeasible_from_sweep(self, problem: Problem, grid: np.ndarray, vel: np.ndarray,
+                               score: np.ndarray, d: np.ndarray, lim: Limits
+                               ) -> GaitSolution | None:
+        """``infeasible`` straight from the seeding sweep, for a target speed clearly above
+        every swept gait's speed along the heading (more than :data:`SWEEP_REACH_MARGIN`
+        times the best): the closest swept gait polished by one start of the closest-velocity
+        problem. None (the ordinary solve decides) when the target is within reach of the
+        sweep, or when the polished gait reaches it after all."""
+        along = vel @ d
+        finite = np.isfinite(along)
+        reach = float(np.max(along[finite])) if finite.any() else 0.0
+        if problem.speed <= SWEEP_REACH_MARGIN * max(reach, 0.0):
+            return None
+        picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), 1)
+        if not picked:
+            return None
+        goal = terms.GOALS["closest_velocity"]
+        runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
+                                self._bounds(lim, goal), "closest")
+        if not runs[0].converged:
+            return None
+        sol = GaitSolution(status=INFEASIBLE, message="", problem=problem, robot=self.robot,
+                           starts_tried=1, starts_converged=1,
+                           iterations=[runs[0].iterations], starts=runs)
+        self._fill(sol, runs[0], lim)
+        miss = abs((sol.heading_deg - problem.heading_deg + 180) % 360 - 180)
+        if miss <= 0.5 and abs(sol.speed - problem.speed) <= 0.005 * problem.speed:
+            return None  # reachable after all
+        sol.message = (f"{problem.target_text} is not reachable within the bounds; closest: "
+                       f"{sol.speed:.4g} m/s on heading {sol.heading_deg:.1f} deg (the "
+                       f"seeding sweep's fastest gait along the heading makes {reach:.4g} "
+                       f"m/s, less than {1 / SWEEP_REACH_MARGIN:.0%} of the target)")
         return sol
 
     def _closest(self, sol: GaitSolution, picked: list[np.ndarray], runs: list[Start],

@@ -56,6 +56,8 @@ FRACTIONS = (1.0, 0.8, 0.6, 0.4)
 #: short transition (the steering's corrections).
 MARGIN = 0.15
 FORMAT = "gaitopt gait library 2"
+#: Passes of warm re-solves from both neighbours after the cold solves.
+REFINE_PASSES = 2
 _DEG = math.pi / 180
 
 
@@ -289,16 +291,27 @@ class GaitLibrary:
         return Problem(**fields)
 
     def _compute(self) -> dict[tuple[float, float], Entry]:
-        total = len(self.headings) * len(self.fractions)
-        fastest: dict[float, GaitSolution] = {}
-        for i, h in enumerate(self.headings):
+        H, F = len(self.headings), len(self.fractions)
+        # every solve is a unit of the bar: the fastest cold solves, two passes of warm
+        # re-solves from both neighbours, the slower fractions
+        total = H + REFINE_PASSES * 2 * H + H * (F - 1)
+        done = 0
+
+        def tick(text: str) -> None:
             if self.progress:
-                self.progress(i, total, f"gait library: fastest on {h:g} deg")
+                self.progress(done, total, f"gait library: {text}")
+
+        fastest: dict[float, GaitSolution] = {}
+        for h in self.headings:
+            tick(f"fastest on {h:g} deg")
             fastest[h] = self.optimizer.solve(self._problem(h))
+            done += 1
         # a cold solve can stop on a slower local optimum: try the neighbours' orbits too
-        for _ in range(2):
+        for k in range(REFINE_PASSES):
             for i, h in enumerate(self.headings):
                 for j in (i - 1, (i + 1) % len(self.headings)):
+                    tick(f"neighbours of {h:g} deg (pass {k + 1}/{REFINE_PASSES})")
+                    done += 1
                     nb = fastest[self.headings[j]]
                     if nb.status != SUCCESS:
                         continue
@@ -308,15 +321,13 @@ class GaitLibrary:
                                                    or cand.speed > cur.speed * (1 + 1e-6)):
                         fastest[h] = cand
         entries: dict[tuple[float, float], Entry] = {}
-        done = len(self.headings)
         for h in self.headings:
             best = fastest[h]
             entries[(h, 1.0)] = _entry(h, 1.0, best)
             prev = best
             for f in self.fractions[1:]:
+                tick(f"{f:g} of the fastest on {h:g} deg")
                 done += 1
-                if self.progress:
-                    self.progress(done, total, f"gait library: {f:g} of the fastest on {h:g} deg")
                 if best.status != SUCCESS:
                     entries[(h, f)] = Entry(h, f, best.status)
                     continue
