@@ -19,6 +19,12 @@ the commands interleaved round by round. Four questions, each a ratio taken run 
 4. ``--speed 0.6`` (infeasible) against ``--speed 0.3`` (a feasible solve of the same kind);
    target <= 2.
 
+And a one-time cost: a fresh process's ``import gaitopt`` and first ``simulate`` after numpy
+and CasADi are imported (gaitopt's modules, the compiled library found by its recipe with no
+graph built, the run); ``--baseline-tree DIR`` times the same child with another source
+tree first on ``PYTHONPATH`` (e.g. the tree before issue 21, ``git worktree add``), side by
+side.
+
 Prints the CPU (from /proc/cpuinfo), the load average before and after, medians with the
 interquartile range.
 """
@@ -52,6 +58,18 @@ write_atomic({out!r}, lambda tmp: plot_climb(res, title="optimised gait\nline tw
              .savefig(tmp, dpi=130, format="png"))
 t2 = time.perf_counter()
 print(t2 - t1)
+"""
+
+
+FIRST_SIMULATE = r"""
+import time
+import numpy, casadi  # the libraries' own import is not gaitopt's
+t0 = time.perf_counter()
+import gaitopt
+res = gaitopt.simulate(gaitopt.Gait.from_degrees(0, -5, 180, 2))
+t1 = time.perf_counter()
+gaitopt.simulate(gaitopt.Gait.from_degrees(0, -5, 180, 2))
+print(t1 - t0, time.perf_counter() - t1)
 """
 
 
@@ -96,6 +114,8 @@ def main() -> None:
                     help="the gaitopt command to time (default: the one on PATH)")
     ap.add_argument("--python", default=sys.executable,
                     help="the Python of that installation (for the figure's own time)")
+    ap.add_argument("--baseline-tree", metavar="DIR",
+                    help="also time the first simulate of this source tree (PYTHONPATH)")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench-main-"))
     png = str(tmp / "gait.png")
@@ -110,6 +130,7 @@ def main() -> None:
         "infeasible": [g, "optimize", "--speed", "0.6", "--json"],
     }
     figure = [args.python, "-c", FIGURE.format(out=str(tmp / "figure.png"))]
+    first = [args.python, "-c", FIRST_SIMULATE]
     load0 = load()
     for c in cmds.values():  # warm the cache: compiled libraries, NLPs, indexes
         run(c)
@@ -117,6 +138,9 @@ def main() -> None:
     solve: dict[str, list[float]] = {k: [] for k in cmds}
     status: dict[str, str] = {}
     fig: list[float] = []
+    sim1: list[float] = []
+    sim2: list[float] = []
+    base1: list[float] = []
     for _ in range(args.reps):
         for k, c in cmds.items():
             w, out, _ = run(c)
@@ -125,6 +149,14 @@ def main() -> None:
             status[k] = out["status"] if out else "no JSON"
         fig.append(float(subprocess.run(figure, capture_output=True, text=True,
                                         check=True).stdout.strip().splitlines()[-1]))
+        a, b = subprocess.run(first, capture_output=True, text=True,
+                              check=True).stdout.split()[-2:]
+        sim1.append(float(a))
+        sim2.append(float(b))
+        if args.baseline_tree:
+            env = dict(os.environ, PYTHONPATH=args.baseline_tree)
+            base1.append(float(subprocess.run(first, capture_output=True, text=True, env=env,
+                                              check=True).stdout.split()[-2]))
     shutil.rmtree(tmp, ignore_errors=True)
     W = {k: np.array(v) for k, v in wall.items()}
     S = {k: np.array(v) for k, v in solve.items()}
@@ -152,6 +184,11 @@ def main() -> None:
                           "`--speed 0.3` (feasible)")):
         print(f"| {la} | {status[a]} | {q(list(W[a]))} | {lb}, {status[b]} | {q(list(W[b]))} | "
               f"{q(list(W[a] / W[b]))} |")
+    print(f"\na fresh process's `import gaitopt` and first `simulate` after numpy and CasADi "
+          f"(warm cache): {q(sim1)} s; its second `simulate`: {q([1000 * x for x in sim2])} ms")
+    if base1:
+        print(f"the same in {args.baseline_tree}: {q(base1)} s; ratio, run by run: "
+              f"{q(list(np.array(sim1) / np.array(base1)))}")
 
 
 if __name__ == "__main__":
