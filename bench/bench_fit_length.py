@@ -17,7 +17,9 @@ Measured side by side in one process, interleaved round by round, after a warm-u
    stance phase as the fit's prediction, the COM sampled at every RK4 step and linearly
    interpolated at the recording's times), from one start near the answer: the robot file's
    F and C, the true offset + 40 ms, the origin from the first samples. No scan, no
-   multistart.
+   multistart. The ratio is against this, the fastest loop; the same loop with a cubic spline
+   through the samples (closer to the fit's Hermite interpolant: the same F and C as the fit
+   to 1e-3) is slower and shown beside it.
 
 Prints a Markdown table: medians with the interquartile range, the ratio fit / baseline
 per length and the ratio of the fit's time at the longest to the shortest recording.
@@ -32,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
 HERE = Path(__file__).resolve().parent
@@ -63,8 +66,12 @@ def make_run(strides: int, seed: int = 0) -> Run:
     return Run(rec, Gait.from_degrees(*GAIT))
 
 
-def baseline(run: Run) -> tuple[np.ndarray, int]:
-    """scipy least_squares over gaitopt.simulate from near the answer: (z, evaluations)."""
+def baseline(run: Run, cubic: bool = False) -> tuple[np.ndarray, int]:
+    """scipy least_squares over gaitopt.simulate from near the answer: (z, evaluations).
+
+    The COM at the recording's times: linear interpolation between the simulation's samples
+    (the fastest), or a cubic spline through them (``cubic``: slower, and closer to the
+    fit's Hermite interpolant)."""
     rob = load_robot()
     g, rec = run.gait, run.recording
     steps = int(np.ceil((rec.t[-1] - fd.OFFSET + 0.2) / (g.tp / 2))) + 1
@@ -76,6 +83,11 @@ def baseline(run: Run) -> tuple[np.ndarray, int]:
         if not res.success:
             return None
         tau = rec.t - z[2]
+        if cubic:
+            t, first = np.unique(res.t, return_index=True)  # a switch repeats its instant
+            com = CubicSpline(t, res.com[first])(np.clip(tau, 0.0, t[-1]))
+            com[tau < 0] = res.com[0]  # at rest before the gait
+            return com
         return np.column_stack([np.interp(tau, res.t, res.com[:, 0]),
                                 np.interp(tau, res.t, res.com[:, 1])])
 
@@ -102,6 +114,7 @@ def main() -> None:
     for n in lengths:  # warm-up: compiled functions loaded, caches filled
         fit([runs[n]])
         baseline(runs[n])
+        baseline(runs[n], cubic=True)
     times: dict[tuple[int, str], list[float]] = {}
     answers: dict[tuple[int, str], tuple] = {}
     for _ in range(args.reps):
@@ -111,8 +124,12 @@ def main() -> None:
             t1 = time.perf_counter()
             z, nfev = baseline(runs[n])
             t2 = time.perf_counter()
+            zc, _ = baseline(runs[n], cubic=True)
+            t3 = time.perf_counter()
             times.setdefault((n, "fit"), []).append(t1 - t0)
             times.setdefault((n, "base"), []).append(t2 - t1)
+            times.setdefault((n, "cubic"), []).append(t3 - t2)
+            answers[(n, "cubic")] = (zc[0], zc[1])
             answers[(n, "fit")] = (res.params["F"], res.params["C"], res.stderr["F"],
                                    res.stderr["C"], res.runs[0].time_offset_s)
             answers[(n, "base")] = (z[0], z[1], nfev, z[2])
@@ -124,18 +141,20 @@ def main() -> None:
     print(f"{cpu_name()}, {len(__import__('os').sched_getaffinity(0))} CPUs; python "
           f"{platform.python_version()}, numpy {np.__version__}; {args.reps} interleaved "
           "rounds, medians (IQR)\n")
-    print("| strides (frames) | `fit` (s) | baseline: least_squares over `simulate` (s) | "
-          "fit / baseline | F, C fit (N, N s/m) | F, C baseline | baseline evaluations |")
-    print("|---:|---:|---:|---:|---|---|---:|")
+    print("| strides (frames) | `fit` (s) | baseline: least_squares over `simulate`, linear "
+          "(s) | fit / baseline | the same, cubic spline (s) | F, C fit (N, N s/m) | F, C "
+          "baseline linear; cubic | baseline evaluations |")
+    print("|---:|---:|---:|---:|---:|---|---|---:|")
     for n in lengths:
-        f, b = q(times[(n, "fit")]), q(times[(n, "base")])
+        f, b, c = q(times[(n, "fit")]), q(times[(n, "base")]), q(times[(n, "cubic")])
         ratios = np.array(times[(n, "fit")]) / np.array(times[(n, "base")])
-        fa, ba = answers[(n, "fit")], answers[(n, "base")]
+        fa, ba, ca = answers[(n, "fit")], answers[(n, "base")], answers[(n, "cubic")]
         print(f"| {n} ({len(runs[n].recording.t)}) | {f[0]:.3f} ({f[1]:.3f}-{f[2]:.3f}) | "
               f"{b[0]:.3f} ({b[1]:.3f}-{b[2]:.3f}) | {np.median(ratios):.2f} "
               f"({np.percentile(ratios, 25):.2f}-{np.percentile(ratios, 75):.2f}) | "
+              f"{c[0]:.3f} ({c[1]:.3f}-{c[2]:.3f}) | "
               f"{fa[0]:.4f} ± {fa[2]:.3f}, {fa[1]:.3f} ± {fa[3]:.3f} | {ba[0]:.4f}, "
-              f"{ba[1]:.3f} | {ba[2]} |")
+              f"{ba[1]:.3f}; {ca[0]:.4f}, {ca[1]:.3f} | {ba[2]} |")
     lo, hi = lengths[0], lengths[-1]
     growth = np.array(times[(hi, "fit")]) / np.array(times[(lo, "fit")])
     print(f"\nfit time {hi} strides / {lo} strides: median {np.median(growth):.2f} "

@@ -361,8 +361,9 @@ class SensitivityProfile:
     the nodes), ``dY`` (their sensitivities, 4 x nodes+1 x k) and ``dfeet`` (the
     sensitivities of the foothold grabbed at the step's end, 2 x k). Both step Functions
     are bound once to fixed buffers (:class:`gaitopt.model.codegen.BufferedCaller`), so a
-    step is one compiled call; set the parameter vector with :meth:`begin`. Not
-    thread-safe: one profile per thread.
+    stride is one compiled call, and its outputs are fixed arrays overwritten by the next
+    stride (the stride core copies what it records); set the parameter vector with
+    :meth:`begin`. Not thread-safe: one profile per thread.
     """
 
     n = 1
@@ -373,6 +374,10 @@ class SensitivityProfile:
         self._stride = BufferedCaller(units["stride"])
         self.k, self.n1 = k, nodes + 1
         self._dur = np.zeros((1, 2))
+        n1 = nodes + 1  # the outputs of a stride: overwritten by the next (the core copies)
+        self._Y, self._dY = np.empty((1, 2, 4, n1)), np.empty((1, 2, 4, n1, k))
+        self._feet, self._dfeet = np.empty((1, 2, 2)), np.empty((1, 2, 2, k))
+        self._steps = {"Y": self._Y, "dY": self._dY, "dfeet": self._dfeet}
 
     def begin(self, p: np.ndarray) -> None:
         """Set the parameter vector p (SI) of the run."""
@@ -387,8 +392,7 @@ class SensitivityProfile:
     def stride(self, j: int, x: np.ndarray, hand: np.ndarray, steps: int = 2) -> Piece:
         """Stride j (the left step, then the right one unless ``steps`` is 1)."""
         k, n1 = self.k, self.n1
-        Y, dY = np.empty((1, 2, 4, n1)), np.empty((1, 2, 4, n1, k))
-        feet, dfeet = np.empty((1, 2, 2)), np.empty((1, 2, 2, k))
+        Y, dY, feet, dfeet = self._Y, self._dY, self._feet, self._dfeet
         c = self._stride if steps == 2 else self._left
         c.arg["xs"][:], c.arg["hand"][:], c.arg["Sh"][:] = x[0], hand[0, :2], hand[0, 2:]
         c()
@@ -408,7 +412,7 @@ class SensitivityProfile:
             feet[0, i] = h
             dfeet[0, i] = Sh.reshape(k, 2).T  # vec(2 x k) is column-major
         return Piece(x=xs[None, :].copy(), hand=np.concatenate([h, Sh])[None, :], feet=feet,
-                     steps={"Y": Y, "dY": dY, "dfeet": dfeet})
+                     steps=self._steps)
 
 
 class Predictor:

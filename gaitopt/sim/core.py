@@ -164,9 +164,13 @@ def run_strides(profile: StrideProfile, x0: np.ndarray, hand0: np.ndarray, steps
         piece = profile.stride(j, x, hand, m)
         times[k + 1:k + 1 + m] = times[k] + np.cumsum(profile.durations(j)[:, :m], axis=1).T
         feet[k + 1:k + 1 + m] = piece.feet[:, :m].transpose(1, 0, 2)
-        ok = np.isfinite(piece.feet[:, :m]).all(axis=2)  # (n, m)
-        for out in piece.steps.values():
-            ok &= np.isfinite(out[:, :m].reshape(n, m, -1)).all(axis=2)
+        outs = [piece.feet, *piece.steps.values()]
+        if all(np.isfinite(out[:, :m]).all() for out in outs):  # the usual case, at once
+            ok = np.ones((n, m), dtype=bool)
+        else:  # which climbs and steps: (n, m)
+            ok = np.isfinite(piece.feet[:, :m]).all(axis=2)
+            for out in piece.steps.values():
+                ok &= np.isfinite(out[:, :m].reshape(n, m, -1)).all(axis=2)
         for name in record:
             out = piece.steps[name]
             if name not in rec:
