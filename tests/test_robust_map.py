@@ -62,3 +62,38 @@ def test_the_graph_does_not_grow_with_the_scenarios(nlp3):
     assert b < 1.5 * a, (a, b)  # an unrolled NLP would be 3x
     per = nlp3._scenario_rows.total + 3  # its rows, worst case, two tolerance rows
     assert nine.rows.total - nlp3.rows.total == 6 * per
+
+
+def _unrolled_g(nlp: RobustNLP) -> ca.Function:
+    """The robust constraints built the way they were before the map: one stride per
+    scenario, each with its own context, stacked in the same order (gait rows, each
+    scenario's blocks, worst case, tolerance)."""
+    from gaitopt.optim import terms
+    from gaitopt.optim.shooting import stride
+
+    K, M = nlp.K, nlp.nodes
+    w = ca.MX.sym("w", model.N_GAIT)
+    t, s = ca.MX.sym("t"), ca.MX.sym("s")
+    strides = [stride(M, w, tag=f"_{k}") for k in range(K)]
+    d, n = ca.MX.sym("direction", 2), ca.MX.sym("normal", 2)
+    w_t, w_s = ca.MX.sym("w_t"), ca.MX.sym("w_s")
+    par = ca.vertcat(d, n, w_t, w_s, *[tr.phys for tr in strides])
+    z = ca.vertcat(w, t, s, *[ca.vertcat(ca.vec(tr.XL), ca.vec(tr.XR)) for tr in strides])
+    ctxs = [terms.Context.of(tr, {"direction": d, "normal": n, "speed": 0.0,
+                                  "phys": tr.phys}, ROBOT) for tr in strides]
+    gait_blocks = tuple(b for b in terms.BLOCKS if not b.per_scenario and not b.target)
+    exprs = [terms.constraints(ctxs[0], gait_blocks)[0]]
+    for c in ctxs:
+        exprs.append(terms.constraints(c, tuple(b for b in terms.BLOCKS if b.per_scenario))[0])
+    exprs.append(ca.vertcat(*[t - c.along for c in ctxs]))
+    exprs.append(ca.vertcat(*[ca.vertcat(c.across - s * c.along, -c.across - s * c.along)
+                              for c in ctxs]))
+    return ca.Function("unrolled", [z, par], [ca.vertcat(*exprs)])
+
+
+def test_the_mapped_constraints_are_the_unrolled_ones(nlp3):
+    z, par = _point(nlp3, seed=4)
+    want = np.array(_unrolled_g(nlp3)(z, par)).ravel()
+    got = np.array(nlp3.g(z, par)).ravel()
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
