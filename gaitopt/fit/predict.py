@@ -164,13 +164,45 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
         (eqs. 9-12). The sensitivities are forward-mode AD, propagated through every RK4 step
         (the variational equations of the discrete scheme: exact for the computed values).
     """
-    k, n = len(names), nodes
+    k = len(names)
     xs0, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
+    p = ca.MX.sym("p", model.N_PARAM)
+    C, dC = coefficient_tables(side, nodes, names)(p)
+    tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none")
+    outs = list(step_core(side, nodes, names)(xs0, hand, Sh, p, C, dC))
+    return ca.Function(f"fit_step_{tag}", [xs0, hand, Sh, p], outs,
+                       ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
+
+
+@cache
+def coefficient_tables(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
+    """The time-only coefficients of one side's step at its RK4 nodes and midpoints.
+
+    ``f(p) -> (C[3 x 2n+1], dC[3k x 2n+1])``: the EOM's coefficients (r, r_dot, drive;
+    :func:`_coefficients`) at (j / 2n) tp / 2 from the step's start, j = 0..2n, and their
+    sensitivities to the named parameters. The prescribed motion has period tp, so every
+    step of a side has the same tables: a run computes them once.
+    """
+    n = nodes
     p = ca.MX.sym("p", model.N_PARAM)
     half = p[model.INDEX["tp"]] / 2
     ta = 0 if side == model.LEFT else half
     C, dC = _coefficients(side, names).map(2 * n + 1)(
         ta + half * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T, p)  # ends and midpoints
+    tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none")
+    return ca.Function(f"fit_tables_{tag}", [p], [C, ca.densify(dC)], ["p"], ["C", "dC"])
+
+
+@cache
+def step_core(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
+    """:func:`step_function` with the step's :func:`coefficient_tables` as inputs:
+    ``f(xs, hand, Sh, p, C, dC) -> (Y, dY, xs_next, hand_next, Sh_next)``."""
+    k, n = len(names), nodes
+    xs0, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
+    p = ca.MX.sym("p", model.N_PARAM)
+    C, dC = ca.MX.sym("C", 3, 2 * n + 1), ca.MX.sym("dC", 3 * k, 2 * n + 1)
+    half = p[model.INDEX["tp"]] / 2
+    ta = 0 if side == model.LEFT else half
     step = _rk4_sens_step(names).mapaccum(n)
     XS = step(xs0, C[:, 0:2 * n:2], C[:, 1:2 * n:2], C[:, 2:2 * n + 1:2],
               dC[:, 0:2 * n:2], dC[:, 1:2 * n:2], dC[:, 2:2 * n + 1:2], p, half / n)
@@ -180,28 +212,32 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
                                         hand, Sh)
     xs_next, hand_next, Sh_next = _reset_sens(side, names)(ta + half, XS[:, -1], hand, Sh, p)
     tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none")
-    return ca.Function(f"fit_step_{tag}", [xs0, hand, Sh, p],
+    return ca.Function(f"fit_step_core_{tag}", [xs0, hand, Sh, p, C, dC],
                        [Y, dY, xs_next, hand_next, Sh_next],
-                       ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
+                       ["xs", "hand", "Sh", "p", "C", "dC"],
+                       ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
 
 
 def stride_function(nodes: int, names: tuple[str, ...]) -> ca.Function:
-    """The left step then the right one (:func:`step_function`) as one Function: a stride.
+    """The left step then the right one (:func:`step_core`) as one Function: a stride.
 
-    ``f(xs, hand, Sh, p) -> (Y_L, dY_L, hand_L, Sh_L, Y_R, dY_R, xs_next, hand_next,
-    Sh_next)``: each step's nodes and sensitivities, the foothold grabbed after the left step
-    (with its sensitivities) and the state and foothold after the stride.
+    ``f(xs, hand, Sh, p, CL, dCL, CR, dCR) -> (Y_L, dY_L, hand_L, Sh_L, Y_R, dY_R, xs_next,
+    hand_next, Sh_next)``: with both sides' :func:`coefficient_tables`, each step's nodes and
+    sensitivities, the foothold grabbed after the left step (with its sensitivities) and the
+    state and foothold after the stride.
     """
-    left, right = (step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT))
+    left, right = (step_core(side, nodes, names) for side in (model.LEFT, model.RIGHT))
     k = len(names)
     xs, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
     p = ca.MX.sym("p", model.N_PARAM)
-    YL, dYL, xs1, h1, Sh1 = left(xs, hand, Sh, p)
-    YR, dYR, xs2, h2, Sh2 = right(xs1, h1, Sh1, p)
+    tabs = [ca.MX.sym(nm, 3 * r, 2 * nodes + 1) for nm, r in (("CL", 1), ("dCL", k),
+                                                               ("CR", 1), ("dCR", k))]
+    YL, dYL, xs1, h1, Sh1 = left(xs, hand, Sh, p, tabs[0], tabs[1])
+    YR, dYR, xs2, h2, Sh2 = right(xs1, h1, Sh1, p, tabs[2], tabs[3])
     tag = f"{nodes}_" + ("_".join(names) or "none")
-    return ca.Function(f"fit_stride_{tag}", [xs, hand, Sh, p],
+    return ca.Function(f"fit_stride_{tag}", [xs, hand, Sh, p, *tabs],
                        [YL, dYL, h1, Sh1, YR, dYR, xs2, h2, Sh2],
-                       ["xs", "hand", "Sh", "p"],
+                       ["xs", "hand", "Sh", "p", "CL", "dCL", "CR", "dCR"],
                        ["Y_L", "dY_L", "hand_L", "Sh_L", "Y_R", "dY_R", "xs_next", "hand_next",
                         "Sh_next"])
 
@@ -209,16 +245,19 @@ def stride_function(nodes: int, names: tuple[str, ...]) -> ca.Function:
 @cache
 def step_units(nodes: int, names: tuple[str, ...],
                use_compiled: bool = True) -> dict[int | str, ca.Function]:
-    """Both sides' :func:`step_function` and the :func:`stride_function`, compiled to C as
-    one library (cached on disk): by side, and the stride under ``"stride"``."""
+    """Both sides' :func:`step_function`, the :func:`stride_function` and both sides'
+    :func:`coefficient_tables`, compiled to C as one library (cached on disk): by side, the
+    stride under ``"stride"``, the tables under ``"tables_L"`` and ``"tables_R"``."""
     # (every Function in the graph has a side- and parameter-specific name: functions of one
     # library must not share a name)
     funs = [step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT)]
     funs.append(stride_function(nodes, names))
+    funs += [coefficient_tables(side, nodes, names) for side in (model.LEFT, model.RIGHT)]
     if use_compiled:
         tag = "_".join(names) or "none"
         funs = compiled_library(f"fit_steps_{nodes}_{tag}", funs)
-    return {model.LEFT: funs[0], model.RIGHT: funs[1], "stride": funs[2]}
+    return {model.LEFT: funs[0], model.RIGHT: funs[1], "stride": funs[2], "tables_L": funs[3],
+            "tables_R": funs[4]}
 
 
 def step_callers(nodes: int, names: tuple[str, ...],
@@ -372,6 +411,7 @@ class SensitivityProfile:
     def __init__(self, units: dict[int | str, ca.Function], k: int, nodes: int) -> None:
         self._left = BufferedCaller(units[model.LEFT])  # a run that ends after a left step
         self._stride = BufferedCaller(units["stride"])
+        self._tables = [BufferedCaller(units[t]) for t in ("tables_L", "tables_R")]
         self.k, self.n1 = k, nodes + 1
         self._dur = np.zeros((1, 2))
         n1 = nodes + 1  # the outputs of a stride: overwritten by the next (the core copies)
@@ -383,6 +423,10 @@ class SensitivityProfile:
         """Set the parameter vector p (SI) of the run."""
         self._left.arg["p"][:] = p
         self._stride.arg["p"][:] = p
+        for tab, (c, dc) in zip(self._tables, (("CL", "dCL"), ("CR", "dCR"))):
+            tab.arg["p"][:] = p  # each side's time-only coefficients, once per run
+            tab()
+            self._stride.arg[c][:], self._stride.arg[dc][:] = tab.res["C"], tab.res["dC"]
         self._dur[:] = float(p[model.INDEX["tp"]]) / 2
 
     def durations(self, j: int) -> np.ndarray:

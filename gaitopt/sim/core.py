@@ -24,6 +24,7 @@ tick at a time rather than a stride at a time; it uses the same divergence messa
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -156,19 +157,22 @@ def run_strides(profile: StrideProfile, x0: np.ndarray, hand0: np.ndarray, steps
     times[0] = t0
     rec: dict[str, np.ndarray] = {}
     alive = np.ones(n, dtype=bool)
+    live = n  # climbs still going
     done = np.full(n, steps, dtype=int)
     errors = [""] * n
     x_end, hand_end = x.copy(), hand.copy()
     for j in range((steps + 1) // 2):
         k, m = 2 * j, min(2, steps - 2 * j)  # the stride's first step (0-based), its steps
         piece = profile.stride(j, x, hand, m)
-        times[k + 1:k + 1 + m] = times[k] + np.cumsum(profile.durations(j)[:, :m], axis=1).T
+        dur = profile.durations(j)
+        times[k + 1] = times[k] + dur[:, 0]
+        if m == 2:
+            times[k + 2] = times[k] + (dur[:, 0] + dur[:, 1])  # as a cumulative sum
         feet[k + 1:k + 1 + m] = piece.feet[:, :m].transpose(1, 0, 2)
         outs = [piece.feet, *piece.steps.values()]
-        if all(np.isfinite(out[:, :m]).all() for out in outs):  # the usual case, at once
-            ok = np.ones((n, m), dtype=bool)
-        else:  # which climbs and steps: (n, m)
-            ok = np.isfinite(piece.feet[:, :m]).all(axis=2)
+        ok = None  # every output finite: a non-finite value makes its sum non-finite
+        if not math.isfinite(sum(float(np.sum(out[:, :m])) for out in outs)):
+            ok = np.isfinite(piece.feet[:, :m]).all(axis=2)  # which climbs and steps: (n, m)
             for out in piece.steps.values():
                 ok &= np.isfinite(out[:, :m].reshape(n, m, -1)).all(axis=2)
         for name in record:
@@ -176,17 +180,21 @@ def run_strides(profile: StrideProfile, x0: np.ndarray, hand0: np.ndarray, steps
             if name not in rec:
                 rec[name] = np.full((n, steps) + out.shape[2:], np.nan)
             rec[name][:, k:k + m] = out[:, :m]
-        if not ok.all():  # the one divergence check: the first non-finite step of each climb
-            for g in np.flatnonzero(alive & ~ok.all(axis=1)):
+        if ok is not None and not ok.all():  # the one divergence check: the first
+            for g in np.flatnonzero(alive & ~ok.all(axis=1)):  # non-finite step of each climb
                 bad = k + int(np.argmin(ok[g]))
                 errors[g] = diverged_message(bad + 1, float(times[bad, g]),
                                              float(times[bad + 1, g]), profile.hint)
                 done[g] = bad
                 alive[g] = False
+                live -= 1
         x, hand = piece.x, piece.hand
         if m == 2:
-            x_end[alive], hand_end[alive] = x[alive], hand[alive]
-        if not alive.any():
+            if live == n:
+                x_end[...], hand_end[...] = x, hand
+            else:
+                x_end[alive], hand_end[alive] = x[alive], hand[alive]
+        if live == 0:
             break
     for g in np.flatnonzero(~alive):  # nothing of a climb after its failed step
         feet[done[g] + 1:, g] = np.nan
