@@ -186,3 +186,28 @@ def test_one_subcommand_parses_as_in_the_whole_parser():
         assert a == b, name
     # a word that is no command gets the whole parser (and argparse's own error)
     assert set(subparsers(build_parser(["bogus"]))) == set(full)
+
+
+_CONSOLE = textwrap.dedent("""
+    import atexit, sys
+    marker = sys.argv[1]
+    atexit.register(lambda: open(marker, "w").write("exit functions ran"))
+    sys.argv = ["gaitopt"] + sys.argv[2:]
+    from gaitopt.cli import main
+    sys.exit(main())
+""")
+
+
+@pytest.mark.parametrize("argv,code", [(["optimize", "--speed", "-1"], 2),
+                                       (["simulate", "--steps", "2", "--json"], 0)])
+def test_the_console_entry_ends_with_its_status_output_and_exit_functions(tmp_path, argv,
+                                                                           code):
+    marker = tmp_path / "atexit.txt"
+    proc = subprocess.run([sys.executable, "-c", _CONSOLE, str(marker), *argv],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == code, proc.stderr
+    assert marker.read_text() == "exit functions ran"
+    if code == 0:
+        assert json.loads(proc.stdout)["status"] == "success"
+    else:
+        assert proc.stderr.count("\n") == 1 and "--speed" in proc.stderr

@@ -15,13 +15,48 @@ EXIT_INTERRUPTED = 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no import
-    """Entry point of the ``gaitopt`` console script; returns the exit status."""
+    """Entry point of the ``gaitopt`` console script; returns the exit status.
+
+    Without ``argv`` (the console script, ``python -m gaitopt.cli``) the process ends here
+    once the command is done (:func:`exit_now`); with ``argv`` (a caller in Python) it
+    returns.
+    """
     try:
         from .app import main as app_main
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return app_main(argv)
+    code = app_main(argv)
+    if argv is None:
+        exit_now(code)
+    return code
+
+
+def exit_now(code: int) -> None:
+    """End the command's process with ``code`` without the interpreter's teardown.
+
+    Unloading the libraries at exit costs a finished command about 0.1 s (CasADi's shared
+    library alone 45 ms, numpy 25 ms), more than loading a cached NLP. The output is
+    flushed and the registered exit functions run (``atexit``: logging, temporary files);
+    then the process ends at once. When other threads or child processes are still running,
+    or the output cannot be flushed, this returns and the interpreter exits as usual.
+    """
+    import atexit
+    import os
+    import threading
+
+    if threading.active_count() > 1:
+        return
+    mp = sys.modules.get("multiprocessing")
+    if mp is not None and mp.active_children():
+        return
+    try:
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        return  # let the interpreter report or ignore it as it would
+    os._exit(code)
 
 
 def build_parser() -> argparse.ArgumentParser:  # noqa: F821
@@ -31,4 +66,4 @@ def build_parser() -> argparse.ArgumentParser:  # noqa: F821
     return app_build_parser()
 
 
-__all__ = ["EXIT_INTERRUPTED", "build_parser", "main"]
+__all__ = ["EXIT_INTERRUPTED", "build_parser", "exit_now", "main"]
