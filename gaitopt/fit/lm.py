@@ -54,7 +54,8 @@ class LMResult:
 
 def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                         max_iter: int = 100, ftol: float = 1e-10, xtol: float = 1e-10,
-                        gtol: float = 1e-8, stop: Callable[[int, float], str] | None = None
+                        gtol: float = 1e-8,
+                        stop: Callable[[int, float, float], str] | None = None
                         ) -> LMResult | None:
     """Minimise 1/2 norm(fun(z)[0])^2 on [lo, hi] from z0.
 
@@ -106,6 +107,11 @@ def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.
             gn_red = 0.5 * float(b @ np.linalg.lstsq(A, b, rcond=None)[0])
         except np.linalg.LinAlgError:
             gn_red = np.inf
+        if stop is not None:
+            why = stop(it, cost, cost - gn_red)
+            if why:
+                message = why
+                break
         while True:
             try:
                 ds = np.linalg.solve(A + lam * np.eye(len(b)), b)
@@ -150,9 +156,4 @@ def levenberg_marquardt(fun: ResidualFn, z0: np.ndarray, lo: np.ndarray, hi: np.
         if step_s <= xtol * (zs_norm + xtol):
             message, converged = "relative step below xtol", True
             break
-        if stop is not None:
-            why = stop(it, cost)
-            if why:
-                message = why
-                break
     return LMResult(z, r, J, cost, converged, message, it, nev)

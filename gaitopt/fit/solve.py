@@ -45,28 +45,25 @@ METHODS = ("xy", "lateral")
 MAX_ROTATION = math.radians(20)
 #: How far before the first sample the gait may have started, in strides.
 EARLY_STRIDES = 2.0
-#: A full-fit start is abandoned once its cost has settled more than this many times above
-#: the best converged start's (:meth:`Calibration.solve`).
+#: A full-fit start is abandoned once the minimum of its linearised residuals is more than this
+#: many times the best converged start's sum of squares (:meth:`Calibration.solve`).
 ABANDON_RATIO = 4.0
-#: "Settled": an accepted step lowered the cost by less than this fraction of it.
-SETTLED = 0.1
 
 
 class _Screen:
-    """The test of :meth:`Calibration.solve` that ends a full-fit start in another basin:
-    its cost settled above ``ratio`` times the best converged cost of ``tried``."""
+    """The test of :meth:`Calibration.solve` that ends a full-fit start in another basin: the
+    minimum of its residuals linearised where it stands (what the Gauss-Newton model says
+    any step from there can reach) is above ``ratio`` times the best converged cost of
+    ``tried``."""
 
     def __init__(self, tried: list[LMResult], ratio: float | None) -> None:
         conv = [r.cost for r in tried if r.converged]
         self.bound = ratio * min(conv) if conv and ratio is not None else math.inf
-        self.last = math.inf
 
-    def __call__(self, iterations: int, cost: float) -> str:
-        settled = self.last - cost < SETTLED * cost
-        self.last = cost
-        if settled and cost > self.bound:
-            return (f"abandoned after {iterations} iterations: the sum of squares settled "
-                    f"at {cost:.3g}, above {self.bound:.3g} (another basin)")
+    def __call__(self, iterations: int, cost: float, model_min: float) -> str:
+        if model_min > self.bound:
+            return (f"abandoned at iteration {iterations}: the minimum of the linearised "
+                    f"residuals, {model_min:.3g}, is above {self.bound:.3g} (another basin)")
         return ""
 
 
@@ -316,11 +313,13 @@ class Calibration:
         progress : callable, optional
             ``progress(done, total, text)``.
         abandon_ratio : float or None
-            A start whose sum of squares has settled (an accepted step lowered it by less
-            than :data:`SETTLED` of itself) more than this many times above the best
-            converged start's is abandoned there: it has found another basin (typically the
-            gait shifted by a stride) and cannot be the answer. None: every start runs to
-            convergence (the same answer, slower).
+            A start is abandoned as soon as the minimum of its residuals linearised where it
+            stands (the sum of squares the Gauss-Newton model says a step can reach) is more
+            than this many times the best converged start's sum of squares: it is in another
+            basin (typically the gait shifted by a stride) and cannot be the answer (on the
+            test recordings that minimum, at a start's first iteration, is within 1.4x of
+            where the start ends). None: every start runs to convergence (the same answer,
+            slower).
         """
         for name, v in (("starts", starts), ("max_iter", max_iter)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
