@@ -358,7 +358,9 @@ def test_a_recording_of_another_gait_is_not_a_calibration(climb, tmp_path, capsy
     code, _, err = run(capsys, "fit", str(climb), "--Am", "10", "--Om", "5", "--phim", "180",
                        "--tp", "1.5", "-o", str(out))
     one_line(code, err, codes=(1,))
-    assert "far above the data's own noise" in err and not out.exists()
+    # failed either way: no start converges, or the best one is far from the data
+    assert ("far above the data's own noise" in err or "did not converge" in err)
+    assert not out.exists()
 
 
 def test_a_non_finite_fit_is_failed_in_the_library(climb):

@@ -44,6 +44,7 @@ from gaitopt.fit.data import (
     noise_level,
 )
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
+from gaitopt.fit.offset_scan import offset_costs, scan_grid
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
 from gaitopt.fit.predict import DEFAULT_NODES, Prediction, Predictor
 from gaitopt.fit.result import FitResult, RunFit
@@ -55,9 +56,6 @@ METHODS = ("xy", "lateral")
 MAX_ROTATION = math.radians(20)
 #: How far before the first sample the gait may have started, in strides.
 EARLY_STRIDES = 2.0
-#: Most samples of a run the time-offset scan evaluates at every grid offset (every j-th
-#: sample of a longer run; the refinement and the fit use them all).
-SCAN_SAMPLES = 2000
 #: A fit whose RMS residual exceeds this many times the data's own noise
 #: (:func:`gaitopt.fit.data.noise_level`) does not describe the data: failed.
 RESIDUAL_NOISE_RATIO = 10.0
@@ -66,6 +64,26 @@ RESIDUAL_NOISE_RATIO = 10.0
 RESIDUAL_FLOOR_M = 0.01
 #: Most points of the dense fitted COM path kept for plots.
 MAX_PATH_POINTS = 50_000
+#: A full-fit start is abandoned once the minimum of its linearised residuals is more than this
+#: many times the best converged start's sum of squares (:meth:`Calibration.solve`).
+ABANDON_RATIO = 4.0
+
+
+class _Screen:
+    """The test of :meth:`Calibration.solve` that ends a full-fit start in another basin: the
+    minimum of its residuals linearised where it stands (what the Gauss-Newton model says
+    any step from there can reach) is above ``ratio`` times the best converged cost of
+    ``tried``."""
+
+    def __init__(self, tried: list[LMResult], ratio: float | None) -> None:
+        conv = [r.cost for r in tried if r.converged]
+        self.bound = ratio * min(conv) if conv and ratio is not None else math.inf
+
+    def __call__(self, iterations: int, cost: float, model_min: float) -> str:
+        if model_min > self.bound:
+            return (f"abandoned at iteration {iterations}: the minimum of the linearised "
+                    f"residuals, {model_min:.3g}, is above {self.bound:.3g} (another basin)")
+        return ""
 
 
 @dataclass
@@ -206,23 +224,26 @@ class Calibration:
             origin = np.array([z[c["ox"]], z[c["oy"]] if "oy" in c else 0.0])
         return off, origin, float(z[c["rot"]]) if "rot" in c else 0.0
 
-    def run_residual(self, s: _Setup, tr: Prediction, z: np.ndarray, jac: bool = True
-                     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Residuals (predicted - measured, m) of one run and their Jacobian in z."""
+    def run_residual(self, s: _Setup, tr: Prediction, z: np.ndarray, jac: bool = True,
+                     params: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """Residuals (predicted - measured, m) of one run and their Jacobian in z
+        (``params`` False: the fitted parameters' columns left zero, for a nuisance-only
+        refinement)."""
         off, origin, phi = self.nuisance(s, z)
         rec = s.run.recording
-        com, rate, dpar = tr.at(rec.t - off, sensitivities=jac)
+        com, rate, dpar = tr.at(rec.t - off, sensitivities=jac and params)
         R, dR = rotation(phi)
         res = origin + com @ R.T - rec.xy
         keep = slice(0, 1) if self.method == "lateral" else slice(0, 2)
         r = res[:, keep].ravel()
         if not jac:
             return r, None
-        if dpar is None:  # Prediction.at gives them whenever they are asked for
+        if params and dpar is None:  # Prediction.at gives them whenever they are asked for
             raise RuntimeError("the trajectory gave no parameter sensitivities")
         J = np.zeros((len(r), self.n_unknowns))
         k = len(self.names)
-        J[:, :k] = np.einsum("ij,njk->nik", R, dpar)[:, keep].reshape(len(r), k)
+        if dpar is not None:
+            J[:, :k] = np.einsum("ij,njk->nik", R, dpar)[:, keep].reshape(len(r), k)
         c = s.cols
         if "offset" in c:
             J[:, c["offset"]] = (-(rate @ R.T))[:, keep].ravel()
@@ -256,28 +277,22 @@ class Calibration:
         """Time offsets (s) at the best local minima of the cost over a fine offset grid.
 
         At every grid offset the origin is solved in closed form (its least-squares value,
-        the mean difference); the grid spacing is half the sample period (at most tp / 100). A
-        run of more than :data:`SCAN_SAMPLES` samples is scanned on every j-th of them. The
-        seed from the first large motion in the data is added.
+        the mean difference); the grid spacing is the sample period over the smallest
+        integer that makes it at most half the sample period and tp / 100, and the model is
+        evaluated once on the grid of gait times all offsets share
+        (:func:`gaitopt.fit.offset_scan.offset_costs`: O(L log L) for L samples). The seed
+        from the first large motion in the data is added.
         """
         rec, (lo, hi) = s.run.recording, s.off_bounds
         if hi <= lo:
             return [lo]
-        every = int(math.ceil(len(rec.t) / SCAN_SAMPLES))  # a long run: a subset of samples
-        t_scan, xy_scan = rec.t[::every], rec.xy[::every]
-        dt = min(rec.sample_period * every / 2, s.run.gait.tp / 100)
-        grid = np.linspace(lo, hi, int(math.ceil((hi - lo) / dt)) + 1)
-        costs = np.empty(len(grid))
+        delta, n_off = scan_grid(lo, hi, rec.sample_period,
+                                 min(rec.sample_period / 2, s.run.gait.tp / 100))
+        grid = lo + delta * np.arange(n_off)
         axes = 1 if self.method == "lateral" else 2
-        for i0 in range(0, len(grid), 256):
-            g = grid[i0:i0 + 256]
-            com = tr.at(t_scan[None, :] - g[:, None], sensitivities=False)[0]
-            d = xy_scan[None, :, :axes] - com[..., :axes]
-            if s.run.origin is None:
-                d = d - d.mean(axis=1, keepdims=True)
-            else:
-                d = d - np.asarray(s.run.origin)[:axes]
-            costs[i0:i0 + 256] = np.sum(d * d, axis=(1, 2))
+        costs = offset_costs(rec.t, rec.xy[:, :axes], lo, delta, n_off,
+                             lambda tau: tr.at(tau, sensitivities=False)[0],
+                             None if s.run.origin is None else np.asarray(s.run.origin))
         interior = np.r_[True, costs[1:] <= costs[:-1]] & np.r_[costs[:-1] <= costs[1:], True]
         order = [i for i in np.argsort(costs) if interior[i]]
         picked: list[float] = []
@@ -332,7 +347,9 @@ class Calibration:
         def fun(zn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             zz = z.copy()
             zz[cols] = zn
-            r, J = self.run_residual_jacobian(s, tr, zz)
+            r, J = self.run_residual(s, tr, zz, params=False)
+            if J is None:
+                raise RuntimeError("run_residual gave no Jacobian")
             return r, J[:, cols]
 
         res = levenberg_marquardt(fun, z[cols], self.z_lo[cols], self.z_hi[cols], max_iter=50)
@@ -343,7 +360,8 @@ class Calibration:
 
     # ---------------------------------------------------------------- solve
     def solve(self, starts: int = 4, max_iter: int = 100,
-              progress: Callable[[int, int, str], None] | None = None) -> FitResult:
+              progress: Callable[[int, int, str], None] | None = None,
+              abandon_ratio: float | None = ABANDON_RATIO) -> FitResult:
         """Fit from several starts; the best converged one is the answer.
 
         Parameters
@@ -355,16 +373,25 @@ class Calibration:
             Levenberg-Marquardt iterations per full fit (1..:data:`MAX_ITER`).
         progress : callable, optional
             ``progress(done, total, text)``.
+        abandon_ratio : float or None
+            A start is abandoned as soon as the minimum of its residuals linearised where it
+            stands (the sum of squares the Gauss-Newton model says a step can reach) is more
+            than this many times the best converged start's sum of squares: it is in another
+            basin (typically the gait shifted by a stride) and cannot be the answer (on the
+            test recordings that minimum, at a start's first iteration, is within 1.4x of
+            where the start ends). None: every start runs to convergence (the same answer,
+            slower).
         """
         for name, v, hi in (("starts", starts, MAX_STARTS), ("max_iter", max_iter, MAX_ITER)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= hi:
                 raise InputError(f"{name} must be an integer in 1..{hi}, got {fmt(v)}")
         # overflow in absurd data is found below (a non-finite fit is failed), not warned of
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            return self._solve(starts, max_iter, progress)
+            return self._solve(starts, max_iter, progress, abandon_ratio)
 
     def _solve(self, starts: int, max_iter: int,
-               progress: Callable[[int, int, str], None] | None) -> FitResult:
+               progress: Callable[[int, int, str], None] | None,
+               abandon_ratio: float | None) -> FitResult:
         t_start = time.perf_counter()
         z0 = self.z_start.copy()
         k = len(self.names)
@@ -394,7 +421,8 @@ class Calibration:
             if key in seen:
                 continue
             seen.add(key)
-            res = levenberg_marquardt(self.residuals, z, self.z_lo, self.z_hi, max_iter=max_iter)
+            res = levenberg_marquardt(self.residuals, z, self.z_lo, self.z_hi, max_iter=max_iter,
+                                      stop=_Screen(tried, abandon_ratio))
             if res is not None:
                 tried.append(res)
         if progress is not None:

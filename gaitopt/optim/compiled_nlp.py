@@ -60,7 +60,7 @@ def compiled_nlp(name: str, nlp: dict, options: dict, extra: Sequence[ca.Functio
     return dict(zip(NLP_FUNCTIONS, ext[:k])), ext[k:]
 
 
-def solver(name: str, nlp: dict, options: dict,
+def solver(name: str, nlp: dict | ca.Function, options: dict,
            cache: dict[str, ca.Function] | None) -> ca.Function:
     """IPOPT on ``nlp``: with the compiled functions of :func:`compiled_nlp` when ``cache`` is
     given (a build of a few ms), else expanded for CasADi's evaluator (``options`` as given)."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -35,8 +36,16 @@ from gaitopt.core.problem import Problem
 from gaitopt.core.robot import MOTORS, RobotParams, load_robot
 from gaitopt.optim import seeds, terms
 from gaitopt.optim.active import active_constraints
-from gaitopt.optim.compiled_nlp import compiled_nlp, solver
+from gaitopt.optim.compiled_nlp import solver
 from gaitopt.optim.limits import DEG, Limits, check_nodes, limits
+from gaitopt.optim.nlp_cache import (
+    Built,
+    StrideLayout,
+    load_or_build,
+    robot_values,
+    rows_layout,
+    rows_of,
+)
 from gaitopt.optim.report import grab_list, peak_motor_speed_rpm, solved_gait, verified_velocity
 from gaitopt.optim.seeds import Start, ipopt_run
 from gaitopt.optim.shooting import stride, stride_map
@@ -51,6 +60,11 @@ __all__ = ["FAILED", "INFEASIBLE", "SUCCESS", "GaitOptimizer", "GaitSolution", "
 #: (m/s), motor voltage (V) and current (A) at every sample (3 x P), the grabbing hand's
 #: velocity, rise and speed at both switches (m/s) and the Floquet matrix of the stride map.
 REPORT = ("g", "v", "V", "i", "grab_v", "rise", "speed", "hook", "floquet")
+#: A target speed more than this many times the seeding sweep's best speed along the heading
+#: is answered ``infeasible`` from the sweep (one polishing start instead of the multistart):
+#: the optimum on a heading is at most 1.11 times the sweep's best on the paper's robot (the
+#: sweep knows no hardware limits, so it often over-estimates).
+SWEEP_REACH_MARGIN = 1.25
 #: What a progress bar says while the gait NLP compiles.
 COMPILING = "compiling the gait NLP to C (once per machine and robot)"
 
@@ -68,9 +82,11 @@ class GaitOptimizer:
         ``progress(done, total, text)`` called during a solve (the CLI draws a bar with it).
     compiled : bool
         Evaluate the NLP's per-iteration functions as compiled C
-        (:mod:`gaitopt.optim.compiled_nlp`: the same NLP and answers, about 1.7x faster per
-        solve). The first build for a robot compiles for about 10 s, once per machine; the
-        gait library uses it. Without a compiler the evaluator is used (``self.compiled``
+        (:mod:`gaitopt.optim.compiled_nlp`: the same NLP and answers, about 2x faster per
+        solve), loaded with the NLP's graph and layout from the disk cache
+        (:mod:`gaitopt.optim.nlp_cache`: tens of ms instead of building it). The first build
+        for a robot's limits compiles for 10-60 s, once per machine; the gait library and
+        :func:`optimize` use it. Without a compiler the evaluator is used (``self.compiled``
         says which one runs).
     on_compile : callable, optional
         Called just before that one-off compile; default: ``progress(0, 1, COMPILING)``.
@@ -98,27 +114,50 @@ class GaitOptimizer:
 
     # ------------------------------------------------------------------ NLP
     def _build(self) -> None:
+        if self.compiled and self._load_compiled():
+            return
+        self.compiled = False
+        built = self._graph()
+        self._stride = built.layout["transcription"]
+        self._rows = built.layout["rows"]
+        self._nlp: dict[str, Any] | ca.Function = built.nlp
+        self._compiled_fns: dict[str, ca.Function] | None = None
+        self._report = built.extra[0].expand()
+        self._solver = solver("gait_nlp", built.nlp, IPOPT_OPTIONS, None)
+        self._dual_solver: ca.Function | None = None  # built on first use
+
+    def _graph(self) -> Built:
+        """The NLP as a CasADi graph: expressions, the report, the transcription and rows."""
         tr = stride(self.nodes)
-        self._stride = tr
         par = terms.symbols(phys=tr.phys)
         ctx = terms.Context.of(tr, par, self.robot)
-        g, self._rows = terms.constraints(ctx)
+        g, rows = terms.constraints(ctx)
         nlp = {"x": tr.z, "f": terms.objective(ctx), "g": g, "p": par["all"]}
         eff, grab = ctx.effort(), ctx.grabs()
         _, floquet, _ = stride_map(self.nodes)(tr.XL[:, 0], tr.w, tr.phys)
         report = ca.Function("gait_report", [tr.z, par["all"]],
                              [g, tr.velocity, eff["V"], eff["i"], grab["v"], grab["rise"],
                               grab["speed"], grab["hook"], floquet], ["z", "p"], list(REPORT))
-        built = None
-        if self.compiled:
-            built = compiled_nlp("gait_nlp", nlp, IPOPT_OPTIONS, [report], self._on_compile)
-            self.compiled = built is not None
-        self._nlp, self._compiled_fns = nlp, built[0] if built else None
-        self._report = built[1][0] if built else report.expand()
-        self._solver = solver("gait_nlp", nlp, IPOPT_OPTIONS, self._compiled_fns)
-        self._dual_solver: ca.Function | None = None  # built on first use (compiled: now, 5 ms)
-        if self.compiled:
-            self.dual_solver()
+        return Built(nlp, [report], {"transcription": tr, "rows": rows})
+
+    def _load_compiled(self) -> bool:
+        """The compiled NLP from the disk cache (:mod:`gaitopt.optim.nlp_cache`), else built,
+        compiled and saved; False when it cannot be compiled."""
+        def build() -> Built:
+            b = self._graph()
+            tr = b.layout["transcription"]
+            return Built(b.nlp, b.extra, {"n_z": tr.n_z, "rows": rows_layout(b.layout["rows"])})
+
+        got = load_or_build("gait_nlp", {"robot": robot_values(self.robot), "nodes": self.nodes},
+                            build, ["gait_report"], IPOPT_OPTIONS, self._on_compile)
+        if got is None:
+            return False
+        self._stride = StrideLayout(self.nodes, int(got.layout["n_z"]))
+        self._rows = rows_of(got.layout["rows"])
+        self._nlp, self._compiled_fns, self._report = got.oracle, got.cache, got.extra[0]
+        self._solver = solver("gait_nlp", got.oracle, IPOPT_OPTIONS, got.cache)
+        self._dual_solver = None  # built on first use (compiled: 5 ms)
+        return True
 
     def dual_solver(self) -> ca.Function:
         """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
@@ -208,6 +247,10 @@ class GaitOptimizer:
             goal, score = terms.GOALS["fastest"], vel @ d - 2 * np.abs(vel @ n)
         else:  # v = speed d as constraints; the objective is the regularisation alone
             goal, score = terms.GOALS["speed"], -np.hypot(*(vel - problem.speed * d).T)
+            early = self._infeasible_from_sweep(problem, grid, vel, score, d, lim)
+            if early is not None:
+                early.solve_time_s = time.perf_counter() - t0
+                return early
         picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), problem.starts)
         runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
                                 self._bounds(lim, goal), "start")
@@ -261,6 +304,43 @@ class GaitOptimizer:
         if fastest and sol.velocity @ np.array([math.cos(psi), math.sin(psi)]) < MIN_SPEED:
             return None  # no progress on the heading from here: let the cold solve decide
         sol.message = f"{problem.target_text}: {sol.speed:.4g} m/s (warm start)"
+        return sol
+
+    def _infeasible_from_sweep(self, problem: Problem, grid: np.ndarray, vel: np.ndarray,
+                               score: np.ndarray, d: np.ndarray, lim: Limits
+                               ) -> GaitSolution | None:
+        """``infeasible`` straight from the seeding sweep, for a target speed clearly above
+        every swept gait's speed along the heading (more than :data:`SWEEP_REACH_MARGIN`
+        times the best): the closest swept gait polished by one start of the closest-velocity
+        problem. None (the ordinary solve decides) when the target is within reach of the
+        sweep, or when the polished gait reaches it after all."""
+        target = problem.speed
+        if target is None:  # the fastest gait is always reachable
+            return None
+        along = vel @ d
+        finite = np.isfinite(along)
+        reach = float(np.max(along[finite])) if finite.any() else 0.0
+        if target <= SWEEP_REACH_MARGIN * max(reach, 0.0):
+            return None
+        picked = seeds.pick(grid, np.where(np.isfinite(score), score, -np.inf), 1)
+        if not picked:
+            return None
+        goal = terms.GOALS["closest_velocity"]
+        runs = self._run_starts(picked, terms.parameter_values(goal, problem, self.robot),
+                                self._bounds(lim, goal), "closest")
+        if not runs[0].converged:
+            return None
+        sol = GaitSolution(status=INFEASIBLE, message="", problem=problem, robot=self.robot,
+                           starts_tried=1, starts_converged=1,
+                           iterations=[runs[0].iterations], starts=runs)
+        self._fill(sol, runs[0], lim)
+        miss = abs((sol.heading_deg - problem.heading_deg + 180) % 360 - 180)
+        if miss <= 0.5 and abs(sol.speed - target) <= 0.005 * target:
+            return None  # reachable after all
+        sol.message = (f"{problem.target_text} is not reachable within the bounds; closest: "
+                       f"{sol.speed:.4g} m/s on heading {sol.heading_deg:.1f} deg (the "
+                       f"seeding sweep's fastest gait along the heading makes {reach:.4g} "
+                       f"m/s, less than {1 / SWEEP_REACH_MARGIN:.0%} of the target)")
         return sol
 
     def _closest(self, sol: GaitSolution, picked: list[np.ndarray], runs: list[Start],
@@ -335,6 +415,13 @@ class GaitOptimizer:
 
 
 def optimize(problem: Problem, robot: RobotParams | None = None,
-             progress: Callable[[int, int, str], None] | None = None) -> GaitSolution:
-    """Build an optimiser for ``robot`` and solve ``problem`` (see :class:`GaitOptimizer`)."""
-    return GaitOptimizer(robot, problem.nodes_per_phase, progress).solve(problem)
+             progress: Callable[[int, int, str], None] | None = None,
+             compiled: bool = True) -> GaitSolution:
+    """Build an optimiser for ``robot`` and solve ``problem`` (see :class:`GaitOptimizer`).
+
+    ``compiled`` (default): the NLP compiled to C and loaded from the disk cache, compiled
+    once per machine and robot limits on first use (``progress`` says so); False: CasADi's
+    evaluator, built in this process (same answers).
+    """
+    return GaitOptimizer(robot, problem.nodes_per_phase, progress,
+                         compiled=compiled).solve(problem)
