@@ -58,9 +58,16 @@ def grab_velocity() -> ca.Function:
     """
     x, side, t = ca.SX.sym("x", 2), ca.SX.sym("side"), ca.SX.sym("t")
     p = ca.SX.sym("p", N_PARAM)
+    outs = grab_terms(x, side, t, kinematics()(t=t, p=p), unpack(p))
+    return ca.Function("grab_velocity", [x, side, t, p], outs,
+                       ["x", "side", "t", "p"], ["v", "rise", "speed", "hook", "e_arm"])
+
+
+def grab_terms(x: ca.SX, side: ca.SX, t: ca.SX, k: dict[str, ca.SX],
+               q: dict[str, Any]) -> list:
+    """The outputs of :func:`grab_velocity` for a prescribed motion ``k`` (the outputs of
+    :func:`gaitopt.model.kinematics.kinematics` as expressions of the symbol t), any family."""
     th = ca.SX.sym("th")
-    q = unpack(p)
-    k = kinematics()(t=t, p=p)
     r, psi = attached((k["rL"], k["rR"]), side), attached((k["psiL"], k["psiR"]), side)
     u_swing = attached((k["uL"], k["uR"]), -side)
     thm = k["thm"]
@@ -73,9 +80,7 @@ def grab_velocity() -> ca.Function:
     v = ca.jacobian(hand, t) + ca.jacobian(hand, th) * x[1]
     e_arm = rot @ ca.vertcat(dx, dy)  # the grabbing arm on the wall, shoulder -> hand
     v, e_arm = ca.substitute(v, th, x[0]), ca.substitute(e_arm, th, x[0])
-    return ca.Function("grab_velocity", [x, side, t, p],
-                       [v, v[1], ca.norm_2(v), ca.dot(v, e_arm), e_arm],
-                       ["x", "side", "t", "p"], ["v", "rise", "speed", "hook", "e_arm"])
+    return [v, v[1], ca.norm_2(v), ca.dot(v, e_arm), e_arm]
 
 
 def claw_slip(hook: Any, catch_speed: Any, slip_time: Any) -> Any:

@@ -135,6 +135,37 @@ def motor_load() -> ca.Function:
     qv, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
     p = ca.SX.sym("p", N_PARAM)
     home, n_arm, n_spr = ca.SX.sym("home"), ca.SX.sym("N"), ca.SX.sym("Ns")
+    tau, _ = _load_terms(x, side, qv, qd, qdd, p, home, n_arm, n_spr)
+    ins = [x, side, qv, qd, qdd, p, home, n_arm, n_spr]
+    names = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
+    return ca.Function("motor_load", ins, [tau, ca.jacobian(tau, qdd)], names,
+                       ["tau", "dtau_dqdd"])
+
+
+@cache
+def load_and_force() -> ca.Function:
+    """The motor loads of :func:`motor_load` and the wall's force on the attached hand.
+
+    Returns
+    -------
+    casadi.Function
+        ``load(x[2], side, q[3], qd[3], qdd[3], p, home, N, Ns) -> (tau[3], F[2])``: the
+        torques at the three motor shafts (N m) and the force the wall exerts on the
+        attached hand, F = m a_COM - m g - F_resistance (N, wall frame: x right, y up).
+    """
+    x, side = ca.SX.sym("x", 2), ca.SX.sym("side")
+    qv, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+    p = ca.SX.sym("p", N_PARAM)
+    home, n_arm, n_spr = ca.SX.sym("home"), ca.SX.sym("N"), ca.SX.sym("Ns")
+    tau, f_pin = _load_terms(x, side, qv, qd, qdd, p, home, n_arm, n_spr)
+    return ca.Function("load_and_force", [x, side, qv, qd, qdd, p, home, n_arm, n_spr],
+                       [tau, f_pin], ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"],
+                       ["tau", "F"])
+
+
+def _load_terms(x: ca.SX, side: ca.SX, qv: ca.SX, qd: ca.SX, qdd: ca.SX, p: ca.SX,
+                home: ca.SX, n_arm: ca.SX, n_spr: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(tau[3] N m, F[2] N): the motor loads and the wall's force on the attached hand."""
     j = drive_jets()(q=qv, qd=qd, qdd=qdd, p=p, home=home, N=n_arm)
     r, rd, rdd = (attached(j[k], side) for k in ("r", "rd", "rdd"))
     psi, u, du_dc = (attached(j[k], side) for k in ("psi", "u", "du_dc"))
@@ -157,10 +188,7 @@ def motor_load() -> ca.Function:
     tau_spr = (-side * moment + tension * du_dc) / n_spr  # holds the arm and turns the rail
     left = (side + 1) / 2
     tau = ca.vertcat(left * tau_arm, (1 - left) * tau_arm, tau_spr)
-    ins = [x, side, qv, qd, qdd, p, home, n_arm, n_spr]
-    names = ["x", "side", "q", "qd", "qdd", "p", "home", "N", "Ns"]
-    return ca.Function("motor_load", ins, [tau, ca.jacobian(tau, qdd)], names,
-                       ["tau", "dtau_dqdd"])
+    return tau, f_pin
 
 
 #: The motor constants of :func:`motor_vector`, in order: rotor inertia J (kg m^2), torque
@@ -242,3 +270,45 @@ def motor_effort(side: int | None = None) -> ca.Function:
     names = ["x", *(["side"] if side_in else []), "t", "p", "drive", "motor"]
     return ca.Function("motor_effort", [x, *side_in, t, p, drive, m], [V, i, tau, w],
                        names, ["V", "i", "tau", "w"])
+
+
+def effort_terms(x: ca.SX, side: Any, t: ca.SX, qv: ca.SX, p: ca.SX, drive: ca.SX,
+                 m: ca.SX) -> list:
+    """Voltage, current, load torque and shaft speed of the three motors and the wall's
+    force on the attached hand, for any prescribed motion.
+
+    ``qv`` = (phi_L, phi_R, theta_m) as expressions of the symbol t (the arm motors' shaft
+    angles, rad, and the sprawl, rad); their speed and acceleration by AD; the load
+    (:func:`load_and_force`) and the steady motor relation
+    (:func:`steady_voltage_current`). Returns [V[3], i[3], tau[3], w[3], F[2]].
+    """
+    home, n_arm, n_spr = drive[0], drive[1], drive[2]
+    qd = ca.jacobian(qv, t)
+    qdd = ca.jacobian(qd, t)
+    tau, force = load_and_force()(x, side, qv, qd, qdd, p, home, n_arm, n_spr)
+    to_shaft = ca.vertcat(1, 1, n_spr)  # (phi_L, phi_R, theta_m) -> motor shafts
+    w, a = qd * to_shaft, qdd * to_shaft
+    V, i = steady_voltage_current(w, a, tau, m)
+    return [V, i, tau, w, force]
+
+
+#: Outputs of the effort-and-force Functions (:func:`effort_and_force`).
+EFFORT_OUT = ("V", "i", "tau", "w", "F")
+
+
+@cache
+def effort_and_force(side: int | None = None) -> ca.Function:
+    """:func:`motor_effort` of the sinusoidal gait with the wall's force on the attached hand.
+
+    ``effort(x[2], [side], t, p, drive[3], motor[5]) -> (V[3], i[3], tau[3], w[3], F[2])``
+    (``side`` absent when fixed); F in N (:func:`load_and_force`).
+    """
+    x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
+    side_in = [ca.SX.sym("side")] if side is None else []
+    sd = side_in[0] if side is None else side
+    p, drive, m = ca.SX.sym("p", N_PARAM), ca.SX.sym("drive", 3), ca.SX.sym("motor", 5)
+    arm, thm = motor_angles(t, unpack(p), drive[0], drive[1])
+    outs = effort_terms(x, sd, t, ca.vertcat(arm, arm, thm), p, drive, m)
+    names = ["x", *(["side"] if side_in else []), "t", "p", "drive", "motor"]
+    return ca.Function("effort_and_force", [x, *side_in, t, p, drive, m], outs, names,
+                       list(EFFORT_OUT))

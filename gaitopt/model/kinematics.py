@@ -79,17 +79,29 @@ def kinematics() -> ca.Function:
     p = ca.SX.sym("p", N_PARAM)
     q = unpack(p)
     u_l, u_r, thm = arm_lengths(t, q)
+    return ca.Function("kinematics", [t, p], motion_terms(t, u_l, u_r, thm, q), ["t", "p"],
+                       list(KINEMATICS_OUT))
+
+
+#: Outputs of :func:`kinematics` (and of every prescribed motion's kinematics), in order.
+KINEMATICS_OUT = ("uL", "uR", "thm", "rL", "rR", "psiL", "psiR", "rdL", "rdR", "psiddL",
+                  "psiddR", "thmdd")
+
+
+def motion_terms(t: ca.SX, u_l: ca.SX, u_r: ca.SX, thm: ca.SX, q: dict[str, Any]) -> list:
+    """The outputs :data:`KINEMATICS_OUT` of a prescribed motion given as expressions of t.
+
+    ``u_l``, ``u_r`` (m) and ``thm`` (rad) are the arm lengths and the sprawl as functions
+    of the symbol t (s); r (eq. 1), psi (eq. 4) follow, and the time derivatives by AD.
+    """
     r_l, psi_l = hand_geometry(u_l, thm, q)
     r_r, psi_r = hand_geometry(u_r, thm, q)
 
     def d(e: ca.SX) -> ca.SX:
         return ca.jacobian(e, t)  # exact time derivative by AD
 
-    outs = [u_l, u_r, thm, r_l, r_r, psi_l, psi_r,
+    return [u_l, u_r, thm, r_l, r_r, psi_l, psi_r,
             d(r_l), d(r_r), d(d(psi_l)), d(d(psi_r)), d(d(thm))]
-    names = ["uL", "uR", "thm", "rL", "rR", "psiL", "psiR",
-             "rdL", "rdR", "psiddL", "psiddR", "thmdd"]
-    return ca.Function("kinematics", [t, p], outs, ["t", "p"], names)
 
 
 def side_terms(side: int, t: Any, p: Any) -> dict[str, Any]:

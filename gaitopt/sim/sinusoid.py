@@ -30,7 +30,8 @@ from gaitopt.model.params import param_columns
 from gaitopt.sim.core import MAX_STEPS, Piece, StrideRun, run_strides
 from gaitopt.sim.results import BatchResult, SimResult
 
-__all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "column_problems", "point_problem",
+__all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "assemble_result", "column_problems",
+           "point_problem",
            "simulate", "simulate_batch", "simulation_unit", "steady_velocity"]
 
 #: What :func:`gaitopt.sim.core.run_strides` keeps of a sampled run: stance state, COM,
@@ -416,11 +417,13 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
     claw = (robot.claw_catch_speed, robot.claw_slip_time) if claw_slip else None
     run = _run(P, np.array([float(theta_b0)]), steps, method, samples, substeps,
                use_compiled, 1, True, claw)
-    return _assemble(gait, robot, steps, float(theta_b0), samples, run)
+    return assemble_result(gait, robot, steps, float(theta_b0), samples, run)
 
 
-def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, samples: int,
-              run: StrideRun) -> SimResult:
+def assemble_result(gait: Any, robot: RobotParams, steps: int, theta_b0: float,
+                    samples: int, run: StrideRun) -> SimResult:
+    """The :class:`SimResult` of a one-gait run of the stride core (either gait family: the
+    gait's tp sets the step times), its steady velocity and per-stride velocities."""
     per = samples + 1
     error = run.errors[0]
     done = int(run.done[0])
