@@ -88,6 +88,34 @@ def _extreme(f: Any, df: Any, ddf: Any, lowest: bool) -> tuple[float, float]:
     return val, s % 1.0
 
 
+def profile_extremes(w: np.ndarray) -> dict[str, tuple[float, float]]:
+    """The extremes of a profile vector's profiles (no validation: any coefficients).
+
+    ``w`` = (tp, Om, a (K), b (K), c (K), d (K)) (:meth:`FreeFormGait.vector`). Returns name
+    -> (value, phase sigma): ``sprawl_min``, ``sprawl_max`` (theta_m, rad),
+    ``sprawl_rate_max``, ``sprawl_rate_min`` (d theta_m / d sigma, rad per stride) and
+    ``crank_rate_max``, ``crank_rate_min`` (d rho_L / d sigma over its mean 2 pi).
+    """
+    w = np.asarray(w, dtype=float).ravel()
+    k = (len(w) - 2) // 4
+    om = w[1]
+    a, b, c, d = (w[2 + i * k:2 + (i + 1) * k] for i in range(4))
+
+    def spr(order: int) -> Any:
+        return lambda s: series(s, a, b, order) + (om if order == 0 else 0.0)
+
+    def crk(order: int) -> Any:
+        return lambda s: (series(s, c, d, order) / (2 * math.pi) + (1.0 if order == 1 else 0.0))
+
+    out = {}
+    for name, f, low in (("sprawl_min", 0, True), ("sprawl_max", 0, False),
+                         ("sprawl_rate_max", 1, False), ("sprawl_rate_min", 1, True)):
+        out[name] = _extreme(spr(f), spr(f + 1), spr(f + 2), lowest=low)
+    for name, low in (("crank_rate_max", False), ("crank_rate_min", True)):
+        out[name] = _extreme(crk(1), crk(2), crk(3), lowest=low)
+    return out
+
+
 @dataclass(frozen=True)
 class FreeFormGait:
     """A free-form gait: sprawl and crank profiles over the stride phase, SI units (rad, s).
@@ -398,4 +426,4 @@ def gait_from_dict(d: dict[str, Any], where: str = "gait") -> AnyGait:
 
 
 __all__ = ["K_MAX", "AnyGait", "FreeFormGait", "gait_dict", "gait_from_dict", "gait_kind",
-           "series"]
+           "profile_extremes", "series"]

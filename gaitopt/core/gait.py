@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt
@@ -45,6 +46,8 @@ class Gait:
     Om: float
     phim: float
     tp: float
+    #: The gait family (a free-form gait's is "free-form", :mod:`gaitopt.core.freeform`).
+    kind: ClassVar[str] = "sinusoid"
 
     def __post_init__(self) -> None:
         for name in ("Am", "Om", "phim", "tp"):

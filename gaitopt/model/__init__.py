@@ -20,6 +20,9 @@ from .drive import (
                     armature_current,
                     crank_angle,
                     drive_jets,
+                    effort_and_force,
+                    effort_terms,
+                    load_and_force,
                     motor_angles,
                     motor_drive_torque,
                     motor_effort,
@@ -70,6 +73,7 @@ from .params import (
 from .reset import reset_map, switch_geometry, switch_state
 
 __all__ = ["claw_slip", "grab_velocity", "grabs", "CRANK_HOME", "crank_angle", "MOTOR_NAMES",
+           "effort_and_force", "effort_terms", "load_and_force",
            "armature_current", "motor_angles",
            "motor_drive_torque", "motor_effort", "motor_vector", "steady_voltage_current",
            "GAIT", "GAIT_NAMES", "INDEX", "LEFT", "N_GAIT", "N_PARAM",

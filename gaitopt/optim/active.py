@@ -48,6 +48,9 @@ class ActiveConstraint:
         limit costs speed, e.g. a larger minimum period).
     unit : str
         Unit of value and bound.
+    gain_unit : str
+        What the sensitivity measures: ``"m/s"`` (speed gained) for the speed objectives,
+        ``"J/m saved"`` or ``"N saved"`` for the energy and wall-force objectives.
     """
 
     name: str
@@ -56,12 +59,13 @@ class ActiveConstraint:
     bound: float
     sensitivity: float
     unit: str
+    gain_unit: str = "m/s"
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object: name, label, value, bound, sensitivity (m/s per unit), unit."""
         return {"name": self.name, "label": self.label, "value": self.value,
                 "bound": self.bound, "sensitivity": self.sensitivity, "unit": self.unit,
-                "sensitivity_unit": f"m/s per {self.unit}"}
+                "sensitivity_unit": f"{self.gain_unit} per {self.unit}"}
 
     def text(self) -> str:
         """E.g. ``"arm motor voltage 21.6 V (+0.012 m/s per +10 %)"``."""
@@ -70,7 +74,7 @@ class ActiveConstraint:
         else:
             step, what = 1.0, f"+1 {self.unit}"
         return (f"{self.label} {self.bound:.4g} {self.unit} "
-                f"({self.sensitivity * step:+.2g} m/s per {what})")
+                f"({self.sensitivity * step:+.2g} {self.gain_unit} per {what})")
 
 
 def _on_bound(v: np.ndarray, b: np.ndarray) -> np.ndarray:

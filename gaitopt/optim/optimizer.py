@@ -120,6 +120,11 @@ class GaitOptimizer:
         if self.compiled:
             self.dual_solver()
 
+    @property
+    def transcription(self):
+        """The NLP's transcription (:class:`gaitopt.optim.shooting.Transcription`)."""
+        return self._stride
+
     def dual_solver(self) -> ca.Function:
         """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
         if self._dual_solver is None:

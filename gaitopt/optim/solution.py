@@ -8,10 +8,12 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.core.freeform import FreeFormGait, gait_dict, gait_kind
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.results import Climb, Result, Status
 from gaitopt.core.robot import RobotParams
+from gaitopt.sim.energetics import Energetics, gait_energetics
 
 SUCCESS, INFEASIBLE, FAILED = Status.SUCCESS, Status.INFEASIBLE, Status.FAILED
 
@@ -29,8 +31,8 @@ class GaitSolution(Climb, Result):
         Human-readable outcome.
     problem : Problem
         The problem solved.
-    gait : Gait or None
-        Optimised gait parameters.
+    gait : Gait, FreeFormGait or None
+        Optimised gait: a sinusoid (Am, Om, phim, tp) or free-form profiles.
     velocity : ndarray, shape (2,)
         Stride velocity of the periodic orbit, m/s.
     verified_velocity : ndarray, shape (2,)
@@ -71,12 +73,21 @@ class GaitSolution(Climb, Result):
     multipliers : dict
         IPOPT's multipliers at the solution, ``lam_g`` (per constraint row) and ``lam_x`` (per
         variable): the dual half of a primal-dual warm start.
+    objective : str
+        ``"speed"`` (the fastest, or the target speed with the regularisation alone),
+        ``"energy"`` or ``"wall-force"``.
+    regen : bool
+        The energy figures count a motor's negative power as recovered.
+    baseline : dict or None
+        A free-form answer: the sinusoid it was warm-started from and its figures.
+    energetics : Energetics or None
+        The energy and wall-force figures (:meth:`figures`, computed on first use).
     """
 
     status: Status
     message: str
     problem: Problem
-    gait: Gait | None = None
+    gait: Gait | FreeFormGait | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     verified_velocity: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     verified_steps: int = 0
@@ -97,6 +108,20 @@ class GaitSolution(Climb, Result):
     robot: RobotParams | None = field(default=None, repr=False)
     starts: list[Any] = field(default_factory=list, repr=False)
     multipliers: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    objective: str = "speed"
+    regen: bool = False
+    baseline: dict[str, Any] | None = None
+    energetics: Energetics | None = field(default=None, repr=False)
+
+    def figures(self) -> Energetics | None:
+        """The gait's electrical energy per metre along the target heading, cost of
+        transport and peak wall force on its steady stride
+        (:func:`gaitopt.sim.energetics.gait_energetics`; computed once, then kept)."""
+        if self.energetics is None and self.gait is not None and self.robot is not None:
+            self.energetics = gait_energetics(self.gait, self.robot,
+                                              heading_deg=self.problem.heading_deg,
+                                              regen=self.regen)
+        return self.energetics
 
     @property
     def extrapolated(self) -> bool:
@@ -114,12 +139,21 @@ class GaitSolution(Climb, Result):
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the CLI's ``--json`` object). Units: m/s, deg, s."""
         vv = self.verified_velocity
+        fig = self.figures()
+        energy = {k: None for k in ("energy_per_m_J", "cost_of_transport",
+                                    "peak_wall_force_N")} if fig is None else fig.to_dict()
         return {
             **Result.to_dict(self),
             "target": {"heading_deg": self.problem.heading_deg, "speed": self.problem.speed,
                        "problem": self.problem.name},
-            "gait": self.gait.degrees() if self.gait else None,
+            "gait": gait_dict(self.gait) if self.gait else None,
+            "family": gait_kind(self.gait) if self.gait else None,
+            "objective": self.objective,
             "velocity": self.velocity.tolist(), "speed": self.speed,
+            "energy_per_m_J": energy["energy_per_m_J"],
+            "cost_of_transport": energy["cost_of_transport"],
+            "peak_wall_force_N": energy["peak_wall_force_N"],
+            "energetics": energy, "baseline": self.baseline,
             "heading_deg": self.heading_deg,
             "verified": {"velocity": vv.tolist(), "steps": self.verified_steps,
                          "speed": float(np.hypot(*vv)),
@@ -134,7 +168,12 @@ class GaitSolution(Climb, Result):
             "grabs": self.grabs, "extrapolated": self.extrapolated,
             "outside_validated": self.outside_validated,
             "active_constraints": [a.to_dict() for a in self.active_constraints],
-            "units": {"velocity": "m/s", "gait": "Am, Om, phim in deg; tp in s",
+            "units": {"velocity": "m/s", "gait": "Am, Om, phim (or Om and the free-form "
+                      "coefficients, *_deg) in deg; tp in s",
+                      "energy_per_m_J": "J per m along the heading (electrical, sum over the "
+                      "motors of max(V i, 0), or V i with regen)",
+                      "cost_of_transport": "energy / (m g x height gained); null unless the "
+                      "climb gains height", "peak_wall_force_N": "N",
                       "peak_voltage_V": "V", "peak_current_A": "A",
                       "grabs": "t_s in s; rise_speed, speed, velocity in m/s"},
         }

@@ -21,13 +21,15 @@ from typing import Any
 import numpy as np
 
 from gaitopt import model
+from gaitopt.core.freeform import K_MAX, FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import MOTORS, RobotParams
+from gaitopt.model import freeform as ff
 from gaitopt.model import stance
 from gaitopt.model.params import param_vector
+from gaitopt.sim.freeform import freeform_params, simulate_gait
 from gaitopt.sim.results import SimResult
-from gaitopt.sim.sinusoid import simulate
 
 CHECK_STEPS = 20  # steps of the checking simulation: its last stride is on the orbit
 TOLERANCE = 1e-4  # relative: a gait the optimiser put on a limit is on it, not beyond
@@ -58,13 +60,47 @@ def grab_table(result: SimResult) -> list[dict[str, Any]]:
     states = np.vstack([result.theta[last], result.theta_dot[last]])
     sides = np.where(k % 2 == 0, model.LEFT, model.RIGHT)
     rob = result.robot
-    out = model.grabs(param_vector(result.gait, rob), result.t[last], states, sides,
-                      (rob.claw_catch_speed, rob.claw_slip_time))
+    out = grab_measures(result.gait, rob, result.t[last], states, sides)
     return [{"step": int(i + 1), "hand": "R" if sides[i] == model.LEFT else "L",
              "t_s": float(result.t[last[i]]), "hook_speed": float(out["hook"][i]),
              "slip_m": float(out["slip"][i]), "rise_speed": float(out["rise"][i]),
              "speed": float(out["speed"][i]), "velocity": out["velocity"][i].tolist()}
             for i in range(done)]
+
+
+def grab_measures(gait: Gait | FreeFormGait, robot: RobotParams, times: np.ndarray,
+                  states: np.ndarray, sides: np.ndarray) -> dict:
+    """:func:`gaitopt.model.claw.grabs` of a gait of either family (with the robot file's
+    claws: ``slip`` is each grab's slide)."""
+    claw = (robot.claw_catch_speed, robot.claw_slip_time)
+    if not isinstance(gait, FreeFormGait):
+        return model.grabs(param_vector(gait, robot), times, states, sides, claw)
+    n = len(times)
+    p, h = freeform_params(gait, robot)
+    v, rise, speed, hook, e_arm = ff.grab_velocity(K_MAX).map(n)(
+        np.asarray(states, float).reshape(2, n), np.asarray(sides, float)[None, :],
+        np.asarray(times, float)[None, :], p, h)
+    hook = np.array(hook).ravel()
+    return {"velocity": np.array(v).T, "rise": np.array(rise).ravel(),
+            "speed": np.array(speed).ravel(), "hook": hook, "e_arm": np.array(e_arm).T,
+            "slip": model.claw_slip(hook, *claw)}
+
+
+def effort_along(gait: Gait | FreeFormGait, robot: RobotParams, X: np.ndarray, sides: np.ndarray,
+                 t: np.ndarray) -> dict[str, np.ndarray]:
+    """Motor voltage ``V`` (V), current ``i`` (A) (3 x n, rows L, R, S) and the wall's force on
+    the attached hand ``F`` (N, 2 x n) at n stance states X (2 x n) on hands ``sides`` at
+    gait times t (s): :func:`gaitopt.model.drive.effort_and_force` or its free-form twin."""
+    n = X.shape[1]
+    drive, motor = np.array([robot.home_sprawl, robot.N, robot.Ns]), model.motor_vector(robot)
+    side = np.asarray(sides, float)[None, :]
+    if isinstance(gait, FreeFormGait):
+        p, h = freeform_params(gait, robot)
+        out = ff.effort_and_force(None, K_MAX).map(n)(X, side, t[None, :], p, h, drive, motor)
+    else:
+        out = model.effort_and_force().map(n)(X, side, t[None, :], param_vector(gait, robot),
+                                              drive, motor)
+    return {"V": np.array(out[0]), "i": np.array(out[1]), "F": np.array(out[4])}
 
 
 @dataclass
@@ -95,7 +131,7 @@ class GaitCheck(Result):
         Where the gait leaves the ``[validated]`` ranges (a warning, not a violation).
     """
 
-    gait: Gait
+    gait: Gait | FreeFormGait
     status: Status
     message: str = ""
     peak_voltage_V: dict[str, float] = field(default_factory=dict)
@@ -130,24 +166,34 @@ class GaitCheck(Result):
                 "outside_validated": self.outside_validated}
 
 
-def steady_effort(gait: Gait, robot: RobotParams,
-                  steps: int = CHECK_STEPS) -> tuple[SimResult, np.ndarray, np.ndarray]:
-    """Voltage (V) and current (A) of each motor (3 x n) over the last stride of a run.
-
-    The run from the upright start, sampled at every RK4 step of the default simulation.
-    """
+def steady_stride(gait: Gait | FreeFormGait, robot: RobotParams, steps: int = CHECK_STEPS
+                  ) -> tuple[SimResult, dict[str, np.ndarray]]:
+    """The last stride of a run from the upright start, sampled at every RK4 step of the
+    default simulation (its start, every step's end, the states just before each switch):
+    the run and ``X`` (2 x n), ``side`` (n,), ``t`` (n, s; gait time of the run) with
+    :func:`effort_along`'s ``V``, ``i`` and ``F`` there (empty when the run failed)."""
     rk4 = stance.DEFAULT_SAMPLES * stance.DEFAULT_SUBSTEPS
-    res = simulate(gait, robot, steps=steps, samples=rk4, substeps=1, use_compiled=False)
+    res = simulate_gait(gait, robot, steps=steps, samples=rk4, substeps=1, use_compiled=False)
     if not res.success:
-        return res, np.zeros((3, 0)), np.zeros((3, 0))
+        z = np.zeros((3, 0))
+        return res, {"X": np.zeros((2, 0)), "side": np.zeros(0), "t": np.zeros(0), "V": z,
+                     "i": z, "F": np.zeros((2, 0))}
     per = rk4 + 1
     sel = slice((steps - 2) * per, steps * per)
     X = np.vstack([res.theta[sel], res.theta_dot[sel]])
-    V, i = model.motor_effort().map(X.shape[1])(
-        X, res.hand[sel][None, :].astype(float), res.t[sel][None, :],
-        param_vector(gait, robot), np.array([robot.home_sprawl, robot.N, robot.Ns]),
-        model.motor_vector(robot))[:2]
-    return res, np.array(V), np.array(i)
+    side, t = res.hand[sel].astype(float), res.t[sel]
+    return res, {"X": X, "side": side, "t": t, **effort_along(gait, robot, X, side, t)}
+
+
+def steady_effort(gait: Gait | FreeFormGait, robot: RobotParams,
+                  steps: int = CHECK_STEPS) -> tuple[SimResult, np.ndarray, np.ndarray]:
+    """Voltage (V) and current (A) of each motor (3 x n) over the last stride of a run.
+
+    The run from the upright start, sampled at every RK4 step of the default simulation
+    (:func:`steady_stride`).
+    """
+    res, st = steady_stride(gait, robot, steps)
+    return res, st["V"], st["i"]
 
 
 def rms_current(i: np.ndarray) -> np.ndarray:
@@ -162,7 +208,8 @@ def rms_current(i: np.ndarray) -> np.ndarray:
     return np.sqrt(mean)
 
 
-def check_gait(gait: Gait, robot: RobotParams, hardware: bool = True) -> GaitCheck:
+def check_gait(gait: Gait | FreeFormGait, robot: RobotParams,
+               hardware: bool = True) -> GaitCheck:
     """Motor effort and claw engagement of a gait, and the limits it violates.
 
     Parameters
@@ -181,7 +228,8 @@ def check_gait(gait: Gait, robot: RobotParams, hardware: bool = True) -> GaitChe
                     message=f"steady stride of a {CHECK_STEPS}-step run, every RK4 step",
                     outside_validated=gait.outside_validated(robot))
     res, V, i = steady_effort(gait, robot)
-    slipping = simulate(gait, robot, steps=CHECK_STEPS, claw_slip=True) if res.success else res
+    slipping = (simulate_gait(gait, robot, steps=CHECK_STEPS, claw_slip=True) if res.success
+                else res)
     if not (res.success and slipping.success):
         why = res.message if not res.success else slipping.message
         out.status, out.message = Status.FAILED, f"the checking simulation failed: {why}"
@@ -220,7 +268,8 @@ def _effort_violations(out: GaitCheck, robot: RobotParams) -> list[str]:
     return lines
 
 
-def _claw_violations(out: GaitCheck, gait: Gait, robot: RobotParams) -> list[str]:
+def _claw_violations(out: GaitCheck, gait: Gait | FreeFormGait,
+                     robot: RobotParams) -> list[str]:
     src, lines = robot.source, []
     if out.headway_kept < robot.claw_min_headway - TOLERANCE:
         hooks = ", ".join(f"{g['hand']} {g['hook_speed']:+.3f} m/s" for g in out.grabs)
@@ -265,5 +314,5 @@ def effort_text(check: Any, robot: RobotParams) -> list[str]:
     return lines
 
 
-__all__ = ["CHECK_STEPS", "GaitCheck", "check_gait", "effort_text", "grab_table",
-           "rms_current", "steady_effort"]
+__all__ = ["CHECK_STEPS", "GaitCheck", "check_gait", "effort_along", "effort_text",
+           "grab_measures", "grab_table", "rms_current", "steady_effort", "steady_stride"]
