@@ -9,11 +9,10 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt
-from gaitopt.core.gait import Gait
 from gaitopt.core.robot import load_robot
 from gaitopt.views.figures_data import NAMES, QUICK_ENV
 
-from .options import EXIT_FAILED, EXIT_OK, add_gait_options
+from .options import EXIT_FAILED, EXIT_OK, add_gait_options, gait_from_args
 
 #: Most stance phases per simulation of ``gaitopt figure`` (a figure runs up to a few hundred
 #: simulations).
@@ -84,7 +83,7 @@ def _register_animate(subparsers: Any) -> None:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from gaitopt.sim.sinusoid import simulate
+    from gaitopt.sim.freeform import simulate_gait
     from gaitopt.views.animate import SUFFIXES, frame_times, require_ffmpeg, write_animation
 
     out = check_output_path(args.output, "-o", SUFFIXES, force=args.force)
@@ -93,15 +92,15 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         raise InputError(f"--steps = {fmt(args.steps)} must be an integer in 1..200")
     if not (math.isfinite(args.fps) and 1 <= args.fps <= 60):
         raise InputError(f"--fps = {fmt(args.fps)} must be a number in 1..60 frames/s")
-    if math.isfinite(args.tp) and args.tp > 0:
-        frames = args.steps * args.tp / 2 * args.fps
+    gait, _ = gait_from_args(args)
+    if math.isfinite(gait.tp) and gait.tp > 0:
+        frames = args.steps * gait.tp / 2 * args.fps
         if frames > MAX_FRAMES:
             raise InputError(f"the animation would have {fmt(frames)} frames (--steps "
-                             f"{args.steps} x --tp {fmt(args.tp)} s / 2 x --fps {fmt(args.fps)});"
+                             f"{args.steps} x tp {fmt(gait.tp)} s / 2 x --fps {fmt(args.fps)});"
                              f" at most {MAX_FRAMES}")
     robot = load_robot(args.robot)
-    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
-    result = simulate(gait, robot, steps=args.steps)
+    result = simulate_gait(gait, robot, steps=args.steps)
     if not result.success:
         print(f"gaitopt animate: {result.message}", file=sys.stderr)
         return EXIT_FAILED

@@ -9,7 +9,9 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt, write_atomic
+from gaitopt.core.freeform import K_MAX
 from gaitopt.core.problem import MAX_STARTS
+from gaitopt.optim.profile_options import DEFAULT_CRANK_RATE_MIN, OBJECTIVES
 
 from .options import (
     EXIT_FAILED,
@@ -65,8 +67,30 @@ def register(sub: Any) -> None:
     rg.add_argument("--heading-tol", type=float, metavar="DEG",
                     help="robust gaits: largest heading error of any scenario, deg, in (0, 90) "
                     "(default 3, or the problem file's)")
+    fg = opt.add_argument_group("objective and gait family (default: the fastest sinusoid)")
+    fg.add_argument("--objective", choices=OBJECTIVES, default="speed",
+                    help="speed: the fastest gait on the heading (or, with --speed, that speed); "
+                    "energy: the least electrical energy per metre along the heading at "
+                    "--speed (sum over the motors of max(V i, 0) over the stride); wall-force: "
+                    "the least peak force of the wall on the attached hand (N) at --speed; "
+                    "every hardware limit holds for all three (default speed)")
+    fg.add_argument("--free-form", action="store_true",
+                    help="optimise the motors' profiles themselves: the sprawl and the crank "
+                    "rate as K harmonics over the stride, warm-started from the best sinusoid "
+                    "(never worse), verified by simulation and Floquet multipliers")
+    fg.add_argument("--harmonics", type=int, default=None, metavar="K",
+                    help=f"harmonics of a free-form profile, 1..{K_MAX} (default 4)")
+    fg.add_argument("--regen", action="store_true",
+                    help="energy: count a motor's negative power (driven by its load) as "
+                    "recovered instead of lost")
+    fg.add_argument("--min-crank-rate", type=float, default=None, metavar="R",
+                    help="free-form: the crank's slowest rate as a multiple of its mean, in "
+                    f"[0, 1) (default {DEFAULT_CRANK_RATE_MIN:g}; 0 lets it stop, never reverse)")
     add_robot_options(opt)
     oo = opt.add_argument_group("output")
+    oo.add_argument("-o", "--output", metavar="GAIT.toml",
+                    help="write the gait file (kind = \"sinusoid\" or \"free-form\"; read it "
+                    "with --gait); only on success")
     oo.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     oo.add_argument("--plot", metavar="FILE.png",
                     help="write the optimised gait's COM trajectory and footholds as a PNG")
@@ -128,7 +152,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """``gaitopt optimize``: a periodic, verified gait for a heading and speed."""
     from gaitopt.core.progress import terminal_progress
     from gaitopt.optim.optimizer import FAILED, INFEASIBLE, optimize
-    from gaitopt.sim.sinusoid import simulate
+    from gaitopt.sim.freeform import simulate_gait
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, opt_summary
 
@@ -136,16 +160,30 @@ def cmd_optimize(args: argparse.Namespace) -> int:
             if args.plot else None)
     if args.export:
         check_output_path(args.export, "--export", (".csv",), force=args.force)
+    gait_out = (check_output_path(args.output, "-o", (".toml",), force=args.force)
+                if args.output else None)
     robot = robot_from_args(args)
     problem = _problem_from_args(args)
     check_reachable(problem, robot, args)
-    sol = optimize(problem, robot, progress=terminal_progress)
+    profile = _profile_options(args, problem)
+    if profile is None:  # the sinusoidal gait optimiser, as always
+        sol = optimize(problem, robot, progress=terminal_progress)
+    else:
+        from gaitopt.optim.profiles import optimize_gait
+
+        sol = optimize_gait(problem, robot, progress=terminal_progress, **profile)
     if sol.gait is not None and plot is not None and sol.status != FAILED:
-        res = simulate(sol.gait, robot, steps=8)
+        res = simulate_gait(sol.gait, robot, steps=8)
         title = (f"{'optimised' if sol.success else 'closest reachable'} gait for "
                  f"{problem.target_text}")
         write_atomic(plot, lambda tmp: plot_climb(res, title=title + "\n" + _gait_line(sol))
                      .savefig(tmp, dpi=130, format="png"))
+    written = None
+    if gait_out is not None and sol.success:
+        from gaitopt.core.gaitfile import write_gait
+
+        write_gait(gait_out, sol.gait, _solution_info(sol, robot), force=args.force)
+        written = f"wrote {gait_out}: the {sol.gait.kind} gait (read it with --gait)"
     exported = None
     if args.export and sol.success:
         exported = export_table(sol.gait, robot, args, args.export)
@@ -158,12 +196,14 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if args.json:
         d = sol.to_dict()
         d["export"] = exported
+        d["gait_file"] = str(gait_out) if written else None
         if args.closed_loop:
             d["closed_loop"] = check.to_dict() if check is not None else None
         print(dumps(d))
     else:
         robust = f"\n{sol.robust_text()}" if hasattr(sol, "robust_text") else ""
-        print(opt_summary(sol) + robust + (f"\n{exported}" if exported else "")
+        print(opt_summary(sol) + robust + (f"\n{written}" if written else "")
+              + (f"\n{exported}" if exported else "")
               + (f"\n{check.text()}" if check is not None else ""))
     if check is not None and not check.success:
         print(f"gaitopt optimize: closed loop: {check.message}", file=sys.stderr)
@@ -177,9 +217,49 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _profile_options(args: argparse.Namespace, problem) -> dict | None:
+    """The free-form and objective options as :func:`gaitopt.optim.profiles.optimize_gait`'s
+    keywords, or None for the sinusoidal speed optimiser (checked, naming the flags)."""
+    from gaitopt.optim.profile_options import check_crank_rate, check_harmonics, check_objective
+
+    if not args.free_form:
+        for flag, v in (("--harmonics", args.harmonics), ("--min-crank-rate",
+                                                          args.min_crank_rate)):
+            if v is not None:
+                raise InputError(f"{flag} applies to --free-form gaits")
+    if args.regen and args.objective != "energy":
+        raise InputError("--regen applies to --objective energy")
+    if args.objective == "speed" and not args.free_form:
+        return None
+    if problem.robust:
+        raise InputError("--robust takes the sinusoidal speed objective: drop --free-form and "
+                         "--objective")
+    check_objective(args.objective, problem)
+    return {"objective": args.objective, "free_form": args.free_form,
+            "harmonics": check_harmonics(4 if args.harmonics is None else args.harmonics),
+            "regen": args.regen,
+            "crank_rate_min": check_crank_rate(DEFAULT_CRANK_RATE_MIN
+                                               if args.min_crank_rate is None
+                                               else args.min_crank_rate)}
+
+
+def _solution_info(sol, robot) -> dict:
+    """The gait file's informational [solution] table."""
+    fig = sol.figures() if hasattr(sol, "figures") else None
+    return {"objective": sol.objective, "heading_deg": sol.problem.heading_deg,
+            "target_speed_m_s": sol.problem.speed, "speed_m_s": sol.speed,
+            "velocity_m_s": [float(v) for v in sol.velocity],
+            "energy_per_m_J": None if fig is None else fig.energy_per_m_J,
+            "cost_of_transport": None if fig is None else fig.cost_of_transport,
+            "peak_wall_force_N": None if fig is None else fig.peak_wall_force_N,
+            "stable": bool(sol.stable), "robot_file": robot.source, "robot_sha256": robot.sha256}
+
+
 def _gait_line(sol) -> str:
     from gaitopt.views.report import signed_pair
 
+    if sol.gait.kind == "free-form":
+        return (f"{sol.gait.label()}\norbit v = {signed_pair(sol.velocity)} m/s")
     gd = sol.gait.degrees()
     line = (f"Am {gd['Am']:.2f}°, Om {gd['Om']:.2f}°, φm {gd['phim']:.1f}°, tp {gd['tp']:.3f} s; "
             f"orbit v = {signed_pair(sol.velocity)} m/s")

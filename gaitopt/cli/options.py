@@ -62,18 +62,57 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
                    "N s/m, 0..1e9 (default: the robot file's, 17.5 N s/m)")
 
 
-def add_gait_options(p: argparse.ArgumentParser) -> None:
-    """Add the ``gait`` option group: ``--Am``, ``--Om``, ``--phim`` (deg) and ``--tp`` (s)."""
+#: The gait options' defaults (deg, deg, deg, s): the paper's vertical gait at tp = 2 s.
+GAIT_DEFAULTS = {"Am": 0.0, "Om": -5.0, "phim": 180.0, "tp": 2.0}
+
+
+def add_gait_options(p: argparse.ArgumentParser, gait_file: bool = True) -> None:
+    """Add the ``gait`` option group: ``--Am``, ``--Om``, ``--phim`` (deg), ``--tp`` (s) and,
+    with ``gait_file``, ``--gait FILE.toml`` (a gait file of either family instead)."""
     gg = p.add_argument_group("gait")
-    gg.add_argument("--Am", type=float, default=0.0, metavar="DEG",
+    gg.add_argument("--Am", type=float, default=None, metavar="DEG",
                     help="sprawl swing amplitude, deg, >= 0 (default 0)")
-    gg.add_argument("--Om", type=float, default=-5.0, metavar="DEG",
+    gg.add_argument("--Om", type=float, default=None, metavar="DEG",
                     help="sprawl offset, deg (default -5)")
-    gg.add_argument("--phim", type=float, default=180.0, metavar="DEG",
+    gg.add_argument("--phim", type=float, default=None, metavar="DEG",
                     help="phase between sprawl and arm length, deg (default 180)")
-    gg.add_argument("--tp", type=float, default=2.0, metavar="S",
+    gg.add_argument("--tp", type=float, default=None, metavar="S",
                     help="actuation period (one stride), s, in the model's range 0.1..20 "
                     "(default 2)")
+    if gait_file:
+        gg.add_argument("--gait", metavar="GAIT.toml",
+                        help="gait file (kind = \"sinusoid\" or \"free-form\", as written by "
+                        "'gaitopt optimize -o'): the gait instead of --Am --Om --phim --tp")
+
+
+def gait_from_args(args: argparse.Namespace, free_form: bool = True) -> tuple[Any, Any]:
+    """The gait of the gait options: ``--gait FILE`` or ``--Am --Om --phim --tp`` (their
+    defaults filled in). Returns (gait, gait file info or None).
+
+    Raises
+    ------
+    InputError
+        ``--gait`` with a gait flag, a bad gait file, or a free-form gait file where
+        ``free_form`` is False (the command takes sinusoidal gaits only).
+    """
+    from gaitopt.core.gait import Gait
+
+    given = [n for n in GAIT_DEFAULTS if getattr(args, n, None) is not None]
+    path = getattr(args, "gait", None)
+    if path is not None:
+        if given:
+            raise InputError("--gait gives the whole gait: drop "
+                             + ", ".join(f"--{n}" for n in given))
+        from gaitopt.core.gaitfile import load_gait
+
+        gait, info = load_gait(path)
+        if not free_form and gait.kind != "sinusoid":
+            raise InputError(f"--gait {path}: this command takes a sinusoidal gait "
+                             f"(kind = \"sinusoid\"), the file is kind = \"{gait.kind}\"")
+        return gait, info
+    vals = {n: (getattr(args, n, None) if getattr(args, n, None) is not None else d)
+            for n, d in GAIT_DEFAULTS.items()}
+    return Gait.from_degrees(vals["Am"], vals["Om"], vals["phim"], vals["tp"]), None
 
 
 def robot_from_args(args: argparse.Namespace) -> RobotParams:
@@ -129,9 +168,11 @@ def check_export_args(args: argparse.Namespace) -> None:
                          "number >= 0 s (and below tp/2)")
 
 
-def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None) -> str:
-    """Write the setpoint table of ``gait`` (or of ``schedule``, a
-    :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line."""
+def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None,
+                 gait_file=None) -> str:
+    """Write the setpoint table of ``gait`` (either family; or of ``schedule``, a
+    :class:`gaitopt.core.schedule.Schedule`) to ``path`` (+ .json); returns a summary line.
+    ``gait_file`` (``file``, ``sha256``) goes into the sidecar's ``gait_file``."""
     from gaitopt.export import schedule_setpoints, setpoints, write_setpoints
 
     option = {"optimize": "--export"}.get(args.command, "-o")
@@ -147,7 +188,7 @@ def export_table(gait, robot, args: argparse.Namespace, path: str, schedule=None
     else:
         table = setpoints(gait, robot, strides=4 if args.strides is None else args.strides,
                           rate=args.rate, claw_overlap=args.claw_overlap,
-                          check_hardware=hardware)
+                          check_hardware=hardware, gait_file=gait_file)
     out = write_setpoints(table, path, force=args.force)
     side = table.sidecar
     ramp = side.ramp

@@ -19,22 +19,24 @@ from .options import (
     add_gait_options,
     add_robot_options,
     export_table,
+    gait_from_args,
     robot_from_args,
 )
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``gaitopt export``: a gait's motor setpoint table for the real-time controller."""
-    from gaitopt.core.gait import Gait
-
     robot = robot_from_args(args)
     if args.schedule:
         from gaitopt.core.schedule import load_schedule
 
+        if args.gait is not None or any(getattr(args, n) is not None
+                                        for n in ("Am", "Om", "phim", "tp")):
+            raise InputError("--schedule gives the gaits: drop --gait and the gait options")
         print(export_table(None, robot, args, args.output, schedule=load_schedule(args.schedule)))
         return EXIT_OK
-    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
-    print(export_table(gait, robot, args, args.output))
+    gait, info = gait_from_args(args)
+    print(export_table(gait, robot, args, args.output, gait_file=info))
     return EXIT_OK
 
 

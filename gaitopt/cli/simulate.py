@@ -9,9 +9,15 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, fmt, write_atomic, write_text_atomic
-from gaitopt.core.gait import Gait
 
-from .options import EXIT_FAILED, EXIT_OK, add_gait_options, add_robot_options, robot_from_args
+from .options import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_gait_options,
+    add_robot_options,
+    gait_from_args,
+    robot_from_args,
+)
 
 #: Most stance phases one ``gaitopt simulate`` runs (about a second of work; the library
 #: allows gaitopt.sim.sinusoid.MAX_STEPS).
@@ -52,7 +58,8 @@ def register(sub: Any) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``gaitopt simulate``: forward-simulate one gait."""
-    from gaitopt.sim.sinusoid import simulate
+    from gaitopt.sim.energetics import gait_energetics
+    from gaitopt.sim.freeform import simulate_gait
     from gaitopt.views.plotting import plot_climb
     from gaitopt.views.report import dumps, sim_csv, sim_dict, sim_summary
 
@@ -65,25 +72,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.schedule:
         if args.claw_slip:
             raise InputError("--claw-slip applies to one gait, not to --schedule")
+        if args.gait is not None or any(getattr(args, n) is not None
+                                        for n in ("Am", "Om", "phim", "tp")):
+            raise InputError("--schedule gives the gaits: drop --gait and the gait options")
         return _simulate_schedule(args, plot, csv)
     if args.steps is None:
         args.steps = 8
     if not 1 <= args.steps <= MAX_STEPS:
         raise InputError(f"--steps = {fmt(args.steps)} must be an integer in 1..{MAX_STEPS}")
     robot = robot_from_args(args)
-    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    gait, info = gait_from_args(args)
     if not -90 < args.theta_b0 < 90:
         raise InputError(f"--theta-b0 = {fmt(args.theta_b0)} deg must be in (-90, 90) deg")
-    result = simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
-                      method=args.method, claw_slip=args.claw_slip)
-    clean = (simulate(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
-                      method=args.method) if args.claw_slip and result.success else None)
+    result = simulate_gait(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
+                           method=args.method, claw_slip=args.claw_slip)
+    clean = (simulate_gait(gait, robot, steps=args.steps, theta_b0=math.radians(args.theta_b0),
+                           method=args.method) if args.claw_slip and result.success else None)
+    fig = gait_energetics(gait, robot) if result.success else None
     if result.success:
         if plot is not None:
             write_atomic(plot, lambda tmp: plot_climb(result).savefig(tmp, dpi=130, format="png"))
         if csv is not None:
             write_text_atomic(csv, sim_csv(result))
-    print(dumps(sim_dict(result, clean)) if args.json else sim_summary(result, clean))
+    print(dumps(sim_dict(result, clean, fig, info)) if args.json
+          else sim_summary(result, clean, fig))
     if not result.success:
         print(f"gaitopt simulate: {result.message}", file=sys.stderr)
         return EXIT_FAILED

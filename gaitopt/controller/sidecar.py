@@ -23,6 +23,7 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt_json, read_input
+from gaitopt.core.freeform import FreeFormGait, gait_from_dict
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_STRIDES, Schedule
@@ -61,7 +62,10 @@ class Sidecar:
     strides : int
         Strides of the gait proper (all legs').
     gait : dict
-        The (first leg's) gait: ``Am``, ``Om``, ``phim`` in deg, ``tp`` in s.
+        The (first leg's) gait: ``kind`` (``"sinusoid"``, the default, or ``"free-form"``);
+        a sinusoid's ``Am``, ``Om``, ``phim`` in deg, ``tp`` in s; a free-form gait's
+        ``tp`` (s), ``Om`` (deg) and coefficients (``sprawl_cos_deg``, ...,
+        :func:`gaitopt.core.freeform.gait_dict`).
     robot : dict
         The robot file it was made for: ``name``, ``file``, ``sha256``.
     ramp : dict
@@ -115,10 +119,18 @@ class Sidecar:
 
     # ------------------------------------------------------------------ derived
     @property
-    def gait_params(self) -> Gait:
-        """The (first leg's) gait as a :class:`gaitopt.core.gait.Gait` (SI units)."""
+    def gait_params(self) -> Gait | FreeFormGait:
+        """The (first leg's) gait as a :class:`gaitopt.core.gait.Gait` or a
+        :class:`gaitopt.core.freeform.FreeFormGait` (SI units)."""
         g = self.gait
+        if g.get("kind") == "free-form":
+            return gait_from_dict(g, "sidecar gait")
         return Gait.from_degrees(g["Am"], g["Om"], g["phim"], g["tp"])
+
+    @property
+    def free_form(self) -> bool:
+        """The table plays a free-form gait."""
+        return self.gait.get("kind") == "free-form"
 
     @property
     def legs(self) -> int:
@@ -126,10 +138,20 @@ class Sidecar:
         return len(self.schedule) if self.schedule else 1
 
     def schedule_obj(self) -> Schedule:
-        """The schedule of the table (a single gait's is one leg)."""
+        """The schedule of the table (a single gait's is one leg).
+
+        Raises
+        ------
+        InputError
+            For a free-form gait's table (schedules are of sinusoidal gaits).
+        """
         if self.schedule:
             return Schedule.from_dicts(self.schedule, "sidecar schedule")
-        return Schedule.single(self.gait_params, self.strides)
+        gait = self.gait_params
+        if isinstance(gait, FreeFormGait):
+            raise InputError("this table plays a free-form gait; steering, recovery and "
+                             "schedules take sinusoidal gaits")
+        return Schedule.single(gait, self.strides)
 
     def replace(self, **changes: Any) -> Sidecar:
         """A copy with some entries changed."""
@@ -215,15 +237,27 @@ class Sidecar:
                                     unit="s")
         gait = meta["gait"]
         gw = f"{where}: gait"
-        gait["Am"] = _number(gait, "Am", gw, 0, 90, unit="deg")
-        gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
-        gait["phim"] = _number(gait, "phim", gw, -1e6, 1e6, unit="deg")
-        gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
-        try:
-            Gait.from_degrees(gait["Am"], gait["Om"], gait["phim"],
-                              gait["tp"]).check_limits(robot)
-        except InputError as exc:
-            raise InputError(f"{gw}: {exc}") from None
+        kind = gait.get("kind", "sinusoid")
+        if kind == "free-form":
+            gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
+            gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
+            try:
+                gait_from_dict(gait, gw).check_limits(robot)
+            except InputError as exc:
+                raise InputError(f"{gw}: {exc}") from None
+        elif kind != "sinusoid":
+            raise InputError(f"{gw}: kind must be \"sinusoid\" or \"free-form\", got "
+                             f"{fmt_json(kind)}")
+        else:
+            gait["Am"] = _number(gait, "Am", gw, 0, 90, unit="deg")
+            gait["Om"] = _number(gait, "Om", gw, -180, 180, unit="deg")
+            gait["phim"] = _number(gait, "phim", gw, -1e6, 1e6, unit="deg")
+            gait["tp"] = _number(gait, "tp", gw, 1e-3, 1e6, unit="s")
+            try:
+                Gait.from_degrees(gait["Am"], gait["Om"], gait["phim"],
+                                  gait["tp"]).check_limits(robot)
+            except InputError as exc:
+                raise InputError(f"{gw}: {exc}") from None
         legs = meta.get("schedule")
         if legs is not None:  # a table of several legs (gaitopt export --schedule)
             if not isinstance(legs, list) or not legs:

@@ -222,6 +222,8 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     dict
         Column -> (lowest, highest, what sets them).
     """
+    if meta.free_form:
+        return _free_form_ranges(meta, robot)
     g = meta.gait
     am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
     home = robot.home_sprawl
@@ -246,6 +248,26 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
     arm_why = "home, the ramp and the strides of the sidecar's gait or schedule (eq. 15)"
     spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
+    return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
+            "phi_S": (*spr, spr_why)}
+
+
+def _free_form_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, float, str]]:
+    """:func:`allowed_ranges` of a free-form gait's table: each crank turns forward only
+    (phi_L = N (rho_L + Om - home), phi_R = N (rho_R - pi + Om - home), rho increasing), so
+    an arm motor's angle lies between home, its value at the ramp's start (gait time
+    -spin_up / 2) and at the last row; the sprawl within the profile's true range."""
+    gait = meta.gait_params
+    home = robot.home_sprawl
+    s_end = (meta.rows - 1) / meta.rate_hz - meta.gait_start_s
+    sig = np.array([-meta.ramp["spin_up_s"] / 2, s_end]) / gait.tp
+    arm = [0.0]
+    for side, shift in ((1, 0.0), (-1, math.pi)):
+        arm += list(robot.N * (gait.crank(sig, 0, side) - shift + gait.Om - home))
+    lo, hi = gait.sprawl_range()
+    spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
+    arm_why = "home, the ramp and the strides of the sidecar's free-form gait (eq. 15)"
+    spr_why = "home and the sidecar's free-form sprawl range, times Ns"
     return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
             "phi_S": (*spr, spr_why)}
 

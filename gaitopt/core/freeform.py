@@ -321,6 +321,15 @@ class FreeFormGait:
         d["crank_rate_range"] = [self.crank_rate_min()[0], self.crank_rate_max()[0]]
         return d
 
+    def label(self) -> str:
+        """One line for titles: ``free-form (K harmonics): tp 0.514 s, Om -2.4°, sprawl
+        -5..0.63°, crank rate 0.83..1.07 x its mean``."""
+        lo, hi = (math.degrees(v) for v in self.sprawl_range())
+        return (f"free-form ({self.harmonics} harmonic{'s' if self.harmonics > 1 else ''}): "
+                f"tp {self.tp:.4g} s, Om {math.degrees(self.Om):.3g}°, sprawl {lo:.3g}..{hi:.3g}°,"
+                f" crank rate {self.crank_rate_min()[0]:.3g}..{self.crank_rate_max()[0]:.3g} x "
+                "its mean")
+
     def check_model_range(self) -> None:
         """Raise InputError when tp is outside the model's range (:data:`TP_MIN`..TP_MAX)."""
         if not TP_MIN <= self.tp <= TP_MAX:

@@ -258,6 +258,18 @@ def stride_functions(samples: int = stance.DEFAULT_SAMPLES,
 
 
 __all__ = ["arm_lengths", "effort_and_force", "grab_velocity", "harmonic_series",
+           "numeric_motor_angles",
            "initial_stance_angle", "kinematics", "motor_angle_function", "motor_angles",
            "phase_tables", "profiles", "reset_map", "side_terms", "split_shape",
            "stride_functions"]
+
+
+def numeric_motor_angles(gait: Any, robot: Any, s: np.ndarray) -> np.ndarray:
+    """Motor-shaft angles (phi_L, phi_R, phi_S), rad from home, of a free-form gait at gait
+    times s (s), numerically (:func:`motor_angles` and phi_S = Ns (theta_m - home)); the
+    arm motors accumulate 2 pi N per stride. Returns shape (3, len(s))."""
+    sigma = np.asarray(s, dtype=float) / gait.tp
+    home, N, Ns = robot.home_sprawl, robot.N, robot.Ns
+    return np.vstack([N * (gait.crank(sigma, 0, LEFT) + gait.Om - home),
+                      N * (gait.crank(sigma, 0, RIGHT) - np.pi + gait.Om - home),
+                      Ns * (gait.sprawl(sigma) - home)])

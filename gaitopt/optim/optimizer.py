@@ -125,6 +125,11 @@ class GaitOptimizer:
         """The NLP's transcription (:class:`gaitopt.optim.shooting.Transcription`)."""
         return self._stride
 
+    @property
+    def rows(self) -> terms.Rows:
+        """Where each constraint block's rows sit in the NLP's g."""
+        return self._rows
+
     def dual_solver(self) -> ca.Function:
         """IPOPT started from given multipliers as well (:data:`WARM_DUAL_OPTIONS`)."""
         if self._dual_solver is None:

@@ -48,10 +48,12 @@ E_REF = 100.0  # J/m, scale of the energy term
 POWER_SMOOTH_W = 0.1  # W, smoothing width of max(V i, 0) in the NLP
 GRID = 64  # phases of the profile limits' rows
 #: The watched phases: theta_m's lowest and highest, theta_m' highest and lowest, rho'
-#: highest and lowest.
+#: highest and lowest ...
 WATCH = ("sprawl_min", "sprawl_max", "sprawl_rate_max", "sprawl_rate_min", "crank_rate_max",
          "crank_rate_min")
-N_WATCH = len(WATCH)
+#: ... of each of the solves of one answer (the exchange keeps every phase it has watched)
+WATCH_ROUNDS = 6
+N_WATCH = len(WATCH) * WATCH_ROUNDS
 
 PARAMS: dict[str, int] = {"direction": 2, "normal": 2, "speed": 1,
                           "phys": len(model.PHYS_NAMES), "w_fastest": 1, "w_energy": 1,
@@ -208,4 +210,5 @@ BLOCKS: tuple[Block, ...] = (
 
 
 __all__ = ["BLOCKS", "E_REF", "GRID", "N_WATCH", "PARAMS", "POWER_SMOOTH_W", "TERMS", "WATCH",
+           "WATCH_ROUNDS",
            "ProfileContext", "objective", "parameter_values", "symbols"]

@@ -39,7 +39,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.errors import InputError
-from gaitopt.core.freeform import K_MAX, FreeFormGait, profile_extremes
+from gaitopt.core.freeform import FreeFormGait, profile_extremes
 from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import MOTORS, RobotParams, load_robot
@@ -48,22 +48,29 @@ from gaitopt.optim import terms
 from gaitopt.optim.active import active_constraints
 from gaitopt.optim.limits import DEG, RPM, Limits, check_nodes, limits
 from gaitopt.optim.optimizer import GaitOptimizer
+from gaitopt.optim.profile_options import (
+    DEFAULT_CRANK_RATE_MIN,
+    OBJECTIVES,
+    check_crank_rate,
+    check_harmonics,
+    check_objective,
+)
 from gaitopt.optim.profile_shooting import F_REF, profile_stride, profile_stride_map
 from gaitopt.optim.report import grab_list
 from gaitopt.optim.seeds import Start, ipopt_run
-from gaitopt.optim.solution import FAILED, INFEASIBLE, SUCCESS, GaitSolution
-from gaitopt.optim.terms import INF, IPOPT_OPTIONS, MIN_SPEED, V_REF, WARM_DUAL_OPTIONS
+from gaitopt.optim.solution import FAILED, SUCCESS, GaitSolution
+from gaitopt.optim.terms import INF, IPOPT_OPTIONS, V_REF, WARM_DUAL_OPTIONS
 from gaitopt.sim.freeform import simulate_gait
 from gaitopt.sim.sinusoid import steady_velocity
 
-#: The objectives (``--objective``).
-OBJECTIVES = ("speed", "energy", "wall-force")
-#: Default least crank rate, as a multiple of its mean 2 pi / tp (``--min-crank-rate``).
-DEFAULT_CRANK_RATE_MIN = 0.25
 #: Bound on every crank coefficient c_k, d_k (rad).
 CRANK_COEF_MAX = 1.0
 #: Most IPOPT solves of one answer that move the watched phases onto the extremes.
-EXCHANGE_ROUNDS = 4
+EXCHANGE_ROUNDS = pt.WATCH_ROUNDS
+#: The NLP's kinematic bounds are tightened by these margins, and a solution whose true
+#: extremes exceed the tightened bounds by no more is accepted: it lies within the robot's
+#: limits (sprawl rad; motor speeds relative; crank rate, a multiple of its mean, absolute).
+SPRAWL_MARGIN, SPEED_MARGIN, CRANK_MARGIN = 1e-8, 1e-9, 1e-6
 #: The epigraph variable's value when the wall force is not the objective (inactive rows).
 PEAK_FREE = 1e6
 #: IPOPT settings of the free-form NLP: the sinusoidal NLP's, with more iterations (a
@@ -71,34 +78,6 @@ PEAK_FREE = 1e6
 PROFILE_IPOPT = {**IPOPT_OPTIONS, "ipopt.max_iter": 500}
 _GOALS = {"fastest": terms.Goal("fastest", lambda pr: {}, ("heading",)),
           "at_speed": terms.Goal("at_speed", lambda pr: {}, ("heading", "speed"))}
-
-
-def check_objective(objective: str, problem: Problem) -> None:
-    """Raise InputError unless the objective is known and, for energy and wall force, the
-    problem has a target speed."""
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
-    if objective != "speed" and problem.speed is None:
-        raise InputError(f"--objective {objective} needs a target speed (--speed M_S): the "
-                         f"least {'energy' if objective == 'energy' else 'peak wall force'} "
-                         "at that speed along the heading")
-
-
-def check_harmonics(harmonics: Any) -> int:
-    """K as an int in 1..K_MAX (InputError naming ``--harmonics``)."""
-    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) \
-            or not 1 <= harmonics <= K_MAX:
-        raise InputError(f"--harmonics K = {harmonics!r} must be an integer in 1..{K_MAX} "
-                         "(the bound of a free-form profile)")
-    return int(harmonics)
-
-
-def check_crank_rate(rate: Any) -> float:
-    """The least crank rate as a float in [0, 1) (InputError naming ``--min-crank-rate``)."""
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0 <= rate < 1:
-        raise InputError(f"--min-crank-rate = {rate!r} must be a number in [0, 1) (the "
-                         "crank's slowest rate as a multiple of its mean)")
-    return float(rate)
 
 
 @dataclass
@@ -112,15 +91,69 @@ class ProfileStart:
     lam_x: np.ndarray | None = None
 
     @classmethod
-    def of(cls, sol: GaitSolution, harmonics: int) -> ProfileStart:
-        """The start of a solution of either family, written with ``harmonics``."""
+    def of(cls, sol: GaitSolution, prof: ProfileOptimizer,
+           sinusoid: GaitOptimizer | None = None) -> ProfileStart:
+        """The start of a solution of either family for ``prof``'s NLP, with its
+        multipliers: a solution of ``prof``'s own NLP keeps them, one of another profile NLP
+        (other K) has them re-indexed, one of the sinusoidal NLP (``sinusoid``) mapped by
+        :func:`sinusoid_duals`."""
+        k = prof.harmonics
         g = sol.gait
-        ffg = g.with_harmonics(harmonics) if isinstance(g, FreeFormGait) else \
-            FreeFormGait.from_sinusoid(g, harmonics)
-        lam = sol.multipliers if (isinstance(g, FreeFormGait) and g.harmonics == harmonics) \
-            else {}
-        return cls(ffg.vector(harmonics), np.asarray(sol.orbit["XL"]),
-                   np.asarray(sol.orbit["XR"]), lam.get("lam_g"), lam.get("lam_x"))
+        ffg = g.with_harmonics(k) if isinstance(g, FreeFormGait) else \
+            FreeFormGait.from_sinusoid(g, k)
+        start = cls(ffg.vector(k), np.asarray(sol.orbit["XL"]), np.asarray(sol.orbit["XR"]))
+        lam_g = np.asarray(sol.multipliers.get("lam_g", ()), float).ravel()
+        lam_x = np.asarray(sol.multipliers.get("lam_x", ()), float).ravel()
+        if lam_g.size == prof.rows.total:  # a profile NLP's (the rows are the same for any K)
+            k0 = (lam_x.size - 4 * prof.nodes - 3) // 4
+            if lam_x.size == 2 + 4 * k0 + 4 * prof.nodes + 1 and k0 <= k:
+                x = np.zeros(prof.n_z)
+                x[:2] = lam_x[:2]
+                for i in range(4):
+                    x[2 + i * k:2 + i * k + k0] = lam_x[2 + i * k0:2 + (i + 1) * k0]
+                x[2 + 4 * k:] = lam_x[2 + 4 * k0:]
+                start.lam_g, start.lam_x = lam_g, x
+        elif sinusoid is not None and lam_g.size == sinusoid.rows.total:
+            sides = np.array(sinusoid.transcription.point_sides).ravel()
+            start.lam_g, start.lam_x = sinusoid_duals(lam_g, lam_x, sinusoid.rows, sides, prof)
+        return start
+
+
+def sinusoid_duals(lam_g: np.ndarray, lam_x: np.ndarray, rows: terms.Rows, sides: np.ndarray,
+                   prof: ProfileOptimizer) -> tuple[np.ndarray, np.ndarray]:
+    """The multipliers of a sinusoidal NLP's solution (:class:`GaitOptimizer`, rows
+    ``rows``, samples on hands ``sides``) as a start for the free-form NLP ``prof``.
+
+    The sinusoid is a point of the free-form NLP whose active set is the sinusoid's: each
+    shared row (the orbit's defects, the targets, motor voltage and current at every RK4
+    step, the RMS currents, the grabs) keeps its multiplier; the sprawl-range and
+    sprawl-speed multipliers go to the rows at the watched extremes (the first watch
+    round), the tp and Om bounds' to the same bounds. With them IPOPT starts on the
+    sinusoid's KKT point instead of wandering off from a primal start alone.
+    """
+    out_g = np.zeros(prof.rows.total)
+    sl_f, sl_s = prof.rows.slices, rows.slices
+    for name in ("defects", "heading", "speed", "sprawl_motor_voltage",
+                 "sprawl_motor_current", "motor_rms_current", "claw_grab"):
+        out_g[sl_f[name]] = lam_g[sl_s[name]]
+    n_grid = pt.GRID
+    for name, slot in (("sprawl_min", 0), ("sprawl_max", 1), ("sprawl_motor_speed", 2)):
+        out_g[sl_f[name].start + n_grid + slot] = lam_g[sl_s[name]][0]
+    sides = np.asarray(sides).ravel()
+    n = len(sides)
+    firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]
+    for name in ("arm_motor_voltage", "arm_motor_current"):
+        src = lam_g[sl_s[name]]
+        dst = np.zeros(2 * n)
+        for j in range(n):  # the attached arm at every sample
+            dst[2 * j + (0 if sides[j] > 0 else 1)] = src[j]
+        for k, j in enumerate(firsts):  # the swinging arm at each phase's start
+            dst[2 * j + (1 if sides[j] > 0 else 0)] = src[n + k]
+        out_g[sl_f[name]] = dst
+    out_x = np.zeros(prof.n_z)
+    out_x[0] = lam_x[model.INDEX["tp"]]
+    out_x[1] = lam_x[model.INDEX["Om"]]
+    return out_g, out_x
 
 
 class ProfileOptimizer:
@@ -184,6 +217,16 @@ class ProfileOptimizer:
                                                         {**nlp, "f": f}, opts)
         self.build_time_s = time.perf_counter() - t0
 
+    @property
+    def rows(self) -> terms.Rows:
+        """Where each constraint block's rows sit in the NLP's g."""
+        return self._rows
+
+    @property
+    def n_z(self) -> int:
+        """Decision variables."""
+        return self._tr.n_z
+
     # ------------------------------------------------------------------ bounds
     def _bounds(self, lim: Limits, goal: terms.Goal, objective: str) -> dict[str, np.ndarray]:
         tr, k = self._tr, self.harmonics
@@ -199,6 +242,12 @@ class ProfileOptimizer:
         else:
             lbx[-1] = ubx[-1] = PEAK_FREE
         lbg, ubg = terms.constraint_bounds(self._rows, lim, goal, pt.BLOCKS)
+        sl = self._rows.slices
+        lbg[sl["sprawl_min"]] += SPRAWL_MARGIN  # (class docstring: the margins)
+        ubg[sl["sprawl_max"]] -= SPRAWL_MARGIN
+        for name in ("sprawl_motor_speed", "arm_motor_speed"):
+            ubg[sl[name]] *= 1 - SPEED_MARGIN
+            lbg[sl[name]] *= 1 - SPEED_MARGIN
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     def _parameters(self, problem: Problem, objective: str, regen: bool, crank_rate_min: float,
@@ -244,7 +293,8 @@ class ProfileOptimizer:
             w[2 + 2 * self.harmonics:] = 0.0
         w[0] = float(np.clip(w[0], *lim.tp))
         w[1] = float(np.clip(w[1], *lim.Om))
-        watch = self._watch(w)
+        watched = [self._watch(w)]
+        watch = self._watch_vector(watched)
         z0 = tr.join(w, start.XL, start.XR, PEAK_FREE)
         if objective == "wall-force":
             par0 = self._parameters(problem, objective, regen, crank_rate_min, watch)
@@ -269,7 +319,8 @@ class ProfileOptimizer:
             over = self._beyond(w_new, lim, crank_rate_min)
             if not over:
                 break
-            watch = self._watch(w_new)  # the extremes fell between the rows: watch them
+            watched.append(self._watch(w_new))  # the extremes fell between the rows
+            watch = self._watch_vector(watched)
             z0, ipopt = run.z, self._solvers[(group, True)]
             warm = {"lam_g0": run.lam_g, "lam_x0": run.lam_x}
         assert run is not None
@@ -301,24 +352,29 @@ class ProfileOptimizer:
         ext = profile_extremes(w)
         return np.array([ext[name][1] for name in pt.WATCH])
 
+    @staticmethod
+    def _watch_vector(watched: list[np.ndarray]) -> np.ndarray:
+        """Every phase watched so far, the last round's repeated into the free slots."""
+        rounds = watched + [watched[-1]] * (pt.WATCH_ROUNDS - len(watched))
+        return np.concatenate(rounds[:pt.WATCH_ROUNDS])
+
     def _beyond(self, w: np.ndarray, lim: Limits, crank_rate_min: float) -> str:
         """'' when the profiles' true extremes meet the limits, else what exceeds."""
         r = self.robot
         ext = profile_extremes(w)
         tp = w[0]
         out = []
-        tol = 1e-9
-        if ext["sprawl_min"][0] < lim.sprawl[0] - tol:
-            out.append(f"sprawl {math.degrees(ext['sprawl_min'][0]):.6g} deg")
-        if ext["sprawl_max"][0] > lim.sprawl[1] + tol:
-            out.append(f"sprawl {math.degrees(ext['sprawl_max'][0]):.6g} deg")
+        if ext["sprawl_min"][0] < lim.sprawl[0]:
+            out.append(f"sprawl {math.degrees(ext['sprawl_min'][0]):.9g} deg")
+        if ext["sprawl_max"][0] > lim.sprawl[1]:
+            out.append(f"sprawl {math.degrees(ext['sprawl_max'][0]):.9g} deg")
         peak = max(abs(ext["sprawl_rate_max"][0]), abs(ext["sprawl_rate_min"][0]))
-        if r.Ns * peak / tp > r.sprawl_motor_speed_max * (1 + tol):
+        if r.Ns * peak / tp > r.sprawl_motor_speed_max:
             out.append("sprawl motor speed")
-        if r.N * 2 * math.pi * ext["crank_rate_max"][0] / tp > r.arm_motor_speed_max * (1 + tol):
+        if r.N * 2 * math.pi * ext["crank_rate_max"][0] / tp > r.arm_motor_speed_max:
             out.append("arm motor speed")
-        if ext["crank_rate_min"][0] < crank_rate_min - tol:
-            out.append(f"crank rate {ext['crank_rate_min'][0]:.6g}")
+        if ext["crank_rate_min"][0] < crank_rate_min - CRANK_MARGIN:
+            out.append(f"crank rate {ext['crank_rate_min'][0]:.9g}")
         return ", ".join(out)
 
     def _fill(self, sol: GaitSolution, run: Start, lim: Limits, objective: str) -> None:
@@ -445,23 +501,28 @@ def best_sinusoid(problem: Problem, objective: str, opts: Optimizers, regen: boo
         if objective == "speed" or not base.success:
             return base
         starts = [s for s in base.starts if s.converged and s.z is not None]
-        tr = opts.sinusoid().transcription
+        sin = opts.sinusoid()
+        tr = sin.transcription
+        prof = opts.profile(1, sinusoid=True)
+        sides = np.array(tr.point_sides).ravel()
         candidates: list[ProfileStart] = []
         for s in starts:
             w4, XL, XR = tr.split(s.z)
             g = Gait(abs(float(w4[0])), float(w4[1]), float(w4[2]), float(w4[3]))
-            candidates.append(ProfileStart(FreeFormGait.from_sinusoid(g, 1).vector(1), XL, XR))
+            st = ProfileStart(FreeFormGait.from_sinusoid(g, 1).vector(1), XL, XR)
+            st.lam_g, st.lam_x = sinusoid_duals(s.lam_g, s.lam_x, sin.rows, sides, prof)
+            candidates.append(st)
     else:
         base = warm
-        candidates = [ProfileStart.of(warm, 1)]
-    prof = opts.profile(1, sinusoid=True)
+        prof = opts.profile(1, sinusoid=True)
+        candidates = [ProfileStart.of(warm, prof, opts.sinusoid())]
     best: GaitSolution | None = None
     t0 = time.perf_counter()
     for k, st in enumerate(candidates):
         if opts.progress:
             opts.progress(k, len(candidates), f"sinusoid {objective} start {k + 1}/"
                           f"{len(candidates)}")
-        sol = prof.solve(problem, st, objective, regen)
+        sol = prof.solve(problem, st, objective, regen, duals=True)
         if objective_value(sol, objective) < (objective_value(best, objective) if best else
                                               math.inf):
             best = sol
@@ -526,7 +587,7 @@ def optimize_gait(problem: Problem, robot: RobotParams | None = None, objective:
 def free_form_from(problem: Problem, start: GaitSolution, objective: str, opts: Optimizers,
                    harmonics: int, regen: bool, crank_rate_min: float,
                    t0: float | None = None, baseline: GaitSolution | None = None,
-                   duals: bool = False) -> GaitSolution:
+                   duals: bool = True) -> GaitSolution:
     """The free-form answer warm-started from ``start`` (a solution of either family),
     checked against ``baseline`` (default: ``start``): never worse on the objective."""
     t0 = time.perf_counter() if t0 is None else t0
@@ -538,8 +599,8 @@ def free_form_from(problem: Problem, start: GaitSolution, objective: str, opts: 
         sol = _as_free_form(baseline, harmonics, "a target speed with the speed objective: the "
                             "sinusoid, written as a free-form gait, is the smoothest answer")
     else:
-        sol = prof.solve(problem, ProfileStart.of(start, harmonics), objective, regen,
-                         crank_rate_min, duals=duals)
+        sol = prof.solve(problem, ProfileStart.of(start, prof, opts.sinusoid()), objective,
+                         regen, crank_rate_min, duals=duals)
         if objective_value(sol, objective) > objective_value(baseline, objective) + 1e-9 * (
                 1 + abs(objective_value(baseline, objective))):
             why = (sol.message if not sol.success else
@@ -573,7 +634,7 @@ def _as_free_form(sol: GaitSolution, harmonics: int, why: str) -> GaitSolution:
     return out
 
 
-__all__ = ["CRANK_COEF_MAX", "DEFAULT_CRANK_RATE_MIN", "OBJECTIVES", "INFEASIBLE",
+__all__ = ["CRANK_COEF_MAX", "DEFAULT_CRANK_RATE_MIN", "OBJECTIVES",
            "Optimizers", "ProfileOptimizer", "ProfileStart", "best_sinusoid",
            "check_crank_rate", "check_harmonics", "check_objective", "free_form_from",
            "objective_value", "optimize_gait", "verified_velocity"]

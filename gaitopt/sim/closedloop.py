@@ -46,15 +46,17 @@ from gaitopt.controller import (
     splice_table,
 )
 from gaitopt.core.errors import InputError
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams
 from gaitopt.model.params import param_vector
 from gaitopt.sim.core import diverged_message
+from gaitopt.sim.freeform import simulate_gait
 from gaitopt.sim.plant import GEO, PLANT_OUT, callers
 from gaitopt.sim.results import ClosedLoopResult
 from gaitopt.sim.sensors import SensorModel, SwitchReading
-from gaitopt.sim.sinusoid import simulate, steady_velocity
+from gaitopt.sim.sinusoid import steady_velocity
 
 __all__ = ["DETECTION", "ClosedLoop", "ClosedLoopResult", "FailedGrab", "GrabFailures",
            "InMemoryTable", "run_closed_loop"]
@@ -206,7 +208,10 @@ class ClosedLoop:
         self.table, self.robot, self.plant_robot, self.ideal = table, robot, plant_robot, ideal
         self.gait = table.sidecar.gait_params
         self.wall0 = time.perf_counter()
-        p = np.array(param_vector(self.gait, plant_robot))  # only the physical entries count
+        g = self.gait
+        if isinstance(g, FreeFormGait):  # the motion is the table's: Om, tp only label it
+            g = Gait(0.0, g.Om, math.pi, g.tp)
+        p = np.array(param_vector(g, plant_robot))  # only the physical entries count
         self.n, self.dt = len(table.t), 1.0 / table.rate
         self.loop = PositionLoop(table, robot)
         # plant: the attached arm's EOM coefficients at the start and after a switch;
@@ -363,7 +368,7 @@ class ClosedLoop:
         single = table.sidecar.legs == 1
         ideal_run = reference
         if ideal_run is None and single:
-            ideal_run = simulate(gait, robot, steps=max(len(fh) - 1, 1))
+            ideal_run = simulate_gait(gait, robot, steps=max(len(fh) - 1, 1))
         t0 = table.sidecar.gait_start_s
         va, vi = _velocities(fh, np.array(self.switch_times), gait, t0, single, ideal_run,
                              status)

@@ -21,9 +21,11 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.errors import InputError
+from gaitopt.core.freeform import K_MAX, FreeFormGait
 from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
+from gaitopt.model import freeform as freeform_model
 from gaitopt.model import stance
 from gaitopt.model.codegen import compiled_library
 from gaitopt.model.params import param_columns
@@ -453,7 +455,14 @@ def assemble_result(gait: Any, robot: RobotParams, steps: int, theta_b0: float,
 
 
 def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
-    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
-    p = model.param_vector(result.gait, result.robot)
+    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait (either family)
+    at times t (s)."""
+    g = result.gait
+    if isinstance(g, FreeFormGait):
+        p = model.param_vector(Gait(0.0, g.Om, math.pi, g.tp), result.robot)
+        k = freeform_model.kinematics(K_MAX)(t=np.atleast_1d(t)[None, :], p=p,
+                                            h=g.shape(K_MAX))
+        return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
+    p = model.param_vector(g, result.robot)
     k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
     return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}

@@ -211,8 +211,9 @@ class ClimbAnimation:
             self.states = frame_states(result, self.times)
             self.footholds, self.trace_t, self.trace_com = result.footholds, result.t, result.com
             gd = result.gait.degrees()
-            self.title_text = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, "
-                               f"tp {gd['tp']:g} s, {result.steps} steps\n"
+            what = (result.gait.label() if gd.get("kind") == "free-form" else
+                    f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, tp {gd['tp']:g} s")
+            self.title_text = (f"{what}, {result.steps} steps\n"
                                f"v = {signed_pair(result.velocity)} m/s, heading "
                                f"{result.heading_deg:.0f}°\n")
             rob = result.robot

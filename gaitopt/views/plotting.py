@@ -8,6 +8,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from gaitopt import model
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.sim.results import SimResult
 from gaitopt.sim.sinusoid import arm_state
 from gaitopt.views.report import signed_pair
@@ -85,6 +86,11 @@ def plot_climb(result: SimResult, ax: Axes | None = None, bodies: int = 4,
                       arms["thm"][j], result, int(result.hand[i]), alpha=0.55)
     label_wall(ax)
     ax.legend(loc="best", fontsize=8)
+    if title is None and isinstance(result.gait, FreeFormGait):
+        title = f"{result.gait.label()}: {result.steps} steps"
+        if result.success:
+            title += (f"\nv = {signed_pair(result.velocity)} m/s, "
+                      f"heading {result.heading_deg:.1f}°")
     if title is None:
         gd = result.gait.degrees()
         title = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, tp {gd['tp']:g} s: "
@@ -144,10 +150,14 @@ def plot_closed_loop(res) -> Figure:
     va, vi = res.velocity_achieved, res.velocity_ideal
     ax.set_title(f"velocity ideal {signed_pair(vi, 4)} m/s\n"
                  f"achieved {signed_pair(va, 4)} m/s", fontsize=10)
-    gd = res.gait.degrees()
     opts = res.settings
-    fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: Am {gd['Am']:.3g}°, Om "
-                 f"{gd['Om']:.3g}°, φm {gd['phim']:.4g}°, tp {gd['tp']:.4g} s"
+    if isinstance(res.gait, FreeFormGait):
+        what = res.gait.label()
+    else:
+        gd = res.gait.degrees()
+        what = (f"Am {gd['Am']:.3g}°, Om {gd['Om']:.3g}°, φm {gd['phim']:.4g}°, "
+                f"tp {gd['tp']:.4g} s")
+    fig.suptitle(f"closed loop at {opts.get('rate_hz', 0):g} Hz: {what}"
                  f"{'; ideal motors' if opts.get('ideal') else ''}"
                  f"{'; backlash ±%g°' % opts['backlash_deg'] if opts.get('backlash_deg') else ''}",
                  fontsize=11)

@@ -10,11 +10,25 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.core.freeform import FreeFormGait, gait_dict
 from gaitopt.core.results import Trajectory
 from gaitopt.core.robot import HANDS, MOTORS
 from gaitopt.sim.feasibility import effort_text, grab_table
 from gaitopt.sim.results import SimResult
 from gaitopt.sim.sinusoid import arm_state
+
+
+def gait_text(gait: Any, digits: int | None = None) -> str:
+    """The gait in words: ``Am 0 deg, Om -5 deg, phim 180 deg, tp 2 s`` (``digits``
+    decimals, else ``:g``), or the free-form gait's label."""
+    if isinstance(gait, FreeFormGait):
+        return gait.label()
+    gd = gait.degrees()
+    if digits is None:
+        return (f"Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
+                f"tp {gd['tp']:g} s")
+    return (f"Am {gd['Am']:.{digits}f} deg, Om {gd['Om']:.{digits}f} deg, phim "
+            f"{gd['phim']:.{max(digits - 1, 0)}f} deg, tp {gd['tp']:.{digits + 1}f} s")
 
 
 def signed_pair(v, digits: int = 3, width: int = 0) -> str:
@@ -51,8 +65,36 @@ def dumps(obj: dict[str, Any]) -> str:
     return json.dumps(_clean(obj), allow_nan=False)
 
 
-def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any]:
+def energetics_dict(fig: Any) -> dict[str, Any]:
+    """The three figures every answer reports (``energy_per_m_J``, ``cost_of_transport``,
+    ``peak_wall_force_N``; null when unknown) and ``energetics``, all of
+    :class:`gaitopt.sim.energetics.Energetics`."""
+    if fig is None:
+        return {"energy_per_m_J": None, "cost_of_transport": None, "peak_wall_force_N": None,
+                "energetics": None}
+    d = fig.to_dict()
+    return {"energy_per_m_J": d["energy_per_m_J"], "cost_of_transport": d["cost_of_transport"],
+            "peak_wall_force_N": d["peak_wall_force_N"], "energetics": d}
+
+
+def energetics_text(fig: Any) -> str:
+    """One line: energy per metre (J/m), cost of transport, peak wall force (N)."""
+    if fig is None:
+        return "energy: unknown (the steady-stride simulation failed)"
+    per_m = "n/a (no headway)" if fig.energy_per_m_J is None else f"{fig.energy_per_m_J:.4g} J/m"
+    cot = ("n/a (gains no height)" if fig.cost_of_transport is None
+           else f"{fig.cost_of_transport:.3g}")
+    return (f"energy (electrical, steady stride{', regen' if fig.regen else ''}): {per_m} along "
+            f"heading {fig.heading_deg:.1f} deg, mean power {fig.mean_power_W:.3g} W, cost of "
+            f"transport {cot}; peak wall force on the attached hand {fig.peak_wall_force_N:.4g} N")
+
+
+def sim_dict(result: SimResult, clean: SimResult | None = None, energetics: Any = None,
+             gait_file: dict[str, Any] | None = None) -> dict[str, Any]:
     """The simulation as a plain dict (the CLI's ``--json`` object). Units: m, m/s, deg, s.
+
+    ``energetics`` (:func:`gaitopt.sim.energetics.gait_energetics` of the gait) adds the
+    energy and wall-force figures; ``gait_file`` the gait file's name and SHA-256.
 
     A run with slipping grabs (``result.slips``) adds ``claw_slip`` true, ``slips`` (per grab:
     ``step``, ``hand``, ``t_s``, ``slip_m``, ``hook_speed``), ``slip_total_m`` and, with
@@ -63,7 +105,8 @@ def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any
     d = {
         "status": result.status,
         "message": result.message,
-        "gait": result.gait.degrees(),
+        "gait": gait_dict(result.gait),
+        "gait_file": gait_file,
         "steps": result.steps,
         "theta_b0_deg": math.degrees(result.theta_b0),
         "robot": {"name": rob.name, "file": rob.source, "F": rob.F, "C": rob.C},
@@ -82,7 +125,11 @@ def sim_dict(result: SimResult, clean: SimResult | None = None) -> dict[str, Any
                            "velocity along its arm, away from the body), rise_speed, speed, "
                            "velocity in m/s; slip_m (the claw model's slide) in m"},
         "claw_slip": result.slips is not None,
+        **energetics_dict(energetics),
     }
+    d["units"]["energy_per_m_J"] = ("J per m climbed (electrical: sum over the motors of "
+                                    "max(V i, 0) on the steady stride)")
+    d["units"]["peak_wall_force_N"] = "N"
     if result.slips is not None:
         d["slips"] = slip_list(result)
         d["slip_total_m"] = float(result.slips[:, 0].sum())
@@ -105,13 +152,12 @@ def slip_list(result: SimResult) -> list[dict[str, Any]]:
             for k, (s, h) in enumerate(result.slips)]
 
 
-def sim_summary(result: SimResult, clean: SimResult | None = None) -> str:
+def sim_summary(result: SimResult, clean: SimResult | None = None,
+                energetics: Any = None) -> str:
     """A short human-readable summary with a per-stride table (and, with slipping grabs,
-    the climb they cost against ``clean``)."""
-    gd = result.gait.degrees()
+    the climb they cost against ``clean``; with ``energetics`` the energy line)."""
     rob = result.robot
-    lines = [f"gait: Am {gd['Am']:g} deg, Om {gd['Om']:g} deg, phim {gd['phim']:g} deg, "
-             f"tp {gd['tp']:g} s; {result.steps} steps from theta_b0 "
+    lines = [f"gait: {gait_text(result.gait)}; {result.steps} steps from theta_b0 "
              f"{math.degrees(result.theta_b0):g} deg; robot {rob.name} "
              f"(F {rob.F:g} N, C {rob.C:g} N s/m)"]
     outside = result.gait.outside_validated(rob)
@@ -138,6 +184,8 @@ def sim_summary(result: SimResult, clean: SimResult | None = None) -> str:
         lines.append(f"slipping grabs: {1e3 * result.slips[:, 0].sum():.1f} mm of slides in "
                      f"{len(result.slips)} grabs; the climb keeps {100 * kept:.1f} % of the clean "
                      f"grabs' (vx {v[0]:+.4f}, vy {v[1]:+.4f} m/s) along its heading")
+    if energetics is not None:
+        lines.append(energetics_text(energetics))
     grabs = grab_table(result)
     if grabs:
         lim = rob.claw_catch_speed
@@ -194,13 +242,11 @@ def opt_summary(sol) -> str:
         lines.append(f"IPOPT: {sol.starts_converged}/{sol.starts_tried} starts converged; "
                      f"solve time {sol.solve_time_s:.2f} s")
         return "\n".join(lines)
-    gd = sol.gait.degrees()
     vv = sol.verified_velocity
     mult = ", ".join(f"{abs(m):.3f}" for m in sol.floquet_multipliers)
     rob_lim = sol.peak_motor_speed_rpm
     lines += [
-        f"gait: Am {gd['Am']:.3f} deg, Om {gd['Om']:.3f} deg, phim {gd['phim']:.2f} deg, "
-        f"tp {gd['tp']:.4f} s",
+        f"gait: {gait_text(sol.gait, 3)}",
         f"periodic orbit: v = {signed_pair(sol.velocity, 4)} m/s, speed "
         f"{sol.speed:.4f} m/s, heading {sol.heading_deg:.2f} deg; periodicity residual "
         f"{sol.periodicity_residual:.1e}",
@@ -211,8 +257,16 @@ def opt_summary(sol) -> str:
         f"peak motor speeds: arm {rob_lim.get('arm', float('nan')):.0f} rpm, sprawl "
         f"{rob_lim.get('sprawl', float('nan')):.0f} rpm",
         *effort_text(sol, sol.robot),
+        energetics_text(sol.figures()) if hasattr(sol, "figures") else "",
         sol.limited_by(),
     ]
+    lines = [ln for ln in lines if ln]
+    base = getattr(sol, "baseline", None)
+    if base:
+        per_m = base.get("energy_per_m_J")
+        lines.append(f"against the sinusoid it started from: {base['speed']:.4f} m/s, "
+                     + (f"{per_m:.4g} J/m, " if per_m is not None else "")
+                     + f"peak wall force {base['peak_wall_force_N']:.4g} N")
     if sol.outside_validated:
         lines.append("extrapolated: " + "; ".join(sol.outside_validated)
                      + " (robot file [validated])")
