@@ -22,7 +22,7 @@ def test_default_json_contract(capsys):
     lines = out.strip().splitlines()
     assert len(lines) == 1, "--json must print exactly one JSON object"
     obj = json.loads(lines[0])
-    assert obj["gait"] == {"Am": 0.0, "Om": -5.0, "phim": 180.0, "tp": 2.0}
+    assert obj["gait"] == {"kind": "sinusoid", "Am": 0.0, "Om": -5.0, "phim": 180.0, "tp": 2.0}
     assert obj["steps"] == 8
     fh = np.array(obj["footholds"])
     assert fh.shape == (9, 2)

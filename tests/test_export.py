@@ -105,7 +105,7 @@ def test_table_starts_at_rest_at_home_and_ramps_smoothly(exported):
 
 def test_sidecar_describes_the_table(exported):
     gait, d, meta = exported
-    assert meta["gait"] == pytest.approx(gait.degrees())
+    assert meta["gait"] == pytest.approx({"kind": "sinusoid", **gait.degrees()})
     assert meta["robot"]["sha256"] == ROBOT.sha256
     assert meta["rate_hz"] == 1000.0 and meta["rows"] == len(d["t"])
     assert set(meta["columns"]) >= set(d)

@@ -170,7 +170,7 @@ def test_cli_json_contract(capsys, tmp_path):
     for key in ("status", "message", "gait", "velocity", "speed", "heading_deg", "verified",
                 "floquet_multipliers", "stable", "solve_time_s", "starts"):
         assert key in obj
-    assert obj["status"] == "success" and set(obj["gait"]) == {"Am", "Om", "phim", "tp"}
+    assert obj["status"] == "success" and set(obj["gait"]) == {"kind", "Am", "Om", "phim", "tp"}
     assert abs(obj["heading_deg"] - 45) < 1e-4
     assert obj["verified"]["steps"] >= 8 and len(obj["verified"]["velocity"]) == 2
     assert obj["starts"]["converged"] <= obj["starts"]["tried"]

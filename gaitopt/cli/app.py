@@ -24,7 +24,8 @@ from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
 #: (args -> exit status) and raises InputError for bad input.
 COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.plan",
-                             "gaitopt.cli.robot", "gaitopt.cli.sweep", "gaitopt.cli.figures",
+                             "gaitopt.cli.pareto", "gaitopt.cli.robot", "gaitopt.cli.sweep",
+                             "gaitopt.cli.figures",
                              "gaitopt.cli.fit")
 
 

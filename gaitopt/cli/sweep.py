@@ -52,6 +52,10 @@ def register(subparsers: Any) -> None:
     gg.add_argument("--grid", metavar="FILE.toml", help="sweep file: a [sweep] table of "
                     "parameter = [values] or \"start:stop:step\" (units as above), optional "
                     "steps and zip; the flags above override it")
+    gg.add_argument("--gait", metavar="GAIT.toml", help="a sinusoidal gait file (kind = "
+                    "\"sinusoid\", as 'gaitopt optimize -o' writes it): its Am, Om, phim, tp "
+                    "are the values of the gait parameters not swept (a free-form gait is "
+                    "refused: the sweep simulates sinusoidal gaits in batches)")
     gg.add_argument("--zip", action="store_true", default=None,
                     help="pair the swept lists element by element (same length) instead of "
                     "their Cartesian product")
@@ -90,6 +94,15 @@ def cmd_sweep(args: Any) -> int:
         text = getattr(args, n)
         if text is not None:
             values[n] = parse_values(text, n)
+    if args.gait is not None:
+        from gaitopt.core.gaitfile import load_gait
+
+        gait, _ = load_gait(args.gait)
+        if gait.kind != "sinusoid":
+            raise InputError(f"--gait {args.gait}: the sweep takes a sinusoidal gait (kind = "
+                             f"\"sinusoid\"), the file is kind = \"{gait.kind}\"")
+        for n, v in gait.degrees().items():
+            values.setdefault(n, [v])
     steps = args.steps if args.steps is not None else settings.get("steps", 8)
     zipped = args.zip if args.zip is not None else settings.get("zip", False)
     robot = load_robot(args.robot)

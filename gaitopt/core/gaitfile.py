@@ -178,7 +178,8 @@ def _toml_value(v: Any) -> str:
 
 
 def gait_toml(gait: AnyGait, solution: dict[str, Any] | None = None) -> str:
-    """The gait file's text (exact doubles: it reads back to the same gait)."""
+    """The gait file's text (every double written in full: it reads back to the same gait to
+    the rounding of deg <-> rad, 1e-16 relative)."""
     lines = ["# gaitopt gait file (kind = \"sinusoid\" or \"free-form\"); read it with --gait",
              f"format = {_toml_value(FORMAT)}"]
     if isinstance(gait, FreeFormGait):
