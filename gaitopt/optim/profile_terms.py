@@ -45,15 +45,18 @@ from gaitopt.optim.profile_shooting import F_REF, profile_rates
 from gaitopt.optim.terms import INF, V_REF, Block
 
 E_REF = 100.0  # J/m, scale of the energy term
-POWER_SMOOTH_W = 0.1  # W, smoothing width of max(V i, 0) in the NLP
-GRID = 64  # phases of the profile limits' rows
+POWER_SMOOTH_W = 0.5  # W, smoothing width of max(V i, 0) in the NLP
+GRID = 128  # phases of the profile limits' rows
 #: The watched phases: theta_m's lowest and highest, theta_m' highest and lowest, rho'
 #: highest and lowest ...
 WATCH = ("sprawl_min", "sprawl_max", "sprawl_rate_max", "sprawl_rate_min", "crank_rate_max",
          "crank_rate_min")
 #: ... of each of the solves of one answer (the exchange keeps every phase it has watched)
-WATCH_ROUNDS = 6
+WATCH_ROUNDS = 3
 N_WATCH = len(WATCH) * WATCH_ROUNDS
+#: Which watched phases each profile block's rows include (indices into WATCH).
+_WATCHED_BY = {"sprawl_min": (0,), "sprawl_max": (1,), "sprawl_rate": (2, 3),
+               "crank_rate_max": (4,), "crank_rate_min": (5,)}
 
 PARAMS: dict[str, int] = {"direction": 2, "normal": 2, "speed": 1,
                           "phys": len(model.PHYS_NAMES), "w_fastest": 1, "w_energy": 1,
@@ -117,15 +120,20 @@ class ProfileContext(terms.Context):
             self._cache["grab"] = {"v": v, "rise": rise, "speed": speed, "hook": hook}
         return self._cache["grab"]
 
-    def profile_rows(self) -> dict[str, Any]:
+    def profile_rows(self, which: str) -> dict[str, Any]:
         """theta_m (rad), d theta_m / d sigma and d rho_L / d sigma (rad per stride) at the
-        :data:`GRID` phases and the watched ones (rows, 1 x (GRID + N_WATCH) each)."""
-        if "profile" not in self._cache:
+        :data:`GRID` phases and the watched phases of ``which`` (a key of the blocks'
+        watch table: every round's phases of the quantities that block limits)."""
+        key = f"profile_{which}"
+        if key not in self._cache:
             tr = self.stride
-            sig = ca.horzcat(ca.DM(np.arange(GRID) / GRID).T, self.par["watch"].T)
-            thm, dthm, drho = profile_rates(tr.harmonics).map(GRID + N_WATCH)(sig, tr.w)
-            self._cache["profile"] = {"thm": thm, "dthm": dthm, "drho": drho}
-        return self._cache["profile"]
+            n = len(WATCH)
+            slots = [r * n + q for r in range(WATCH_ROUNDS) for q in _WATCHED_BY[which]]
+            watch = ca.vertcat(*[self.par["watch"][i] for i in slots])
+            sig = ca.horzcat(ca.DM(np.arange(GRID) / GRID).T, watch.T)
+            thm, dthm, drho = profile_rates(tr.harmonics).map(GRID + len(slots))(sig, tr.w)
+            self._cache[key] = {"thm": thm, "dthm": dthm, "drho": drho}
+        return self._cache[key]
 
     def energy(self) -> Any:
         """Electrical energy of the stride, J (module docstring): trapezoidal over each
@@ -176,12 +184,12 @@ def objective(c: ProfileContext, names: tuple[str, ...] | None = None) -> Any:
 
 def _sprawl_speed(c: ProfileContext) -> Any:
     r = c.robot
-    return r.Ns * c.profile_rows()["dthm"] / c.gait["tp"] / r.sprawl_motor_speed_max
+    return r.Ns * c.profile_rows("sprawl_rate")["dthm"] / c.gait["tp"] / r.sprawl_motor_speed_max
 
 
 def _arm_speed(c: ProfileContext) -> Any:
     r = c.robot
-    return r.N * c.profile_rows()["drho"] / c.gait["tp"] / r.arm_motor_speed_max
+    return r.N * c.profile_rows("crank_rate_max")["drho"] / c.gait["tp"] / r.arm_motor_speed_max
 
 
 _BY_NAME = {b.name: b for b in terms.BLOCKS}
@@ -191,9 +199,9 @@ _REUSED = ("defects", "heading", "speed", "arm_motor_voltage", "sprawl_motor_vol
 BLOCKS: tuple[Block, ...] = (
     *(_BY_NAME[n] for n in _REUSED[:3]),
     Block("sprawl_min", "minimum sprawl", "deg", lambda r: 1 / (math.pi / 180),
-          lambda c: c.profile_rows()["thm"], lambda lim: (lim.sprawl[0], INF)),
+          lambda c: c.profile_rows("sprawl_min")["thm"], lambda lim: (lim.sprawl[0], INF)),
     Block("sprawl_max", "maximum sprawl", "deg", lambda r: 1 / (math.pi / 180),
-          lambda c: c.profile_rows()["thm"], lambda lim: (-INF, lim.sprawl[1])),
+          lambda c: c.profile_rows("sprawl_max")["thm"], lambda lim: (-INF, lim.sprawl[1])),
     Block("sprawl_motor_speed", "sprawl motor speed", "rpm",
           lambda r: r.sprawl_motor_speed_max * RPM, _sprawl_speed, lambda lim: (-1.0, 1.0),
           symmetric=True),
@@ -201,7 +209,8 @@ BLOCKS: tuple[Block, ...] = (
           _arm_speed, lambda lim: (-INF, 1.0)),
     Block("crank_rate", "crank rate over its mean, minus the least allowed", "",
           lambda r: 1.0,
-          lambda c: c.profile_rows()["drho"] / (2 * math.pi) - c.par["crank_rate_min"],
+          lambda c: c.profile_rows("crank_rate_min")["drho"] / (2 * math.pi)
+          - c.par["crank_rate_min"],
           lambda lim: (0.0, INF)),
     *(_BY_NAME[n] for n in _REUSED[3:]),
     Block("wall_force_peak", "peak wall force (epigraph)", "", lambda r: 1.0,

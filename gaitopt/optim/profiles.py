@@ -67,15 +67,25 @@ from gaitopt.sim.sinusoid import steady_velocity
 CRANK_COEF_MAX = 1.0
 #: Most IPOPT solves of one answer that move the watched phases onto the extremes.
 EXCHANGE_ROUNDS = pt.WATCH_ROUNDS
-#: The NLP's kinematic bounds are tightened by these margins, and a solution whose true
-#: extremes exceed the tightened bounds by no more is accepted: it lies within the robot's
-#: limits (sprawl rad; motor speeds relative; crank rate, a multiple of its mean, absolute).
-SPRAWL_MARGIN, SPEED_MARGIN, CRANK_MARGIN = 1e-8, 1e-9, 1e-6
+#: The free-form NLP's kinematic bounds are tightened by these margins (sprawl rad, 0.006
+#: deg; motor speeds relative; crank rate, a multiple of its mean, absolute): between the
+#: constraint phases a profile can exceed its rows by max|f''| / (8 GRID^2), which the
+#: margins cover for the profiles seen; the solution's true extremes are then checked
+#: against the robot's limits themselves.
+SPRAWL_MARGIN, SPEED_MARGIN, CRANK_MARGIN = 1e-4, 1e-4, 1e-3
 #: The epigraph variable's value when the wall force is not the objective (inactive rows).
 PEAK_FREE = 1e6
 #: IPOPT settings of the free-form NLP: the sinusoidal NLP's, with more iterations (a
 #: larger NLP, started from the sinusoid's corner of it).
-PROFILE_IPOPT = {**IPOPT_OPTIONS, "ipopt.max_iter": 500}
+PROFILE_IPOPT = {**IPOPT_OPTIONS, "ipopt.max_iter": 500, "ipopt.tol": 1e-7,
+                 "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 10}
+#: The primal-dual warm start of the free-form NLP: from a neighbour's KKT point, with the
+#: slacks and multipliers pushed 0.1 off their bounds (a free-form optimum lies far from the
+#: sinusoid it starts from; hugging the sinusoid's active set with a tiny barrier, as
+#: 1e-4 pushes do, takes four times the iterations here).
+PROFILE_WARM = {**WARM_DUAL_OPTIONS, "ipopt.warm_start_bound_push": 1e-1,
+                "ipopt.warm_start_mult_bound_push": 1e-1,
+                "ipopt.warm_start_slack_bound_push": 1e-1}
 _GOALS = {"fastest": terms.Goal("fastest", lambda pr: {}, ("heading",)),
           "at_speed": terms.Goal("at_speed", lambda pr: {}, ("heading", "speed"))}
 
@@ -136,9 +146,9 @@ def sinusoid_duals(lam_g: np.ndarray, lam_x: np.ndarray, rows: terms.Rows, sides
     for name in ("defects", "heading", "speed", "sprawl_motor_voltage",
                  "sprawl_motor_current", "motor_rms_current", "claw_grab"):
         out_g[sl_f[name]] = lam_g[sl_s[name]]
-    n_grid = pt.GRID
-    for name, slot in (("sprawl_min", 0), ("sprawl_max", 1), ("sprawl_motor_speed", 2)):
-        out_g[sl_f[name].start + n_grid + slot] = lam_g[sl_s[name]][0]
+    n_grid = pt.GRID  # the first watched phase of each block follows its grid rows
+    for name in ("sprawl_min", "sprawl_max", "sprawl_motor_speed"):
+        out_g[sl_f[name].start + n_grid] = lam_g[sl_s[name]][0]
     sides = np.asarray(sides).ravel()
     n = len(sides)
     firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]
@@ -211,7 +221,7 @@ class ProfileOptimizer:
             for dual in (False, True):
                 if (name, dual) in self._solvers:
                     continue
-                opts = {**PROFILE_IPOPT, **(WARM_DUAL_OPTIONS if dual else {}),
+                opts = {**PROFILE_IPOPT, **(PROFILE_WARM if dual else {}),
                         "expand": False, "cache": funs}
                 self._solvers[(name, dual)] = ca.nlpsol(f"profile_nlp_{name}_{dual}", "ipopt",
                                                         {**nlp, "f": f}, opts)
@@ -242,12 +252,14 @@ class ProfileOptimizer:
         else:
             lbx[-1] = ubx[-1] = PEAK_FREE
         lbg, ubg = terms.constraint_bounds(self._rows, lim, goal, pt.BLOCKS)
-        sl = self._rows.slices
-        lbg[sl["sprawl_min"]] += SPRAWL_MARGIN  # (class docstring: the margins)
-        ubg[sl["sprawl_max"]] -= SPRAWL_MARGIN
-        for name in ("sprawl_motor_speed", "arm_motor_speed"):
-            ubg[sl[name]] *= 1 - SPEED_MARGIN
-            lbg[sl[name]] *= 1 - SPEED_MARGIN
+        if not self.sinusoid:  # (module docstring: the margins; a sinusoid needs none)
+            sl = self._rows.slices
+            lbg[sl["sprawl_min"]] += SPRAWL_MARGIN
+            ubg[sl["sprawl_max"]] -= SPRAWL_MARGIN
+            lbg[sl["crank_rate"]] += CRANK_MARGIN
+            for name in ("sprawl_motor_speed", "arm_motor_speed"):
+                ubg[sl[name]] *= 1 - SPEED_MARGIN
+                lbg[sl[name]] *= 1 - SPEED_MARGIN
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     def _parameters(self, problem: Problem, objective: str, regen: bool, crank_rate_min: float,
@@ -373,7 +385,7 @@ class ProfileOptimizer:
             out.append("sprawl motor speed")
         if r.N * 2 * math.pi * ext["crank_rate_max"][0] / tp > r.arm_motor_speed_max:
             out.append("arm motor speed")
-        if ext["crank_rate_min"][0] < crank_rate_min - CRANK_MARGIN:
+        if ext["crank_rate_min"][0] < crank_rate_min:
             out.append(f"crank rate {ext['crank_rate_min'][0]:.9g}")
         return ", ".join(out)
 
