@@ -168,8 +168,8 @@ def _toml_value(v: Any) -> str:
         return "true" if v else "false"
     if isinstance(v, int):
         return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else "nan"
+    if isinstance(v, float):  # numpy floats too (their repr is not TOML)
+        return repr(float(v)) if math.isfinite(v) else "nan"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):

@@ -530,18 +530,22 @@ def best_sinusoid(problem: Problem, objective: str, opts: Optimizers, regen: boo
         candidates = [ProfileStart.of(warm, prof, opts.sinusoid())]
     best: GaitSolution | None = None
     t0 = time.perf_counter()
+    converged, iterations = 0, []
     for k, st in enumerate(candidates):
         if opts.progress:
             opts.progress(k, len(candidates), f"sinusoid {objective} start {k + 1}/"
                           f"{len(candidates)}")
         sol = prof.solve(problem, st, objective, regen, duals=True)
+        converged += int(sol.success)
+        iterations += sol.iterations
         if objective_value(sol, objective) < (objective_value(best, objective) if best else
                                               math.inf):
             best = sol
     if best is None or not best.success:
         base.message += f"; the sinusoidal {objective} solve failed from every start"
         return base
-    best.starts_tried = len(candidates)
+    best.starts_tried, best.starts_converged = len(candidates), converged
+    best.iterations = iterations
     best.solve_time_s = time.perf_counter() - t0 + (0.0 if warm is not None else
                                                     base.solve_time_s)
     return best

@@ -113,8 +113,8 @@ def figures(V: np.ndarray, i: np.ndarray, F: np.ndarray, t: np.ndarray, velocity
         heading_deg = math.degrees(math.atan2(v[1], v[0]))
     d = np.array([math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg))])
     along = float(v @ d)
-    per_m = energy / (along * tp) if along > MIN_SPEED else None
-    cot = energy / (robot.m * robot.g * v[1] * tp) if v[1] > MIN_SPEED else None
+    per_m = float(energy / (along * tp)) if along > MIN_SPEED else None
+    cot = float(energy / (robot.m * robot.g * v[1] * tp)) if v[1] > MIN_SPEED else None
     peak = float(np.max(np.hypot(F[0], F[1]))) if F.size else math.nan
     return Energetics(energy_per_stride_J=energy, energy_per_m_J=per_m, cost_of_transport=cot,
                       peak_wall_force_N=peak, mean_power_W=energy / tp,
