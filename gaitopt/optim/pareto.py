@@ -33,9 +33,10 @@ from gaitopt.optim.profile_options import (
 )
 from gaitopt.optim.profiles import (
     Optimizers,
-    best_sinusoid,
+    ProfileStart,
     free_form_from,
     objective_value,
+    sinusoid_candidates,
 )
 from gaitopt.optim.solution import GaitSolution
 
@@ -86,7 +87,7 @@ class ParetoResult:
     wall_time_s: float = 0.0
 
     def family(self, name: str) -> list[FrontPoint]:
-        """The points of one family, by speed."""
+        """The points of one family, in the order of the speeds."""
         return [p for p in self.points if p.family == name]
 
     def values(self, name: str) -> np.ndarray:
@@ -125,6 +126,22 @@ class ParetoResult:
                 "points": [p.row(self.objective) for p in self.points],
                 "units": {"speed_m_s": "m/s", "energy_per_m_J": "J per m along the heading",
                           "peak_wall_force_N": "N", "solve_time_s": "s"}}
+
+
+def _continue(problem: Problem, objective: str, opts: Optimizers, regen: bool,
+              branch: GaitSolution) -> GaitSolution | None:
+    """A sinusoidal branch continued to the next speed (one warm solve), or None."""
+    prof = opts.profile(1, sinusoid=True)
+    sol = prof.solve(problem, ProfileStart.of(branch, prof, opts.sinusoid()), objective, regen,
+                     duals="near")
+    return sol if sol.success else None
+
+
+def _same(a: GaitSolution, b: GaitSolution) -> bool:
+    """Two sinusoidal answers that are the same gait (within 1e-4 in Am, Om rad, tp s)."""
+    ga, gb = a.gait, b.gait
+    return (abs(ga.tp - gb.tp) < 1e-4 and abs(ga.Om - gb.Om) < 1e-4
+            and abs(ga.Am - gb.Am) < 1e-4)
 
 
 def check_speeds(speeds: Sequence[float]) -> list[float]:
@@ -180,39 +197,63 @@ def pareto_front(heading_deg: float, objective: str, speeds: Sequence[float],
     fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
     opts = optimizers or Optimizers(robot, base.nodes_per_phase)
     out = ParetoResult(heading_deg, objective, harmonics, regen)
-    prev_sin: GaitSolution | None = None
-    prev_ff: GaitSolution | None = None
     n = len(speeds)
-    for i, v in enumerate(speeds):
-        problem = Problem(**{**fields, "heading_deg": float(heading_deg), "speed": v})
+    problems = [Problem(**{**fields, "heading_deg": float(heading_deg), "speed": v})
+                for v in speeds]
+    # the sinusoidal front: its energy landscape at a fixed speed has several branches (a
+    # short and a long period), so every answer of the first speed's multistart starts a
+    # branch, each branch is continued along the speeds from its neighbour (one cheap warm
+    # solve), a branch that fails or meets another is dropped, and each speed takes the
+    # best branch; when every branch has failed the multistart starts them again
+    sins: list[GaitSolution] = []
+    times: list[float] = []
+    branches: list[GaitSolution] = []
+    for i, pr in enumerate(problems):
         if progress:
-            progress(i, n, f"front: {v:.3g} m/s (sinusoid)")
+            progress(i, 2 * n, f"front: {speeds[i]:.3g} m/s (sinusoid)")
         ts = time.perf_counter()
-        sin = None
-        if prev_sin is not None and prev_sin.success:
-            sin = best_sinusoid(problem, objective, opts, regen, warm=prev_sin)
-        if sin is None or not sin.success:
-            sin = best_sinusoid(problem, objective, opts, regen)
-        sin.regen = regen
-        out.points.append(FrontPoint(v, "sinusoid", sin, time.perf_counter() - ts))
+        grown = []
+        for b in branches:
+            sol = _continue(pr, objective, opts, regen, b)
+            if sol is not None and not any(_same(sol, o) for o in grown):
+                grown.append(sol)
+        if not grown:
+            base, grown = sinusoid_candidates(pr, objective, opts, regen)
+            if not grown:
+                base.regen = regen
+                sins.append(base)
+                times.append(time.perf_counter() - ts)
+                branches = []
+                continue
+        branches = grown
+        best = min(branches, key=lambda sol: objective_value(sol, objective))
+        best.regen = regen
+        sins.append(best)
+        times.append(time.perf_counter() - ts)
+    for i, sol in enumerate(sins):
+        out.points.append(FrontPoint(speeds[i], "sinusoid", sol, times[i]))
+    prev_ff: GaitSolution | None = None
+    for i, (pr, sin) in enumerate(zip(problems, sins)):
+        v = speeds[i]
         if progress:
-            progress(i, n, f"front: {v:.3g} m/s (free-form)")
+            progress(n + i, 2 * n, f"front: {v:.3g} m/s (free-form)")
         ts = time.perf_counter()
         if sin.gait is None or not sin.success:
             ffs = sin
         else:
             ffs = None
             if prev_ff is not None and prev_ff.success:
-                ffs = free_form_from(problem, prev_ff, objective, opts, harmonics, regen,
+                ffs = free_form_from(pr, prev_ff, objective, opts, harmonics, regen,
                                      crank_rate_min, baseline=sin)
             if ffs is None or objective_value(ffs, objective) >= objective_value(sin, objective):
-                ffs = free_form_from(problem, sin, objective, opts, harmonics, regen,
+                ffs = free_form_from(pr, sin, objective, opts, harmonics, regen,
                                      crank_rate_min)
         out.points.append(FrontPoint(v, "free-form", ffs, time.perf_counter() - ts))
-        prev_sin = sin if sin.success else prev_sin
         prev_ff = ffs if ffs.success and ffs.gait is not None else prev_ff
+    n = 2 * n
     if progress:
         progress(n, n, "front done")
+    out.points.sort(key=lambda p: (p.family != "sinusoid", p.speed))
     out.wall_time_s = time.perf_counter() - t0
     return out
 

@@ -218,6 +218,28 @@ BLOCKS: tuple[Block, ...] = (
 )
 
 
-__all__ = ["BLOCKS", "E_REF", "GRID", "N_WATCH", "PARAMS", "POWER_SMOOTH_W", "TERMS", "WATCH",
+def _swing(c: ProfileContext) -> Any:
+    """|a_1 - i b_1|: the first harmonic's amplitude, the sinusoid's Am (rad)."""
+    w = c.stride.w
+    k = c.stride.harmonics
+    return ca.sqrt(w[2] ** 2 + w[2 + k] ** 2 + 1e-20)
+
+
+#: The sinusoidal family's exact limits (one harmonic, constant crank rate): the sprawl
+#: sweeps Om -+ Am and peaks at Am omega (cf. :data:`gaitopt.optim.terms.BLOCKS`), so the
+#: sinusoidal profile NLP needs no watched phases to hold them at the extremes.
+SINUSOID_BLOCKS: tuple[Block, ...] = (
+    Block("sprawl_min_exact", "minimum sprawl Om - Am", "deg", lambda r: 1 / (math.pi / 180),
+          lambda c: c.gait["Om"] - _swing(c), lambda lim: (lim.sprawl[0], INF)),
+    Block("sprawl_max_exact", "maximum sprawl Om + Am", "deg", lambda r: 1 / (math.pi / 180),
+          lambda c: c.gait["Om"] + _swing(c), lambda lim: (-INF, lim.sprawl[1])),
+    Block("sprawl_motor_speed_exact", "sprawl motor speed", "rpm",
+          lambda r: r.sprawl_motor_speed_max * RPM,
+          lambda c: c.robot.Ns * _swing(c) * 2 * math.pi / c.gait["tp"]
+          / c.robot.sprawl_motor_speed_max, lambda lim: (-INF, 1.0)),
+)
+
+
+__all__ = ["BLOCKS", "SINUSOID_BLOCKS", "E_REF", "GRID", "N_WATCH", "PARAMS", "POWER_SMOOTH_W", "TERMS", "WATCH",
            "WATCH_ROUNDS",
            "ProfileContext", "objective", "parameter_values", "symbols"]

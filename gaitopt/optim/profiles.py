@@ -72,7 +72,7 @@ EXCHANGE_ROUNDS = pt.WATCH_ROUNDS
 #: constraint phases a profile can exceed its rows by max|f''| / (8 GRID^2), which the
 #: margins cover for the profiles seen; the solution's true extremes are then checked
 #: against the robot's limits themselves.
-SPRAWL_MARGIN, SPEED_MARGIN, CRANK_MARGIN = 1e-4, 1e-4, 1e-3
+SPRAWL_MARGIN, SPEED_MARGIN, CRANK_MARGIN = 1e-4, 1e-4, 1e-2
 #: The epigraph variable's value when the wall force is not the objective (inactive rows).
 PEAK_FREE = 1e6
 #: IPOPT settings of the free-form NLP: the sinusoidal NLP's, with more iterations (a
@@ -86,6 +86,11 @@ PROFILE_IPOPT = {**IPOPT_OPTIONS, "ipopt.max_iter": 500, "ipopt.tol": 1e-7,
 PROFILE_WARM = {**WARM_DUAL_OPTIONS, "ipopt.warm_start_bound_push": 1e-1,
                 "ipopt.warm_start_mult_bound_push": 1e-1,
                 "ipopt.warm_start_slack_bound_push": 1e-1}
+#: ... and from a near neighbour's (the next point of a front, another exchange round).
+PROFILE_NEAR = {**WARM_DUAL_OPTIONS, "ipopt.warm_start_bound_push": 1e-3,
+                "ipopt.warm_start_mult_bound_push": 1e-3,
+                "ipopt.warm_start_slack_bound_push": 1e-3}
+_WARM = {False: {}, "far": PROFILE_WARM, "near": PROFILE_NEAR}
 _GOALS = {"fastest": terms.Goal("fastest", lambda pr: {}, ("heading",)),
           "at_speed": terms.Goal("at_speed", lambda pr: {}, ("heading", "speed"))}
 
@@ -114,6 +119,11 @@ class ProfileStart:
         start = cls(ffg.vector(k), np.asarray(sol.orbit["XL"]), np.asarray(sol.orbit["XR"]))
         lam_g = np.asarray(sol.multipliers.get("lam_g", ()), float).ravel()
         lam_x = np.asarray(sol.multipliers.get("lam_x", ()), float).ravel()
+        if lam_g.size != prof.rows.total and lam_g.size == prof.rows.total + len(
+                pt.SINUSOID_BLOCKS):  # the sinusoidal profile NLP's: drop its exact rows
+            lam_g = lam_g[:prof.rows.total]
+        elif lam_g.size + len(pt.SINUSOID_BLOCKS) == prof.rows.total:  # and the other way
+            lam_g = np.concatenate([lam_g, np.zeros(len(pt.SINUSOID_BLOCKS))])
         if lam_g.size == prof.rows.total:  # a profile NLP's (the rows are the same for any K)
             k0 = (lam_x.size - 4 * prof.nodes - 3) // 4
             if lam_x.size == 2 + 4 * k0 + 4 * prof.nodes + 1 and k0 <= k:
@@ -148,7 +158,10 @@ def sinusoid_duals(lam_g: np.ndarray, lam_x: np.ndarray, rows: terms.Rows, sides
         out_g[sl_f[name]] = lam_g[sl_s[name]]
     n_grid = pt.GRID  # the first watched phase of each block follows its grid rows
     for name in ("sprawl_min", "sprawl_max", "sprawl_motor_speed"):
-        out_g[sl_f[name].start + n_grid] = lam_g[sl_s[name]][0]
+        if f"{name}_exact" in sl_f:  # the sinusoidal family's exact rows
+            out_g[sl_f[f"{name}_exact"]] = lam_g[sl_s[name]]
+        else:
+            out_g[sl_f[name].start + n_grid] = lam_g[sl_s[name]][0]
     sides = np.asarray(sides).ravel()
     n = len(sides)
     firsts = [j for j in range(n) if j == 0 or sides[j] != sides[j - 1]]
@@ -194,7 +207,8 @@ class ProfileOptimizer:
         self._tr = tr
         par = pt.symbols(tr.phys)
         ctx = pt.ProfileContext.of(tr, par, self.robot)
-        g, self._rows = terms.constraints(ctx, pt.BLOCKS)
+        self._blocks = pt.BLOCKS + (pt.SINUSOID_BLOCKS if self.sinusoid else ())
+        g, self._rows = terms.constraints(ctx, self._blocks)
         eff, grab = ctx.effort(), ctx.grabs()
         floquet = profile_stride_map(self.nodes, self.harmonics)(tr.XL[:, 0], tr.w, tr.phys)[1]
         self._report = ca.Function(
@@ -218,11 +232,10 @@ class ProfileOptimizer:
             funs = {**shared, "nlp_f": ca.Function("nlp_f", [zs, ps], [fs], ["x", "p"], ["f"]),
                     "nlp_grad_f": ca.Function("nlp_grad_f", [zs, ps], [fs, ca.gradient(fs, zs)],
                                               ["x", "p"], ["f", "grad_f_x"])}
-            for dual in (False, True):
+            for dual in _WARM:
                 if (name, dual) in self._solvers:
                     continue
-                opts = {**PROFILE_IPOPT, **(PROFILE_WARM if dual else {}),
-                        "expand": False, "cache": funs}
+                opts = {**PROFILE_IPOPT, **_WARM[dual], "expand": False, "cache": funs}
                 self._solvers[(name, dual)] = ca.nlpsol(f"profile_nlp_{name}_{dual}", "ipopt",
                                                         {**nlp, "f": f}, opts)
         self.build_time_s = time.perf_counter() - t0
@@ -251,7 +264,7 @@ class ProfileOptimizer:
             lbx[-1], ubx[-1] = 0.0, INF
         else:
             lbx[-1] = ubx[-1] = PEAK_FREE
-        lbg, ubg = terms.constraint_bounds(self._rows, lim, goal, pt.BLOCKS)
+        lbg, ubg = terms.constraint_bounds(self._rows, lim, goal, self._blocks)
         if not self.sinusoid:  # (module docstring: the margins; a sinusoid needs none)
             sl = self._rows.slices
             lbg[sl["sprawl_min"]] += SPRAWL_MARGIN
@@ -279,7 +292,7 @@ class ProfileOptimizer:
     # ------------------------------------------------------------------ solve
     def solve(self, problem: Problem, start: ProfileStart, objective: str = "speed",
               regen: bool = False, crank_rate_min: float = DEFAULT_CRANK_RATE_MIN,
-              duals: bool = False) -> GaitSolution:
+              duals: bool | str = False) -> GaitSolution:
         """One answer from ``start`` (a feasible orbit of a neighbouring gait); the
         watched phases are moved onto the profiles' extremes between IPOPT solves.
 
@@ -318,7 +331,7 @@ class ProfileOptimizer:
         warm = {}
         if duals and start.lam_g is not None and start.lam_x is not None \
                 and len(start.lam_g) == self._rows.total and len(start.lam_x) == tr.n_z:
-            ipopt = self._solvers[(group, True)]
+            ipopt = self._solvers[(group, "near" if duals == "near" else "far")]
             warm = {"lam_g0": start.lam_g, "lam_x0": start.lam_x}
         run = None
         for _ in range(EXCHANGE_ROUNDS):
@@ -333,7 +346,7 @@ class ProfileOptimizer:
                 break
             watched.append(self._watch(w_new))  # the extremes fell between the rows
             watch = self._watch_vector(watched)
-            z0, ipopt = run.z, self._solvers[(group, True)]
+            z0, ipopt = run.z, self._solvers[(group, "near")]
             warm = {"lam_g0": run.lam_g, "lam_x0": run.lam_x}
         assert run is not None
         sol = GaitSolution(status=FAILED, message="", problem=problem, robot=self.robot,
@@ -420,7 +433,7 @@ class ProfileOptimizer:
         lam4 = np.array([0.0, lam_x[1], 0.0, lam_x[0]])
         lb4 = np.array([-INF, b["lbx"][1], -INF, b["lbx"][0]])
         ub4 = np.array([INF, b["ubx"][1], INF, b["ubx"][0]])
-        act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], self._rows, pt.BLOCKS, z4,
+        act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], self._rows, self._blocks, z4,
                                  lam4, lb4, ub4, lim, rob)
         if objective != "speed" or sol.problem.speed is not None:
             peak = math.sqrt(max(float(run.z[-1]), 1e-12)) * F_REF
@@ -499,55 +512,69 @@ class Optimizers:
         return self._profiles[key]
 
 
+def sinusoid_candidates(problem: Problem, objective: str, opts: Optimizers,
+                        regen: bool = False) -> tuple[GaitSolution, list[GaitSolution]]:
+    """The sinusoidal speed solve and, for the energy and wall-force objectives, the
+    sinusoidal profile NLP's answer from each of its converged starts (the family's energy
+    landscape at a fixed speed has several branches, e.g. a short and a long period).
+
+    Returns
+    -------
+    (GaitSolution, list of GaitSolution)
+        The speed solve, and the successful answers (distinct starts; empty for the speed
+        objective or when none succeeds).
+    """
+    base = opts.sinusoid().solve(problem)
+    base.objective, base.regen = "speed", regen
+    if objective == "speed" or not base.success:
+        return base, []
+    starts = [s for s in base.starts if s.converged and s.z is not None]
+    sin = opts.sinusoid()
+    tr = sin.transcription
+    prof = opts.profile(1, sinusoid=True)
+    sides = np.array(tr.point_sides).ravel()
+    out: list[GaitSolution] = []
+    for k, s in enumerate(starts):
+        if opts.progress:
+            opts.progress(k, len(starts), f"sinusoid {objective} start {k + 1}/{len(starts)}")
+        w4, XL, XR = tr.split(s.z)
+        g = Gait(abs(float(w4[0])), float(w4[1]), float(w4[2]), float(w4[3]))
+        st = ProfileStart(FreeFormGait.from_sinusoid(g, 1).vector(1), XL, XR)
+        st.lam_g, st.lam_x = sinusoid_duals(s.lam_g, s.lam_x, sin.rows, sides, prof)
+        sol = prof.solve(problem, st, objective, regen, duals=True)
+        if sol.success:
+            out.append(sol)
+    return base, out
+
+
 def best_sinusoid(problem: Problem, objective: str, opts: Optimizers, regen: bool = False,
                   warm: GaitSolution | None = None) -> GaitSolution:
     """The sinusoidal family's best answer for the objective (module docstring, step 1).
 
     For the energy and wall-force objectives the sinusoidal profile NLP is solved from every
-    converged start of the sinusoidal speed solve (or from ``warm`` alone, a neighbouring
-    answer of the same family) and the best is kept.
+    converged start of the sinusoidal speed solve and the best is kept
+    (:func:`sinusoid_candidates`); with ``warm`` (a neighbouring answer of the same family)
+    from it alone, falling back to the multistart when that fails.
     """
-    if warm is None or objective == "speed":
-        base = opts.sinusoid().solve(problem)
-        base.objective, base.regen = "speed", regen
-        if objective == "speed" or not base.success:
-            return base
-        starts = [s for s in base.starts if s.converged and s.z is not None]
-        sin = opts.sinusoid()
-        tr = sin.transcription
+    if warm is not None and objective != "speed":
         prof = opts.profile(1, sinusoid=True)
-        sides = np.array(tr.point_sides).ravel()
-        candidates: list[ProfileStart] = []
-        for s in starts:
-            w4, XL, XR = tr.split(s.z)
-            g = Gait(abs(float(w4[0])), float(w4[1]), float(w4[2]), float(w4[3]))
-            st = ProfileStart(FreeFormGait.from_sinusoid(g, 1).vector(1), XL, XR)
-            st.lam_g, st.lam_x = sinusoid_duals(s.lam_g, s.lam_x, sin.rows, sides, prof)
-            candidates.append(st)
-    else:
-        base = warm
-        prof = opts.profile(1, sinusoid=True)
-        candidates = [ProfileStart.of(warm, prof, opts.sinusoid())]
-    best: GaitSolution | None = None
+        sol = prof.solve(problem, ProfileStart.of(warm, prof, opts.sinusoid()), objective, regen,
+                         duals="near")
+        if sol.success:
+            sol.message += " (warm-started from a neighbouring answer)"
+            return sol
     t0 = time.perf_counter()
-    converged, iterations = 0, []
-    for k, st in enumerate(candidates):
-        if opts.progress:
-            opts.progress(k, len(candidates), f"sinusoid {objective} start {k + 1}/"
-                          f"{len(candidates)}")
-        sol = prof.solve(problem, st, objective, regen, duals=True)
-        converged += int(sol.success)
-        iterations += sol.iterations
-        if objective_value(sol, objective) < (objective_value(best, objective) if best else
-                                              math.inf):
-            best = sol
-    if best is None or not best.success:
+    base, found = sinusoid_candidates(problem, objective, opts, regen)
+    if objective == "speed" or not base.success:
+        return base
+    if not found:
         base.message += f"; the sinusoidal {objective} solve failed from every start"
         return base
-    best.starts_tried, best.starts_converged = len(candidates), converged
-    best.iterations = iterations
-    best.solve_time_s = time.perf_counter() - t0 + (0.0 if warm is not None else
-                                                    base.solve_time_s)
+    best = min(found, key=lambda sol: objective_value(sol, objective))
+    best.starts_tried = len([s for s in base.starts if s.converged])
+    best.starts_converged = len(found)
+    best.iterations = [i for sol in found for i in sol.iterations]
+    best.solve_time_s = time.perf_counter() - t0
     return best
 
 
@@ -603,7 +630,7 @@ def optimize_gait(problem: Problem, robot: RobotParams | None = None, objective:
 def free_form_from(problem: Problem, start: GaitSolution, objective: str, opts: Optimizers,
                    harmonics: int, regen: bool, crank_rate_min: float,
                    t0: float | None = None, baseline: GaitSolution | None = None,
-                   duals: bool = True) -> GaitSolution:
+                   duals: bool | str = True) -> GaitSolution:
     """The free-form answer warm-started from ``start`` (a solution of either family),
     checked against ``baseline`` (default: ``start``): never worse on the objective."""
     t0 = time.perf_counter() if t0 is None else t0
@@ -652,5 +679,6 @@ def _as_free_form(sol: GaitSolution, harmonics: int, why: str) -> GaitSolution:
 
 __all__ = ["CRANK_COEF_MAX", "DEFAULT_CRANK_RATE_MIN", "OBJECTIVES",
            "Optimizers", "ProfileOptimizer", "ProfileStart", "best_sinusoid",
+           "sinusoid_candidates",
            "check_crank_rate", "check_harmonics", "check_objective", "free_form_from",
            "objective_value", "optimize_gait", "verified_velocity"]

@@ -140,4 +140,28 @@ def gait_energetics(gait: Gait | FreeFormGait, robot: RobotParams,
                    regen)
 
 
-__all__ = ["Energetics", "MIN_SPEED", "figures", "gait_energetics", "stride_integral"]
+def stride_profiles(gait: Gait | FreeFormGait, robot: RobotParams,
+                    steps: int = CHECK_STEPS) -> dict[str, np.ndarray] | None:
+    """What the motors and the wall do over a gait's steady stride (for drawing).
+
+    Returns
+    -------
+    dict or None
+        ``t`` (n,) s from the stride's start, ``side`` (+1 left attached), ``theta_m`` (rad),
+        ``u_L``, ``u_R`` (m), ``V``, ``i`` (3 x n: L, R, S motors; V, A), ``power`` (3 x n,
+        W), ``F`` (2 x n, N) and ``F_mag`` (n,) N the wall's force on the attached hand;
+        None when the run fails.
+    """
+    from gaitopt.sim.sinusoid import arm_state
+
+    res, st = steady_stride(gait, robot, steps)
+    if not res.success:
+        return None
+    arms = arm_state(res, st["t"])
+    return {"t": st["t"] - st["t"][0], "side": st["side"], "theta_m": arms["thm"],
+            "u_L": arms["uL"], "u_R": arms["uR"], "V": st["V"], "i": st["i"],
+            "power": st["V"] * st["i"], "F": st["F"], "F_mag": np.hypot(*st["F"])}
+
+
+__all__ = ["Energetics", "MIN_SPEED", "figures", "gait_energetics", "stride_integral",
+           "stride_profiles"]
