@@ -379,3 +379,44 @@ def test_the_controller_plays_a_free_form_table(tmp_path, capsys):
     (tmp_path / "ff.json").write_text(json.dumps(side))
     code, out, err = run(capsys, "controller", str(tmp_path / "ff.csv"))
     assert code == 2 and err.count("\n") == 1
+
+
+# ------------------------------------------------------------------ fitting a recording
+def test_the_fits_prediction_of_a_free_form_gait_is_the_simulation():
+    """The fit's differentiable prediction (its own compiled steps with sensitivities) and
+    the stride core's free-form stride give the same footholds and COM."""
+    from gaitopt.fit.predict import Predictor, gait_inputs
+
+    g = hand_made(0.9)
+    p, shape, k = gait_inputs(g, ROBOT)
+    pred = Predictor(8, ("F", "C"), harmonics=k).simulate(p, 0.0, shape=shape)
+    sim = simulate_gait(g, ROBOT, steps=8, samples=40, substeps=1)
+    np.testing.assert_allclose(pred.footholds, sim.footholds, atol=1e-10)
+    np.testing.assert_allclose(pred.Y[:, :2, :].transpose(0, 2, 1).reshape(-1, 2), sim.com,
+                               atol=1e-10)
+
+
+def test_fit_takes_a_free_form_gait_file(tmp_path, capsys):
+    from gaitopt.fit.synthetic import synthetic_recording, write_recording
+
+    g = hand_made(0.9)
+    true = ROBOT.replace(F=3.0, C=21.0)
+    t, xy = synthetic_recording(g, true, duration=5.0, rate=60, noise=0.002,
+                                time_offset=0.7, seed=1)
+    rec = write_recording(tmp_path / "climb.csv", t, xy)
+    gfile = write_gait(tmp_path / "g.toml", g)
+    code, out, err = run(capsys, "fit", str(rec), "--gait", str(gfile), "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    for name, value in (("F", 3.0), ("C", 21.0)):
+        assert abs(d["params"][name] - value) < 3 * d["stderr"][name] + 0.02 * value
+    assert d["runs"][0]["time_offset_s"] == pytest.approx(0.7, abs=0.01)
+    code, out, err = run(capsys, "fit", str(rec), "--gait", str(gfile), "--Am", "1")
+    assert code == 2 and "drop --Am" in err
+
+
+def test_steering_refuses_a_free_form_table(tmp_path, capsys):
+    table = write_setpoints(setpoints(hand_made(0.9), ROBOT, strides=3, check_hardware=False),
+                            tmp_path / "ff.csv")
+    code, out, err = run(capsys, "controller", str(table), "--steer")
+    assert code == 2 and "sinusoidal gaits" in err and err.count("\n") == 1, err

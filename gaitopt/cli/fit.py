@@ -29,7 +29,8 @@ def register(sub: Any) -> None:
         "correlations, and optionally write a calibrated robot file. A recording is a CSV "
         "with header t,x,y (s, m; x right, y up the wall, any origin and clock).")
     fp.add_argument("csv", nargs="?", metavar="CLIMB.csv",
-                    help="one recorded climb (give its gait with --Am --Om --phim --tp)")
+                    help="one recorded climb (give its gait with --Am --Om --phim --tp or "
+                    "--gait)")
     fp.add_argument("--runs", metavar="RUNS.toml", help="several runs: [[run]] tables with "
                     "file (relative to the TOML), Am, Om, phim (deg), tp (s), optional "
                     "theta_b0 (deg), time_offset_s (s), origin_m ([x, y] m)")
@@ -37,6 +38,9 @@ def register(sub: Any) -> None:
     for name, unit, text in _GAIT:
         gg.add_argument(f"--{name}", type=float, metavar=unit.upper(),
                         help=f"{text}, {unit} (required with CLIMB.csv)")
+    gg.add_argument("--gait", metavar="GAIT.toml", help="the recording's gait as a gait file "
+                    "of either family (kind = \"sinusoid\" or \"free-form\", as 'gaitopt "
+                    "optimize -o' writes it) instead of --Am --Om --phim --tp")
     gg.add_argument("--theta-b0", type=float, default=0.0, metavar="DEG",
                     help="initial body orientation, deg in (-90, 90), 0 = upright (default 0)")
     fg = fp.add_argument_group("what to fit")
@@ -72,6 +76,8 @@ def _runs_from_args(args: argparse.Namespace, robot):
     from gaitopt.fit.data import Run, check_run, load_runs, read_recording
 
     given = [n for n, _, _ in _GAIT if getattr(args, n) is not None]
+    if args.gait is not None:
+        given.append("gait")
     if args.runs is not None:
         if args.csv is not None:
             raise InputError("give either CLIMB.csv with its gait or --runs RUNS.toml, not both")
@@ -85,10 +91,15 @@ def _runs_from_args(args: argparse.Namespace, robot):
     if args.csv is None:
         raise InputError("give a recording CLIMB.csv (with --Am --Om --phim --tp) or --runs "
                          "RUNS.toml")
-    missing = [f"--{n} ({u})" for n, u, _ in _GAIT if getattr(args, n) is None]
-    if missing:
-        raise InputError(f"the gait the recording was run with is required: missing "
-                         f"{', '.join(missing)}")
+    if args.gait is not None:
+        if len(given) > 1:
+            raise InputError("--gait gives the whole gait: drop "
+                             + ", ".join(f"--{n}" for n in given if n != "gait"))
+    else:
+        missing = [f"--{n} ({u})" for n, u, _ in _GAIT if getattr(args, n) is None]
+        if missing:
+            raise InputError(f"the gait the recording was run with is required: missing "
+                             f"{', '.join(missing)} (or --gait GAIT.toml)")
     for name in ("theta_b0", "time_offset"):
         v = getattr(args, name)
         if v is not None and not math.isfinite(v):
@@ -97,7 +108,12 @@ def _runs_from_args(args: argparse.Namespace, robot):
         raise InputError(f"--origin must be two finite numbers (m), got {args.origin}")
     if not -90 < args.theta_b0 < 90:
         raise InputError(f"--theta-b0 = {args.theta_b0:g} deg must be in (-90, 90) deg")
-    gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
+    if args.gait is not None:
+        from gaitopt.core.gaitfile import load_gait
+
+        gait = load_gait(args.gait)[0]
+    else:
+        gait = Gait.from_degrees(args.Am, args.Om, args.phim, args.tp)
     run = Run(recording=read_recording(args.csv), gait=gait,
               theta_b0=math.radians(args.theta_b0), time_offset=args.time_offset,
               origin=tuple(args.origin) if args.origin is not None else None)

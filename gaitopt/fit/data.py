@@ -22,6 +22,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, fmt, read_input, read_toml
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 
@@ -79,8 +80,8 @@ class Run:
     ----------
     recording : Recording
         The data.
-    gait : Gait
-        Gait parameters (rad, s).
+    gait : Gait or FreeFormGait
+        The gait the robot played (either family; SI units).
     theta_b0 : float
         Initial body orientation, rad (0 = upright).
     time_offset : float or None
@@ -90,7 +91,7 @@ class Run:
     """
 
     recording: Recording
-    gait: Gait
+    gait: Gait | FreeFormGait
     theta_b0: float = 0.0
     time_offset: float | None = None
     origin: tuple[float, float] | None = None

@@ -29,18 +29,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from gaitopt import model
-from gaitopt.model import stance
+from gaitopt.core.freeform import K_MAX, FreeFormGait
+from gaitopt.model import freeform, stance
 from gaitopt.model.codegen import NumpyCaller, compiled_library
+from gaitopt.model.params import param_vector
 from gaitopt.sim.core import Piece, run_strides
+from gaitopt.sim.freeform import freeform_params
 
 #: RK4 steps (interpolation nodes) per step in the fit's prediction (as many as the
 #: simulation's default, 20 samples x 2 substeps).
 DEFAULT_NODES = 40
+
+
+def gait_inputs(gait: Any, robot: Any) -> tuple[np.ndarray, np.ndarray | None, int]:
+    """(p, shape, harmonics) of a gait of either family for a :class:`Predictor`: the
+    parameter vector, and for a free-form gait its shape vector zero-padded to
+    :data:`gaitopt.core.freeform.K_MAX` harmonics (one compiled predictor serves every K);
+    (p, None, 0) for a sinusoid."""
+    if isinstance(gait, FreeFormGait):
+        p, h = freeform_params(gait, robot)
+        return p, h, K_MAX
+    return param_vector(gait, robot), None, 0
 
 
 def _selection(names: tuple[str, ...]) -> ca.DM:
@@ -51,17 +66,31 @@ def _selection(names: tuple[str, ...]) -> ca.DM:
     return ca.DM(sel)
 
 
+def _shape_in(harmonics: int) -> list[ca.SX]:
+    """The free-form shape vector's symbol (none for the sinusoid, harmonics = 0)."""
+    return [ca.SX.sym("h", 4 * harmonics)] if harmonics else []
+
+
+def _tag(harmonics: int) -> str:
+    return f"_ff{harmonics}" if harmonics else ""
+
+
 @cache
-def _coefficients(side: int, names: tuple[str, ...]) -> ca.Function:
-    """``c(t, p) -> (coef[3], dcoef[3k])``: the EOM's time-only coefficients (r, r_dot,
-    drive; :func:`gaitopt.model.stance_coefficients`) and their sensitivities (vec of 3 x k)."""
+def _coefficients(side: int, names: tuple[str, ...], harmonics: int = 0) -> ca.Function:
+    """``c(t, p[, h]) -> (coef[3], dcoef[3k])``: the EOM's time-only coefficients (r, r_dot,
+    drive; :func:`gaitopt.model.stance_coefficients`, or the free-form motion's of
+    ``harmonics`` harmonics with its shape vector h) and their sensitivities (vec of 3 x k)."""
     k = len(names)
     t, p, v = ca.SX.sym("t"), ca.SX.sym("p", model.N_PARAM), ca.SX.sym("v", k)
-    c = model.stance_coefficients(side, t, p + ca.mtimes(_selection(names), v))
+    h = _shape_in(harmonics)
+    pe = p + ca.mtimes(_selection(names), v)
+    c = (freeform.stance_coefficients(side, t, pe, h[0], harmonics) if harmonics
+         else model.stance_coefficients(side, t, pe))
     dc = ca.substitute(ca.jacobian(c, v), v, ca.DM.zeros(k))
     c = ca.substitute(c, v, ca.DM.zeros(k))
-    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none")
-    return ca.Function(f"coef_sens_{tag}", [t, p], [ca.cse(c), ca.cse(ca.vec(dc))])
+    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none") + _tag(
+        harmonics)
+    return ca.Function(f"coef_sens_{tag}", [t, p, *h], [ca.cse(c), ca.cse(ca.vec(dc))])
 
 
 @cache
@@ -113,31 +142,38 @@ def _node_outputs(k: int) -> ca.Function:
 
 
 @cache
-def _reset_sens(side: int, names: tuple[str, ...]) -> ca.Function:
+def _reset_sens(side: int, names: tuple[str, ...], harmonics: int = 0) -> ca.Function:
     """The hand switch (eqs. 9-12) with sensitivities.
 
-    ``reset(ts, xs[2 + 2k], hand[2], Sh[2k], p) -> (xs_next, hand_next, Sh_next)``.
+    ``reset(ts, xs[2 + 2k], hand[2], Sh[2k], p[, h]) -> (xs_next, hand_next, Sh_next)``.
     """
     k = len(names)
     ts, xs, hand, Sh = ca.SX.sym("ts"), ca.SX.sym("xs", 2 + 2 * k), ca.SX.sym("hand", 2), \
         ca.SX.sym("Sh", 2 * k)
     p, v = ca.SX.sym("p", model.N_PARAM), ca.SX.sym("v", k)
+    shape = _shape_in(harmonics)
     x = xs[:2] + ca.mtimes(ca.reshape(xs[2:], 2, k), v)
     h = hand + ca.mtimes(ca.reshape(Sh, 2, k), v)
-    xn, hn = model.reset_map(side)(ts, x, h, p + ca.mtimes(_selection(names), v))  # (9)-(12)
+    pe = p + ca.mtimes(_selection(names), v)
+    if harmonics:
+        xn, hn = freeform.reset_map(side, harmonics)(ts, x, h, pe, shape[0])  # (9)-(12)
+    else:
+        xn, hn = model.reset_map(side)(ts, x, h, pe)  # (9)-(12)
     zero = ca.DM.zeros(k)
 
     def at0(e: ca.SX) -> ca.SX:
         return ca.substitute(e, v, zero)
 
-    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none")
-    return ca.Function(f"reset_sens_{tag}", [ts, xs, hand, Sh, p],
+    tag = ("L" if side == model.LEFT else "R") + "_" + ("_".join(names) or "none") + _tag(
+        harmonics)
+    return ca.Function(f"reset_sens_{tag}", [ts, xs, hand, Sh, p, *shape],
                        [ca.cse(ca.vertcat(at0(xn), ca.vec(at0(ca.jacobian(xn, v))))),
                         ca.cse(at0(hn)), ca.cse(ca.vec(at0(ca.jacobian(hn, v))))])
 
 
 @cache
-def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
+def step_function(side: int, nodes: int, names: tuple[str, ...],
+                  harmonics: int = 0) -> ca.Function:
     """CasADi Function of one step: its COM and COM velocity at the RK4 nodes, and the reset.
 
     Parameters
@@ -163,14 +199,17 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
         and Sh_next are the state and foothold after the hand switch at the step's end
         (eqs. 9-12). The sensitivities are forward-mode AD, propagated through every RK4 step
         (the variational equations of the discrete scheme: exact for the computed values).
+        With ``harmonics`` K > 0 the motion is a free-form gait's and the Function takes its
+        shape vector h (4K) as a last input.
     """
     k, n = len(names), nodes
     xs0, hand, Sh = ca.MX.sym("xs", 2 + 2 * k), ca.MX.sym("hand", 2), ca.MX.sym("Sh", 2 * k)
     p = ca.MX.sym("p", model.N_PARAM)
+    shape = [ca.MX.sym("h", 4 * harmonics)] if harmonics else []
     half = p[model.INDEX["tp"]] / 2
     ta = 0 if side == model.LEFT else half
-    C, dC = _coefficients(side, names).map(2 * n + 1)(
-        ta + half * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T, p)  # ends and midpoints
+    C, dC = _coefficients(side, names, harmonics).map(2 * n + 1)(
+        ta + half * ca.DM(np.linspace(0.0, 1.0, 2 * n + 1)).T, p, *shape)  # ends and midpoints
     step = _rk4_sens_step(names).mapaccum(n)
     XS = step(xs0, C[:, 0:2 * n:2], C[:, 1:2 * n:2], C[:, 2:2 * n + 1:2],
               dC[:, 0:2 * n:2], dC[:, 1:2 * n:2], dC[:, 2:2 * n + 1:2], p, half / n)
@@ -178,39 +217,47 @@ def step_function(side: int, nodes: int, names: tuple[str, ...]) -> ca.Function:
     Cn, dCn = C[:, 0::2], dC[:, 0::2]  # at the nodes; rows of dC: vec(3 x k), r first
     Y, dY = _node_outputs(k).map(n + 1)(XS, Cn[0, :], Cn[1, :], dCn[0::3, :], dCn[1::3, :],
                                         hand, Sh)
-    xs_next, hand_next, Sh_next = _reset_sens(side, names)(ta + half, XS[:, -1], hand, Sh, p)
-    tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none")
-    return ca.Function(f"fit_step_{tag}", [xs0, hand, Sh, p],
+    xs_next, hand_next, Sh_next = _reset_sens(side, names, harmonics)(ta + half, XS[:, -1],
+                                                                      hand, Sh, p, *shape)
+    tag = ("L" if side == model.LEFT else "R") + f"{nodes}_" + ("_".join(names) or "none") \
+        + _tag(harmonics)
+    return ca.Function(f"fit_step_{tag}", [xs0, hand, Sh, p, *shape],
                        [Y, dY, xs_next, hand_next, Sh_next],
-                       ["xs", "hand", "Sh", "p"], ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
+                       ["xs", "hand", "Sh", "p", *(["h"] if harmonics else [])],
+                       ["Y", "dY", "xs_next", "hand_next", "Sh_next"])
 
 
 @cache
-def step_callers(nodes: int, names: tuple[str, ...],
-                 use_compiled: bool = True) -> dict[int, NumpyCaller]:
+def step_callers(nodes: int, names: tuple[str, ...], use_compiled: bool = True,
+                 harmonics: int = 0) -> dict[int, NumpyCaller]:
     """Both sides' :func:`step_function`, compiled to C as one library (cached on disk), with
     numpy calling interfaces, by side."""
     # (every Function in the graph has a side- and parameter-specific name: functions of one
     # library must not share a name)
-    funs = [step_function(side, nodes, names) for side in (model.LEFT, model.RIGHT)]
+    funs = [step_function(side, nodes, names, harmonics) for side in (model.LEFT, model.RIGHT)]
     if use_compiled:
-        tag = "_".join(names) or "none"
+        tag = ("_".join(names) or "none") + _tag(harmonics)
         funs = compiled_library(f"fit_steps_{nodes}_{tag}", funs)
     return {model.LEFT: NumpyCaller(funs[0]), model.RIGHT: NumpyCaller(funs[1])}
 
 
 @cache
-def initial_state(names: tuple[str, ...]) -> ca.Function:
-    """``f(thb0, p) -> (theta_L0, d theta_L0 / d named)``: the start from rest (section 7).
+def initial_state(names: tuple[str, ...], harmonics: int = 0) -> ca.Function:
+    """``f(thb0, p[, h]) -> (theta_L0, d theta_L0 / d named)``: the start from rest (section 7).
 
     theta_L0 (rad) gives the body orientation thb0 at t = 0
     (:func:`gaitopt.model.initial_stance_angle`); its sensitivity (1 x k) to the named
     entries of the parameter vector.
     """
     thb0, p = ca.SX.sym("thb0"), ca.SX.sym("p", model.N_PARAM)
-    th = model.initial_stance_angle()(0, thb0, p)
+    shape = _shape_in(harmonics)
+    if harmonics:
+        th = freeform.initial_stance_angle(harmonics)(0, thb0, p, shape[0])
+    else:
+        th = model.initial_stance_angle()(0, thb0, p)
     cols = [model.INDEX[n] for n in names]
-    return ca.Function("fit_initial", [thb0, p], [th, ca.densify(ca.jacobian(th, p)[:, cols])])
+    return ca.Function(f"fit_initial{_tag(harmonics)}", [thb0, p, *shape],
+                       [th, ca.densify(ca.jacobian(th, p)[:, cols])])
 
 
 def hermite(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -320,8 +367,9 @@ class SensitivityProfile:
     hint = ""
 
     def __init__(self, callers: dict[int, NumpyCaller], p: np.ndarray, k: int,
-                 nodes: int) -> None:
+                 nodes: int, shape: np.ndarray | None = None) -> None:
         self._step, self.p, self.k, self.n1 = callers, p, k, nodes + 1
+        self._shape = () if shape is None else (shape,)
         self._dur = np.full((1, 2), float(p[model.INDEX["tp"]]) / 2)
 
     def durations(self, j: int) -> np.ndarray:
@@ -335,7 +383,7 @@ class SensitivityProfile:
         Y, dY = np.full((1, 2, 4, n1), np.nan), np.full((1, 2, 4, n1, k), np.nan)
         feet, dfeet = np.full((1, 2, 2), np.nan), np.full((1, 2, 2, k), np.nan)
         for i, side in enumerate((model.LEFT, model.RIGHT)[:steps]):
-            y, dy, xs, h, Sh = self._step[side](xs, h, Sh, self.p)
+            y, dy, xs, h, Sh = self._step[side](xs, h, Sh, self.p, *self._shape)
             xs, h, Sh = xs.ravel(), h.ravel(), Sh.ravel()
             Y[0, i] = y
             dY[0, i] = dy.reshape(k, 4, n1).transpose(1, 2, 0)  # rows: vec(4 x k), column-major
@@ -361,27 +409,36 @@ class Predictor:
         RK4 steps (interpolation nodes) per step.
     use_compiled : bool
         Evaluate the step Functions as compiled C (cached on disk).
+    harmonics : int
+        0: the sinusoidal gait; K > 0: a free-form gait of K harmonics (its shape vector is
+        given to :meth:`simulate`).
     """
 
     def __init__(self, steps: int, names: tuple[str, ...], nodes: int = DEFAULT_NODES,
-                 use_compiled: bool = True) -> None:
+                 use_compiled: bool = True, harmonics: int = 0) -> None:
         self.steps, self.names, self.nodes = int(steps), tuple(names), int(nodes)
-        self._step = step_callers(self.nodes, self.names, use_compiled)
-        self._init = initial_state(self.names)
+        self.harmonics = int(harmonics)
+        self._step = step_callers(self.nodes, self.names, use_compiled, self.harmonics)
+        self._init = initial_state(self.names, self.harmonics)
 
-    def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None
-                 ) -> Prediction | None:
+    def simulate(self, p: np.ndarray, theta_b0: float, steps: int | None = None,
+                 shape: np.ndarray | None = None) -> Prediction | None:
         """Simulate from rest with parameter vector p (SI) and body orientation theta_b0 (rad).
 
-        ``steps`` (default: the predictor's) stance phases; returns None when the motion
+        ``steps`` (default: the predictor's) stance phases; ``shape`` the free-form gait's
+        shape vector (4K, rad) for a free-form predictor; returns None when the motion
         diverges (a non-finite state).
         """
         k = len(self.names)
         steps = self.steps if steps is None else max(1, min(int(steps), self.steps))
-        th0, dth0 = self._init(theta_b0, p)
+        if self.harmonics and (shape is None or len(shape) != 4 * self.harmonics):
+            raise ValueError(f"a free-form predictor needs the shape vector of "
+                             f"{self.harmonics} harmonics")
+        extra = (np.asarray(shape, float),) if self.harmonics else ()
+        th0, dth0 = self._init(theta_b0, p, *extra)
         S0 = np.vstack([np.asarray(dth0).reshape(1, k), np.zeros((1, k))])
         xs = np.concatenate([[float(th0), 0.0], S0.ravel(order="F")])
-        prof = SensitivityProfile(self._step, p, k, self.nodes)
+        prof = SensitivityProfile(self._step, p, k, self.nodes, extra[0] if extra else None)
         run = run_strides(prof, xs[None, :], np.zeros((1, 2 + 2 * k)), steps,
                           ("Y", "dY", "dfeet"))
         if run.errors[0]:

@@ -17,9 +17,8 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.gait import Gait
 from gaitopt.fit.parameters import FIT_PARAMS
-from gaitopt.fit.predict import Predictor
+from gaitopt.fit.predict import Predictor, gait_inputs
 from gaitopt.fit.result import FitResult
-from gaitopt.model.params import param_vector
 from gaitopt.sim.sinusoid import steady_velocity
 
 
@@ -73,8 +72,9 @@ def predicted_velocity(result: FitResult, gait: Gait, steps: int = 8,
         raise InputError(f"steps must be an integer >= 4, got {steps!r}")
     names = list(result.params)
     specs = [FIT_PARAMS[n] for n in names]
-    tr = Predictor(steps, tuple(s.attr for s in specs)).simulate(
-        param_vector(gait, result.robot), theta_b0)
+    p, shape, k = gait_inputs(gait, result.robot)
+    tr = Predictor(steps, tuple(s.attr for s in specs), harmonics=k).simulate(
+        p, theta_b0, shape=shape)
     if tr is None:
         raise InputError("the simulation of this gait diverged on the calibrated robot")
     v, _ = steady_velocity(tr.footholds, gait.tp)

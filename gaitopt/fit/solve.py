@@ -34,10 +34,9 @@ from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.fit.data import Run, check_run
 from gaitopt.fit.lm import LMResult, levenberg_marquardt
 from gaitopt.fit.parameters import DEFAULT_PARAMS, FIT_PARAMS, parse_params
-from gaitopt.fit.predict import DEFAULT_NODES, Prediction, Predictor
+from gaitopt.fit.predict import DEFAULT_NODES, Prediction, Predictor, gait_inputs
 from gaitopt.fit.result import FitResult, RunFit
 from gaitopt.fit.uncertainty import correlation, covariance, identifiability
-from gaitopt.model.params import param_vector
 
 METHODS = ("xy", "lateral")
 #: Largest camera rotation searched, rad.
@@ -110,7 +109,8 @@ class Calibration:
                 cols["rot"], col = col, col + 1
                 self.z_lo.append(-MAX_ROTATION), self.z_hi.append(MAX_ROTATION)
                 self.z_start.append(0.0)
-            pred = Predictor(steps, self.attrs, nodes, use_compiled)
+            pred = Predictor(steps, self.attrs, nodes, use_compiled,
+                             gait_inputs(run.gait, self.robot)[2])
             self.setups.append(_Setup(run, pred, (lo, hi), cols))
         self.z_lo, self.z_hi = np.array(self.z_lo), np.array(self.z_hi)
         self.z_start = np.array(self.z_start)
@@ -140,7 +140,8 @@ class Calibration:
                 off = self.nuisance(s, z)[0]
                 steps = int(math.ceil((s.run.recording.t[-1] - off) / (s.run.gait.tp / 2)
                                       + 1e-9)) + 1
-            tr = s.predictor.simulate(param_vector(s.run.gait, robot), s.run.theta_b0, steps)
+            p, shape, _ = gait_inputs(s.run.gait, robot)
+            tr = s.predictor.simulate(p, s.run.theta_b0, steps, shape)
             if tr is None:
                 return None
             out.append(tr)

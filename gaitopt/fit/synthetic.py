@@ -14,13 +14,14 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import write_text_atomic
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
-from gaitopt.fit.predict import Predictor
-from gaitopt.model.params import param_vector
+from gaitopt.fit.predict import Predictor, gait_inputs
 
 
-def synthetic_recording(gait: Gait, robot: RobotParams, duration: float, rate: float = 30.0,
+def synthetic_recording(gait: Gait | FreeFormGait, robot: RobotParams, duration: float,
+                        rate: float = 30.0,
                         time_offset: float = 1.0, origin: tuple[float, float] = (0.0, 0.0),
                         noise: float = 0.003, rotation: float = 0.0, theta_b0: float = 0.0,
                         t_start: float = 0.0, seed: int | None = 0
@@ -63,7 +64,8 @@ def synthetic_recording(gait: Gait, robot: RobotParams, duration: float, rate: f
     t = t_start + np.arange(int(math.floor(duration * rate)) + 1) / rate
     tau = t - time_offset
     steps = max(1, int(math.ceil(tau[-1] / (gait.tp / 2) + 1e-9)) + 1)
-    tr = Predictor(steps, ()).simulate(param_vector(gait, robot), theta_b0)
+    p, shape, k = gait_inputs(gait, robot)
+    tr = Predictor(steps, (), harmonics=k).simulate(p, theta_b0, shape=shape)
     if tr is None:
         raise InputError("the model diverged for this gait and robot")
     com = tr.at(tau, sensitivities=False)[0]

@@ -258,7 +258,7 @@ def stride_functions(samples: int = stance.DEFAULT_SAMPLES,
 
 
 __all__ = ["arm_lengths", "effort_and_force", "grab_velocity", "harmonic_series",
-           "numeric_motor_angles",
+           "numeric_motor_angles", "stance_coefficients",
            "initial_stance_angle", "kinematics", "motor_angle_function", "motor_angles",
            "phase_tables", "profiles", "reset_map", "side_terms", "split_shape",
            "stride_functions"]
@@ -273,3 +273,10 @@ def numeric_motor_angles(gait: Any, robot: Any, s: np.ndarray) -> np.ndarray:
     return np.vstack([N * (gait.crank(sigma, 0, LEFT) + gait.Om - home),
                       N * (gait.crank(sigma, 0, RIGHT) - np.pi + gait.Om - home),
                       Ns * (gait.sprawl(sigma) - home)])
+
+
+def stance_coefficients(side: int, t: Any, p: Any, h: Any, harmonics: int) -> Any:
+    """The free-form twin of :func:`gaitopt.model.dynamics.stance_coefficients`: (r m,
+    r_dot m/s, drive = side Rg^2 (psi_dd + theta_m_dd) rad/s^2) at time t."""
+    k = side_terms(side, t, p, h, harmonics)
+    return ca.vertcat(k["r"], k["rd"], side * unpack(p)["Rg"] ** 2 * (k["psidd"] + k["thmdd"]))
