@@ -415,8 +415,22 @@ def test_fit_takes_a_free_form_gait_file(tmp_path, capsys):
     assert code == 2 and "drop --Am" in err
 
 
-def test_steering_refuses_a_free_form_table(tmp_path, capsys):
+def test_grab_recovery_refuses_a_free_form_table(tmp_path, capsys):
     table = write_setpoints(setpoints(hand_made(0.9), ROBOT, strides=3, check_hardware=False),
                             tmp_path / "ff.csv")
-    code, out, err = run(capsys, "controller", str(table), "--steer")
+    code, out, err = run(capsys, "controller", str(table), "--fail-grab", "2", "--recover")
+    assert code == 2 and "sinusoidal gaits" in err and err.count("\n") == 1, err
+
+
+def test_a_schedule_leg_takes_a_sinusoidal_gait_file(tmp_path, capsys):
+    from gaitopt.core.schedule import load_schedule
+
+    write_gait(tmp_path / "a.toml", Gait.from_degrees(0, -5, 180, 1.0))
+    write_gait(tmp_path / "ff.toml", hand_made())
+    (tmp_path / "s.toml").write_text('[[leg]]\ngait = "a.toml"\nstrides = 2\n[[leg]]\nAm = 5\n'
+                                     'Om = 0\nphim = 180\ntp = 1.2\nstrides = 1\n')
+    sched = load_schedule(tmp_path / "s.toml")
+    assert sched.legs[0].gait == load_gait(tmp_path / "a.toml")[0] and sched.legs[0].strides == 2
+    (tmp_path / "bad.toml").write_text('[[leg]]\ngait = "ff.toml"\nstrides = 2\n')
+    code, out, err = run(capsys, "simulate", "--schedule", str(tmp_path / "bad.toml"))
     assert code == 2 and "sinusoidal gaits" in err and err.count("\n") == 1, err

@@ -25,6 +25,10 @@ Readable from TOML (angles in deg, tp in s)::
     tp = 0.86
     strides = 3
     transition_strides = 2   # optional: strides of the transition into this leg
+
+    [[leg]]
+    gait = "fast.toml"       # or a sinusoidal gait file (gaitopt optimize -o), relative to
+    strides = 2              # this file, instead of Am, Om, phim, tp
 """
 
 from __future__ import annotations
@@ -278,4 +282,27 @@ def load_schedule(path: str | Path) -> Schedule:
     if not isinstance(legs, list) or not legs:
         raise InputError(f"schedule file {p}: needs at least one [[leg]] table with "
                          f"{', '.join(LEG_KEYS)}")
-    return Schedule.from_dicts(legs, f"schedule file {p}")
+    return Schedule.from_dicts([_leg_gait_file(d, p, i) for i, d in enumerate(legs, start=1)],
+                               f"schedule file {p}")
+
+
+def _leg_gait_file(d: Any, path: Path, i: int) -> Any:
+    """A ``[[leg]]`` table with ``gait = "FILE.toml"`` (relative to the schedule file) as one
+    with the file's Am, Om, phim, tp: a sinusoidal gait file; a free-form one is refused
+    (transitions blend sinusoidal gaits)."""
+    if not isinstance(d, Mapping) or "gait" not in d:
+        return d
+    from gaitopt.core.gaitfile import load_gait
+
+    where = f"schedule file {path}: leg {i}"
+    clash = [k for k in ("Am", "Om", "phim", "tp") if k in d]
+    if clash:
+        raise InputError(f"{where}: gait = FILE gives the whole gait: drop {', '.join(clash)}")
+    if not isinstance(d["gait"], str):
+        raise InputError(f"{where}: gait must be the name of a gait file, got {fmt(d['gait'])}")
+    gfile = path.parent / d["gait"]
+    gait, _ = load_gait(gfile)
+    if gait.kind != "sinusoid":
+        raise InputError(f"{where}: gait file {gfile} is kind = \"{gait.kind}\"; a schedule's "
+                         "legs (and the transitions between them) are sinusoidal gaits")
+    return {**{k: v for k, v in d.items() if k != "gait"}, **gait.degrees()}

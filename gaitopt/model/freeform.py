@@ -245,7 +245,8 @@ def stride_functions(samples: int = stance.DEFAULT_SAMPLES,
             s = claw_slip(g["hook"], claw[0], claw[1])
             hand = hand - s * g["e_arm"]
             slips.append(ca.vertcat(s, g["hook"]))
-        xs.append(X), feet.append(hand)
+        xs.append(X)
+        feet.append(hand)
     ins = [x_in, hand_in, p, h, coefs[LEFT], kins[LEFT], coefs[RIGHT], kins[RIGHT]]
     names_in = ["x", "hand", "p", "h", "cL", "kL", "cR", "kR"]
     outs = [ca.horzcat(*xs), ca.horzcat(*coms), ca.horzcat(*thbs), x, ca.horzcat(*feet)]

@@ -23,6 +23,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.freeform import gait_dict
+from gaitopt.core.gait import Gait
 from gaitopt.core.problem import Problem
 from gaitopt.core.robot import RobotParams
 from gaitopt.optim.profile_options import (
@@ -140,6 +141,8 @@ def _continue(problem: Problem, objective: str, opts: Optimizers, regen: bool,
 def _same(a: GaitSolution, b: GaitSolution) -> bool:
     """Two sinusoidal answers that are the same gait (within 1e-4 in Am, Om rad, tp s)."""
     ga, gb = a.gait, b.gait
+    if not (isinstance(ga, Gait) and isinstance(gb, Gait)):
+        return ga == gb
     return (abs(ga.tp - gb.tp) < 1e-4 and abs(ga.Om - gb.Om) < 1e-4
             and abs(ga.Am - gb.Am) < 1e-4)
 
@@ -212,16 +215,16 @@ def pareto_front(heading_deg: float, objective: str, speeds: Sequence[float],
         if progress:
             progress(i, 2 * n, f"front: {speeds[i]:.3g} m/s (sinusoid)")
         ts = time.perf_counter()
-        grown = []
+        grown: list[GaitSolution] = []
         for b in branches:
             sol = _continue(pr, objective, opts, regen, b)
             if sol is not None and not any(_same(sol, o) for o in grown):
                 grown.append(sol)
         if not grown:
-            base, grown = sinusoid_candidates(pr, objective, opts, regen)
+            speed_solve, grown = sinusoid_candidates(pr, objective, opts, regen)
             if not grown:
-                base.regen = regen
-                sins.append(base)
+                speed_solve.regen = regen
+                sins.append(speed_solve)
                 times.append(time.perf_counter() - ts)
                 branches = []
                 continue
@@ -238,16 +241,18 @@ def pareto_front(heading_deg: float, objective: str, speeds: Sequence[float],
         if progress:
             progress(n + i, 2 * n, f"front: {v:.3g} m/s (free-form)")
         ts = time.perf_counter()
+        ffs: GaitSolution | None = None
         if sin.gait is None or not sin.success:
             ffs = sin
         else:
-            ffs = None
             if prev_ff is not None and prev_ff.success:
                 ffs = free_form_from(pr, prev_ff, objective, opts, harmonics, regen,
                                      crank_rate_min, baseline=sin)
             if ffs is None or objective_value(ffs, objective) >= objective_value(sin, objective):
                 ffs = free_form_from(pr, sin, objective, opts, harmonics, regen,
                                      crank_rate_min)
+        if ffs is None:  # unreachable: one of the branches above always answers
+            ffs = sin
         out.points.append(FrontPoint(v, "free-form", ffs, time.perf_counter() - ts))
         prev_ff = ffs if ffs.success and ffs.gait is not None else prev_ff
     n = 2 * n

@@ -43,8 +43,8 @@ class ProfileTranscription(Transcription):
     """
 
     harmonics: int = 1
-    shape: ca.MX = None
-    peak: ca.MX = None
+    shape: ca.MX | None = None
+    peak: ca.MX | None = None
 
     @property
     def n_w(self) -> int:

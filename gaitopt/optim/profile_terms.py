@@ -103,7 +103,9 @@ class ProfileContext(terms.Context):
                 a, b = int(cols[0]), int(cols[-1]) + 1
                 out = ff.effort_and_force(sd, tr.harmonics).map(b - a)(
                     tr.points[:, a:b], tr.point_times[:, a:b], *consts)
-                Vs.append(out[0]), Is.append(out[1]), Fs.append(out[4])
+                Vs.append(out[0])
+                Is.append(out[1])
+                Fs.append(out[4])
             V, i, F = ca.horzcat(*Vs), ca.horzcat(*Is), ca.horzcat(*Fs)
             self._cache["effort"] = {"V": V, "i": i, "F": F, "V_arm": ca.vec(V[0:2, :]),
                                      "i_arm": ca.vec(i[0:2, :]), "V_sprawl": V[2, :].T,
@@ -167,29 +169,34 @@ TERMS: tuple[terms.Term, ...] = (
     terms.Term("fastest", "minus the speed along the heading, in units of V_REF",
                lambda c: -c.along / V_REF),
     terms.Term("energy", "electrical energy per metre along the heading at the target speed, "
-               "in units of E_REF", lambda c: c.energy()
+               "in units of E_REF", lambda c: _ctx(c).energy()
                / (ca.fmax(c.par["speed"], 1e-3) * c.gait["tp"]) / E_REF),
     terms.Term("wall_force", "the squared peak wall force over F_REF^2 (epigraph variable)",
                lambda c: c.stride.peak),
     terms.Term("smooth", "curvature of the higher harmonics, rad^2",
-               lambda c: c.smoothness()),
+               lambda c: _ctx(c).smoothness()),
 )
 
 
-def objective(c: ProfileContext, names: tuple[str, ...] | None = None) -> Any:
+def objective(c: Any, names: tuple[str, ...] | None = None) -> Any:
     """The weighted sum of :data:`TERMS` (or of those named)."""
     return sum(c.par[f"w_{t.name}"] * t.expr(c) for t in TERMS
                if names is None or t.name in names)
 
 
-def _sprawl_speed(c: ProfileContext) -> Any:
-    r = c.robot
-    return r.Ns * c.profile_rows("sprawl_rate")["dthm"] / c.gait["tp"] / r.sprawl_motor_speed_max
+def _ctx(c: Any) -> ProfileContext:
+    """The context of a free-form NLP (the blocks below are built only on one)."""
+    return c
 
 
-def _arm_speed(c: ProfileContext) -> Any:
+def _sprawl_speed(c: Any) -> Any:
     r = c.robot
-    return r.N * c.profile_rows("crank_rate_max")["drho"] / c.gait["tp"] / r.arm_motor_speed_max
+    return r.Ns * _ctx(c).profile_rows("sprawl_rate")["dthm"] / c.gait["tp"] / r.sprawl_motor_speed_max
+
+
+def _arm_speed(c: Any) -> Any:
+    r = c.robot
+    return r.N * _ctx(c).profile_rows("crank_rate_max")["drho"] / c.gait["tp"] / r.arm_motor_speed_max
 
 
 _BY_NAME = {b.name: b for b in terms.BLOCKS}
@@ -199,9 +206,9 @@ _REUSED = ("defects", "heading", "speed", "arm_motor_voltage", "sprawl_motor_vol
 BLOCKS: tuple[Block, ...] = (
     *(_BY_NAME[n] for n in _REUSED[:3]),
     Block("sprawl_min", "minimum sprawl", "deg", lambda r: 1 / (math.pi / 180),
-          lambda c: c.profile_rows("sprawl_min")["thm"], lambda lim: (lim.sprawl[0], INF)),
+          lambda c: _ctx(c).profile_rows("sprawl_min")["thm"], lambda lim: (lim.sprawl[0], INF)),
     Block("sprawl_max", "maximum sprawl", "deg", lambda r: 1 / (math.pi / 180),
-          lambda c: c.profile_rows("sprawl_max")["thm"], lambda lim: (-INF, lim.sprawl[1])),
+          lambda c: _ctx(c).profile_rows("sprawl_max")["thm"], lambda lim: (-INF, lim.sprawl[1])),
     Block("sprawl_motor_speed", "sprawl motor speed", "rpm",
           lambda r: r.sprawl_motor_speed_max * RPM, _sprawl_speed, lambda lim: (-1.0, 1.0),
           symmetric=True),
@@ -209,16 +216,16 @@ BLOCKS: tuple[Block, ...] = (
           _arm_speed, lambda lim: (-INF, 1.0)),
     Block("crank_rate", "crank rate over its mean, minus the least allowed", "",
           lambda r: 1.0,
-          lambda c: c.profile_rows("crank_rate_min")["drho"] / (2 * math.pi)
+          lambda c: _ctx(c).profile_rows("crank_rate_min")["drho"] / (2 * math.pi)
           - c.par["crank_rate_min"],
           lambda lim: (0.0, INF)),
     *(_BY_NAME[n] for n in _REUSED[3:]),
     Block("wall_force_peak", "peak wall force (epigraph)", "", lambda r: 1.0,
-          lambda c: c.wall_force_sq().T - c.stride.peak, lambda lim: (-INF, 0.0), limit=False),
+          lambda c: _ctx(c).wall_force_sq().T - c.stride.peak, lambda lim: (-INF, 0.0), limit=False),
 )
 
 
-def _swing(c: ProfileContext) -> Any:
+def _swing(c: Any) -> Any:
     """|a_1 - i b_1|: the first harmonic's amplitude, the sinusoid's Am (rad)."""
     w = c.stride.w
     k = c.stride.harmonics

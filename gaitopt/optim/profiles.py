@@ -32,7 +32,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -114,6 +114,8 @@ class ProfileStart:
         :func:`sinusoid_duals`."""
         k = prof.harmonics
         g = sol.gait
+        if g is None:
+            raise InputError("a start needs a solution with a gait")
         ffg = g.with_harmonics(k) if isinstance(g, FreeFormGait) else \
             FreeFormGait.from_sinusoid(g, k)
         start = cls(ffg.vector(k), np.asarray(sol.orbit["XL"]), np.asarray(sol.orbit["XR"]))
@@ -206,15 +208,15 @@ class ProfileOptimizer:
         tr = profile_stride(self.nodes, self.harmonics)
         self._tr = tr
         par = pt.symbols(tr.phys)
-        ctx = pt.ProfileContext.of(tr, par, self.robot)
+        ctx = cast(pt.ProfileContext, pt.ProfileContext.of(tr, par, self.robot))
         self._blocks = pt.BLOCKS + (pt.SINUSOID_BLOCKS if self.sinusoid else ())
         g, self._rows = terms.constraints(ctx, self._blocks)
-        eff, grab = ctx.effort(), ctx.grabs()
+        eff, grab, energy = ctx.effort(), ctx.grabs(), ctx.energy()
         floquet = profile_stride_map(self.nodes, self.harmonics)(tr.XL[:, 0], tr.w, tr.phys)[1]
         self._report = ca.Function(
             "profile_report", [tr.z, par["all"]],
             [g, tr.velocity, eff["V"], eff["i"], eff["F"], grab["v"], grab["rise"],
-             grab["speed"], grab["hook"], floquet, ctx.energy()],
+             grab["speed"], grab["hook"], floquet, energy],
             ["z", "p"], ["g", "v", "V", "i", "F", "grab_v", "rise", "speed", "hook", "floquet",
                          "energy"])
         # one expanded NLP; the constraints' Jacobian (most of the build) is shared by the
@@ -226,7 +228,7 @@ class ProfileOptimizer:
         base = ca.nlpsol("profile_nlp", "ipopt", nlp, PROFILE_IPOPT)
         shared = {n: base.get_function(n) for n in ("nlp_g", "nlp_jac_g")}
         zs, ps = ca.SX.sym("x", tr.n_z), ca.SX.sym("p", par["all"].numel())
-        self._solvers: dict[tuple[str, bool], ca.Function] = {("main", False): base}
+        self._solvers: dict[tuple[str, Any], ca.Function] = {("main", False): base}
         for name, f in objectives.items():
             fs = ca.Function("f", [tr.z, par["all"]], [f]).expand()(zs, ps)
             funs = {**shared, "nlp_f": ca.Function("nlp_f", [zs, ps], [fs], ["x", "p"], ["f"]),
@@ -340,14 +342,14 @@ class ProfileOptimizer:
             runs.append(run)
             if not run.converged:
                 break
-            w_new = tr.split(run.z)[0]
+            w_new = tr.split(_arr(run.z))[0]
             over = self._beyond(w_new, lim, crank_rate_min)
             if not over:
                 break
             watched.append(self._watch(w_new))  # the extremes fell between the rows
             watch = self._watch_vector(watched)
-            z0, ipopt = run.z, self._solvers[(group, "near")]
-            warm = {"lam_g0": run.lam_g, "lam_x0": run.lam_x}
+            z0, ipopt = _arr(run.z), self._solvers[(group, "near")]
+            warm = {"lam_g0": _arr(run.lam_g), "lam_x0": _arr(run.lam_x)}
         assert run is not None
         sol = GaitSolution(status=FAILED, message="", problem=problem, robot=self.robot,
                            starts_tried=len(runs), starts_converged=sum(r.converged for r in runs),
@@ -356,7 +358,7 @@ class ProfileOptimizer:
         if not run.converged:
             sol.message = f"IPOPT did not converge from the start: {run.status}"
         else:
-            over = self._beyond(tr.split(run.z)[0], lim, crank_rate_min)
+            over = self._beyond(tr.split(_arr(run.z))[0], lim, crank_rate_min)
             try:
                 self._fill(sol, run, lim, objective)
             except InputError as exc:  # a profile the gait type refuses (e.g. the crank)
@@ -404,7 +406,8 @@ class ProfileOptimizer:
 
     def _fill(self, sol: GaitSolution, run: Start, lim: Limits, objective: str) -> None:
         tr, rob = self._tr, self.robot
-        w, XL, XR = tr.split(run.z)
+        z = np.asarray(run.z, float)
+        w, XL, XR = tr.split(z)
         ffg = FreeFormGait.from_vector(w)
         sol.gait = ffg.to_sinusoid(1e-9) if self.sinusoid else ffg
         out = dict(zip(("g", "v", "V", "i", "F", "grab_v", "rise", "speed", "hook", "floquet",
@@ -413,7 +416,7 @@ class ProfileOptimizer:
         sol.velocity = out["v"].ravel()
         sol.periodicity_residual = float(np.max(np.abs(g[self._rows.slices["defects"]])))
         sol.orbit = {"XL": XL, "XR": XR}
-        sol.multipliers = {"lam_g": run.lam_g, "lam_x": run.lam_x}
+        sol.multipliers = {"lam_g": _arr(run.lam_g), "lam_x": _arr(run.lam_x)}
         sol.floquet_multipliers = np.linalg.eigvals(out["floquet"])
         sol.stable = bool(np.all(np.abs(sol.floquet_multipliers) < 1))
         steps = sol.problem.verify_steps
@@ -433,16 +436,21 @@ class ProfileOptimizer:
         lam4 = np.array([0.0, lam_x[1], 0.0, lam_x[0]])
         lb4 = np.array([-INF, b["lbx"][1], -INF, b["lbx"][0]])
         ub4 = np.array([INF, b["ubx"][1], INF, b["ubx"][0]])
-        act = active_constraints(g, run.lam_g, b["lbg"], b["ubg"], self._rows, self._blocks, z4,
-                                 lam4, lb4, ub4, lim, rob)
+        act = active_constraints(g, _arr(run.lam_g), b["lbg"], b["ubg"], self._rows,
+                                 self._blocks, z4, lam4, lb4, ub4, lim, rob)
         if objective != "speed" or sol.problem.speed is not None:
-            peak = math.sqrt(max(float(run.z[-1]), 1e-12)) * F_REF
+            peak = math.sqrt(max(float(z[-1]), 1e-12)) * F_REF
             factor, unit = ((pt.E_REF / V_REF, "J/m saved") if objective == "energy" else
                             (F_REF**2 / (2 * peak) / V_REF, "N saved"))
             for a in act:
                 a.sensitivity *= factor
                 a.gain_unit = unit
         sol.active_constraints = act
+
+
+def _arr(x: Any) -> np.ndarray:
+    """An IPOPT run's array (a Start's optional field) as floats."""
+    return np.asarray(x, dtype=float)
 
 
 def verified_velocity(gait: Gait | FreeFormGait, robot: RobotParams, steps: int) -> np.ndarray:
@@ -671,7 +679,8 @@ def _as_free_form(sol: GaitSolution, harmonics: int, why: str) -> GaitSolution:
     out = copy.copy(sol)
     if isinstance(sol.gait, Gait):
         out.gait = FreeFormGait.from_sinusoid(sol.gait, harmonics)
-        out.outside_validated = out.gait.outside_validated(sol.robot)
+        out.outside_validated = (out.gait.outside_validated(sol.robot)
+                                 if sol.robot is not None else [])
     out.energetics = sol.energetics
     out.message = f"{sol.message}; {why}"
     return out
