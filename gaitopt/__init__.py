@@ -36,6 +36,9 @@ _LAZY = {
     "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.export.setpoint_table",
     "write_setpoints": "gaitopt.export.setpoint_table", "run_closed_loop": "gaitopt.sim.closedloop",
     "ClosedLoopResult": "gaitopt.sim.results",
+    "FreeFormGait": "gaitopt.core.freeform", "simulate_gait": "gaitopt.sim.freeform",
+    "load_gait": "gaitopt.core.gaitfile", "write_gait": "gaitopt.core.gaitfile",
+    "optimize_gait": "gaitopt.optim.profiles", "pareto_front": "gaitopt.optim.pareto",
 }
 
 #: Module names of earlier layouts (0.1's flat modules, then the robotio and simulation

@@ -14,10 +14,12 @@ What they return is in :mod:`~gaitopt.sim.results`.
 
 from gaitopt.sim.closedloop import run_closed_loop
 from gaitopt.sim.core import MAX_STEPS, Piece, StrideProfile, StrideRun, run_strides
+from gaitopt.sim.freeform import simulate_freeform, simulate_gait
 from gaitopt.sim.results import BatchResult, ClosedLoopResult, ScheduleResult, SimResult
 from gaitopt.sim.schedule import simulate_schedule
 from gaitopt.sim.sinusoid import arm_state, simulate, simulate_batch, steady_velocity
 
 __all__ = ["MAX_STEPS", "BatchResult", "ClosedLoopResult", "Piece", "ScheduleResult",
            "SimResult", "StrideProfile", "StrideRun", "arm_state", "run_closed_loop",
-           "run_strides", "simulate", "simulate_batch", "simulate_schedule", "steady_velocity"]
+           "run_strides", "simulate", "simulate_batch", "simulate_freeform", "simulate_gait",
+           "simulate_schedule", "steady_velocity"]
