@@ -9,12 +9,11 @@ from __future__ import annotations
 import json
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
-
 from cli_run import run
+
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.freeform import K_MAX, FreeFormGait

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 import pytest
-
 from cli_run import run
+
 from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gaitfile import load_gait
 from gaitopt.core.problem import Problem

@@ -9,10 +9,11 @@ free-form motion through :class:`ProfileContext`. What differs:
 * the kinematic limits hold at every phase, not on four numbers: the sprawl within the
   robot's range, the sprawl and arm motor speeds within their limits and the crank rate
   at least ``crank_rate_min`` times its mean (so it never reverses) are rows at
-  :data:`GRID` equally spaced phases plus :data:`N_WATCH` watched phases (NLP
-  parameters): the optimiser moves them onto the profiles' extremes between solves
-  (:mod:`gaitopt.optim.profiles`), so the limits hold at the true extremes, not only on the
-  grid;
+  :data:`GRID` equally spaced phases plus watched phases (NLP parameters: the start's
+  extremes, and any later solve's that fell between the rows), with small margins inside
+  the limits (:mod:`gaitopt.optim.profiles`), so that the limits hold at the true extremes,
+  not only on the grid; the sinusoidal family has its exact rows instead
+  (:data:`SINUSOID_BLOCKS`: Om -+ Am, Am omega);
 * the arm motors' voltage and current at every sample for both arms (a varying crank rate
   loads the swinging arm's motor too);
 * the objective terms: ``fastest`` (minus the speed along the heading, in units of
@@ -191,12 +192,14 @@ def _ctx(c: Any) -> ProfileContext:
 
 def _sprawl_speed(c: Any) -> Any:
     r = c.robot
-    return r.Ns * _ctx(c).profile_rows("sprawl_rate")["dthm"] / c.gait["tp"] / r.sprawl_motor_speed_max
+    rate = _ctx(c).profile_rows("sprawl_rate")["dthm"]
+    return r.Ns * rate / c.gait["tp"] / r.sprawl_motor_speed_max
 
 
 def _arm_speed(c: Any) -> Any:
     r = c.robot
-    return r.N * _ctx(c).profile_rows("crank_rate_max")["drho"] / c.gait["tp"] / r.arm_motor_speed_max
+    rate = _ctx(c).profile_rows("crank_rate_max")["drho"]
+    return r.N * rate / c.gait["tp"] / r.arm_motor_speed_max
 
 
 _BY_NAME = {b.name: b for b in terms.BLOCKS}
@@ -221,7 +224,8 @@ BLOCKS: tuple[Block, ...] = (
           lambda lim: (0.0, INF)),
     *(_BY_NAME[n] for n in _REUSED[3:]),
     Block("wall_force_peak", "peak wall force (epigraph)", "", lambda r: 1.0,
-          lambda c: _ctx(c).wall_force_sq().T - c.stride.peak, lambda lim: (-INF, 0.0), limit=False),
+          lambda c: _ctx(c).wall_force_sq().T - c.stride.peak, lambda lim: (-INF, 0.0),
+          limit=False),
 )
 
 
@@ -247,6 +251,6 @@ SINUSOID_BLOCKS: tuple[Block, ...] = (
 )
 
 
-__all__ = ["BLOCKS", "SINUSOID_BLOCKS", "E_REF", "GRID", "N_WATCH", "PARAMS", "POWER_SMOOTH_W", "TERMS", "WATCH",
-           "WATCH_ROUNDS",
-           "ProfileContext", "objective", "parameter_values", "symbols"]
+__all__ = ["BLOCKS", "E_REF", "GRID", "N_WATCH", "PARAMS", "POWER_SMOOTH_W", "SINUSOID_BLOCKS",
+           "TERMS", "WATCH", "WATCH_ROUNDS", "ProfileContext", "objective", "parameter_values",
+           "symbols"]
