@@ -28,7 +28,10 @@ import sys
 TYPE_CHECKING = False  # type checkers take it as true (importing typing costs start-up time)
 if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only (same modules)
     from gaitopt.core.errors import InputError as InputError
+    from gaitopt.core.freeform import FreeFormGait as FreeFormGait
     from gaitopt.core.gait import Gait as Gait
+    from gaitopt.core.gaitfile import load_gait as load_gait
+    from gaitopt.core.gaitfile import write_gait as write_gait
     from gaitopt.core.problem import Problem as Problem
     from gaitopt.core.problem import load_problem as load_problem
     from gaitopt.core.robot import RobotParams as RobotParams
@@ -39,7 +42,10 @@ if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only (
     from gaitopt.optim.optimizer import GaitOptimizer as GaitOptimizer
     from gaitopt.optim.optimizer import GaitSolution as GaitSolution
     from gaitopt.optim.optimizer import optimize as optimize
+    from gaitopt.optim.pareto import pareto_front as pareto_front
+    from gaitopt.optim.profiles import optimize_gait as optimize_gait
     from gaitopt.sim.closedloop import run_closed_loop as run_closed_loop
+    from gaitopt.sim.freeform import simulate_gait as simulate_gait
     from gaitopt.sim.results import ClosedLoopResult as ClosedLoopResult
     from gaitopt.sim.results import SimResult as SimResult
     from gaitopt.sim.sinusoid import simulate as simulate
@@ -55,6 +61,9 @@ _LAZY = {
     "load_problem": "gaitopt.core.problem", "setpoints": "gaitopt.export.setpoint_table",
     "write_setpoints": "gaitopt.export.setpoint_table", "run_closed_loop": "gaitopt.sim.closedloop",
     "ClosedLoopResult": "gaitopt.sim.results",
+    "FreeFormGait": "gaitopt.core.freeform", "simulate_gait": "gaitopt.sim.freeform",
+    "load_gait": "gaitopt.core.gaitfile", "write_gait": "gaitopt.core.gaitfile",
+    "optimize_gait": "gaitopt.optim.profiles", "pareto_front": "gaitopt.optim.pareto",
 }
 
 #: Module names of earlier layouts (0.1's flat modules, then the robotio and simulation

@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from gaitopt.core.gait import Gait
 from gaitopt.model import codegen
 from gaitopt.optim.nlp_cache import StrideLayout
 from gaitopt.optim.shooting import stride
@@ -132,7 +133,7 @@ def test_a_new_process_loads_the_gait_nlp_and_finds_the_evaluators_gait(tmp_path
     out = _second_process(cache, 60.0)
     assert out["compiled"] and out["built"] == [False], "loaded, not built"
     ref = GaitOptimizer().solve(Problem(heading_deg=60.0, starts=3))  # CasADi's evaluator
-    assert out["status"] == ref.status == "success" and ref.gait is not None
+    assert out["status"] == ref.status == "success" and isinstance(ref.gait, Gait)
     np.testing.assert_allclose(out["gait"], np.array([ref.gait.Am, ref.gait.Om, ref.gait.phim,
                                                       ref.gait.tp]), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(out["v"], ref.velocity, atol=1e-8)

@@ -23,8 +23,8 @@ from .options import EXIT_CODES, EXIT_FAILED, EXIT_INPUT, Parser
 #: ``register(subparsers)`` that adds its subcommand(s). A subcommand sets ``func``
 #: (args -> exit status) and raises InputError for bad input.
 COMMANDS: tuple[str, ...] = ("gaitopt.cli.simulate", "gaitopt.cli.optimize", "gaitopt.cli.plan",
-                             "gaitopt.cli.robot", "gaitopt.cli.sweep", "gaitopt.cli.figures",
-                             "gaitopt.cli.fit", "gaitopt.cli.explore")
+                             "gaitopt.cli.pareto", "gaitopt.cli.robot", "gaitopt.cli.sweep",
+                             "gaitopt.cli.figures", "gaitopt.cli.fit", "gaitopt.cli.explore")
 
 
 #: The subcommand(s) each module of :data:`COMMANDS` registers: a command line that names one
@@ -35,7 +35,7 @@ COMMAND_MODULES: dict[str, str] = {
     "plan": "gaitopt.cli.plan", "export": "gaitopt.cli.robot",
     "controller": "gaitopt.cli.robot", "sweep": "gaitopt.cli.sweep",
     "figure": "gaitopt.cli.figures", "animate": "gaitopt.cli.figures", "fit": "gaitopt.cli.fit",
-    "explore": "gaitopt.cli.explore",
+    "explore": "gaitopt.cli.explore", "pareto": "gaitopt.cli.pareto",
 }
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import read_input
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.robot import HANDS, MOTORS, RobotParams
 
 from .sidecar import MAX_ROWS, Sidecar, read_sidecar
@@ -213,17 +214,23 @@ def check_table_end(sidecar: Sidecar, t_end: float, where: str) -> None:
     InputError
         Naming the table, its last tick and the declared end.
     """
-    schedule = sidecar.schedule_obj()
-    if schedule.total_strides != sidecar.strides:
-        raise InputError(f"setpoint table {where}: its sidecar declares {sidecar.strides} "
-                         f"strides, its schedule {schedule.total_strides}")
-    end = sidecar.gait_start_s + schedule.duration
+    if sidecar.free_form:
+        # A free-form gait plays one leg: strides x tp (schedules take sinusoidal gaits).
+        duration = sidecar.strides * sidecar.gait_params.tp
+    else:
+        schedule = sidecar.schedule_obj()
+        if schedule.total_strides != sidecar.strides:
+            raise InputError(f"setpoint table {where}: its sidecar declares "
+                             f"{sidecar.strides} strides, its schedule "
+                             f"{schedule.total_strides}")
+        duration = schedule.duration
+    end = sidecar.gait_start_s + duration
     tick = 1.0 / sidecar.rate_hz
     if not end - 1e-6 * tick - 1e-9 <= t_end < end + tick + 1e-9:
         cut = "ends inside" if t_end < end else "runs past"
         raise InputError(f"setpoint table {where}: its last row (t = {t_end:.6g} s) {cut} the "
                          f"{sidecar.strides} strides its sidecar declares (gait start "
-                         f"{sidecar.gait_start_s:.6g} s + {schedule.duration:.6g} s = "
+                         f"{sidecar.gait_start_s:.6g} s + {duration:.6g} s = "
                          f"{end:.6g} s): the table was cut or extended")
 
 
@@ -253,6 +260,8 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     dict
         Column -> (lowest, highest, what sets them).
     """
+    if meta.free_form:
+        return _free_form_ranges(meta, robot)
     g = meta.gait
     am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
     home = robot.home_sprawl
@@ -277,6 +286,28 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
     arm_why = "home, the ramp and the strides of the sidecar's gait or schedule (eq. 15)"
     spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
+    return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
+            "phi_S": (*spr, spr_why)}
+
+
+def _free_form_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, float, str]]:
+    """:func:`allowed_ranges` of a free-form gait's table: each crank turns forward only
+    (phi_L = N (rho_L + Om - home), phi_R = N (rho_R - pi + Om - home), rho increasing), so
+    an arm motor's angle lies between home, its value at the ramp's start (gait time
+    -spin_up / 2) and at the last row; the sprawl within the profile's true range."""
+    gait = meta.gait_params
+    if not isinstance(gait, FreeFormGait):
+        raise TypeError("_free_form_ranges takes a free-form gait's sidecar")
+    home = robot.home_sprawl
+    s_end = (meta.rows - 1) / meta.rate_hz - meta.gait_start_s
+    sig = np.array([-meta.ramp["spin_up_s"] / 2, s_end]) / gait.tp
+    arm = [0.0]
+    for side, shift in ((1, 0.0), (-1, math.pi)):
+        arm += list(robot.N * (gait.crank(sig, 0, side) - shift + gait.Om - home))
+    lo, hi = gait.sprawl_range()
+    spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
+    arm_why = "home, the ramp and the strides of the sidecar's free-form gait (eq. 15)"
+    spr_why = "home and the sidecar's free-form sprawl range, times Ns"
     return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
             "phi_S": (*spr, spr_why)}
 

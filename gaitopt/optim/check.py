@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Result, Status
 from gaitopt.core.robot import MOTORS, RobotParams
@@ -137,7 +138,7 @@ def _smoothed_peaks(x: np.ndarray, mask: np.ndarray, window: int) -> dict[str, f
             for i, m in enumerate(MOTORS)}
 
 
-def closed_loop_check(gait: Gait, robot: RobotParams, velocity_orbit: np.ndarray,
+def closed_loop_check(gait: Gait | FreeFormGait, robot: RobotParams, velocity_orbit: np.ndarray,
                       planned_voltage_V: dict[str, float] | None = None,
                       planned_current_A: dict[str, float] | None = None, strides: int = 6,
                       backlash_deg: float = 0.0, claw_delay_s: float = 0.0,
@@ -146,7 +147,7 @@ def closed_loop_check(gait: Gait, robot: RobotParams, velocity_orbit: np.ndarray
 
     Parameters
     ----------
-    gait : Gait
+    gait : Gait or FreeFormGait
         The gait (e.g. an optimiser's answer).
     robot : RobotParams
         Robot description.

@@ -463,6 +463,8 @@ class GaitLibrary:
 def _entry(h: float, f: float, sol: GaitSolution) -> Entry:
     if sol.status != SUCCESS or sol.gait is None:
         return Entry(h, f, str(sol.status))
+    if not isinstance(sol.gait, Gait):
+        raise TypeError("a gait library holds sinusoidal gaits")
     return Entry(h, f, SUCCESS, sol.gait, np.asarray(sol.velocity, float),
                  {k: np.asarray(v, float) for k, v in sol.orbit.items()},
                  {k: np.asarray(v, float) for k, v in sol.multipliers.items()})

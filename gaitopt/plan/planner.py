@@ -177,7 +177,9 @@ class _Planner:
 
     def gait(self, heading: float, fraction: float = 1.0) -> Gait | None:
         sol = self.lib.gait(heading, fraction)
-        return sol.gait if sol.status == SUCCESS else None
+        if sol.status != SUCCESS or not isinstance(sol.gait, Gait):
+            return None
+        return sol.gait
 
     def continue_with(self, base: ScheduleResult | None,
                       legs: list[Leg]) -> ScheduleResult | None:

@@ -24,6 +24,8 @@ if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only
     from gaitopt.sim.core import StrideProfile as StrideProfile
     from gaitopt.sim.core import StrideRun as StrideRun
     from gaitopt.sim.core import run_strides as run_strides
+    from gaitopt.sim.freeform import simulate_freeform as simulate_freeform
+    from gaitopt.sim.freeform import simulate_gait as simulate_gait
     from gaitopt.sim.results import BatchResult as BatchResult
     from gaitopt.sim.results import ClosedLoopResult as ClosedLoopResult
     from gaitopt.sim.results import ScheduleResult as ScheduleResult
@@ -38,7 +40,7 @@ if TYPE_CHECKING:  # the types of the lazy names below, for type checkers only
 #: sinusoidal simulation does not pay for the closed loop and its controller.
 _LAZY = {"run_closed_loop": "closedloop",
          "MAX_STEPS": "core", "Piece": "core", "StrideProfile": "core", "StrideRun": "core",
-         "run_strides": "core",
+         "run_strides": "core", "simulate_freeform": "freeform", "simulate_gait": "freeform",
          "BatchResult": "results", "ClosedLoopResult": "results", "ScheduleResult": "results",
          "SimResult": "results",
          "simulate_schedule": "schedule",
@@ -47,7 +49,8 @@ _LAZY = {"run_closed_loop": "closedloop",
 
 __all__ = ["MAX_STEPS", "BatchResult", "ClosedLoopResult", "Piece", "ScheduleResult",
            "SimResult", "StrideProfile", "StrideRun", "arm_state", "run_closed_loop",
-           "run_strides", "simulate", "simulate_batch", "simulate_schedule", "steady_velocity"]
+           "run_strides", "simulate", "simulate_batch", "simulate_freeform", "simulate_gait",
+           "simulate_schedule", "steady_velocity"]
 
 
 def __getattr__(name: str) -> object:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from gaitopt.controller.sidecar import Sidecar
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Climb, Result, Status, Trajectory
 from gaitopt.core.robot import MOTORS, RobotParams
@@ -52,7 +53,7 @@ class SimResult(Trajectory, Climb, Result):
         with which the hand met the wall (m/s, :mod:`gaitopt.model.claw`).
     """
 
-    gait: Gait
+    gait: Gait | FreeFormGait
     steps: int
     stride_velocity: np.ndarray
     velocity: np.ndarray
@@ -206,7 +207,7 @@ class ClosedLoopResult(Result):
 
     status: Status
     message: str
-    gait: Gait
+    gait: Gait | FreeFormGait
     t: np.ndarray
     phi_ref: np.ndarray
     phi: np.ndarray

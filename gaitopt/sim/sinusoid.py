@@ -21,16 +21,19 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.core.errors import InputError
+from gaitopt.core.freeform import K_MAX, FreeFormGait
 from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot, physical_range, resistance_problem
+from gaitopt.model import freeform as freeform_model
 from gaitopt.model import stance
 from gaitopt.model.codegen import bind_buffer, recipe_library
 from gaitopt.model.params import param_columns
 from gaitopt.sim.core import MAX_STEPS, Piece, StrideRun, run_strides
 from gaitopt.sim.results import BatchResult, SimResult
 
-__all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "column_problems", "point_problem",
+__all__ = ["MAX_STEPS", "SinusoidProfile", "arm_state", "assemble_result", "column_problems",
+           "point_problem",
            "simulate", "simulate_batch", "simulation_unit", "steady_velocity"]
 
 #: The physical ranges of the resistance (the robot file's, N and N s/m).
@@ -426,11 +429,13 @@ def simulate(gait: Gait, robot: RobotParams | None = None, steps: int = 8,
     claw = (robot.claw_catch_speed, robot.claw_slip_time) if claw_slip else None
     run = _run(P, np.array([float(theta_b0)]), steps, method, samples, substeps,
                use_compiled, 1, True, claw)
-    return _assemble(gait, robot, steps, float(theta_b0), samples, run)
+    return assemble_result(gait, robot, steps, float(theta_b0), samples, run)
 
 
-def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, samples: int,
-              run: StrideRun) -> SimResult:
+def assemble_result(gait: Any, robot: RobotParams, steps: int, theta_b0: float,
+                    samples: int, run: StrideRun) -> SimResult:
+    """The :class:`SimResult` of a one-gait run of the stride core (either gait family: the
+    gait's tp sets the step times), its steady velocity and per-stride velocities."""
     per = samples + 1
     error = run.errors[0]
     done = int(run.done[0])
@@ -460,8 +465,16 @@ def _assemble(gait: Gait, robot: RobotParams, steps: int, theta_b0: float, sampl
 
 
 def arm_state(result: SimResult, t: np.ndarray) -> dict[str, np.ndarray]:
-    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait at times t (s)."""
-    p = model.param_vector(result.gait, _robot_of(result))
+    """Arm lengths uL, uR (m) and sprawl theta_m (rad) of a simulated gait (either family)
+    at times t (s)."""
+    g = result.gait
+    robot = _robot_of(result)
+    if isinstance(g, FreeFormGait):
+        p = model.param_vector(Gait(0.0, g.Om, math.pi, g.tp), robot)
+        k = freeform_model.kinematics(K_MAX)(t=np.atleast_1d(t)[None, :], p=p,
+                                            h=g.shape(K_MAX))
+        return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
+    p = model.param_vector(g, robot)
     k = model.kinematics()(t=np.atleast_1d(t)[None, :], p=p)
     return {name: np.array(k[name]).ravel() for name in ("uL", "uR", "thm")}
 

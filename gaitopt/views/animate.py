@@ -27,6 +27,7 @@ from matplotlib.patches import Polygon
 from gaitopt import model
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_output_path, write_atomic
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.progress import Progress
 from gaitopt.sim.results import SimResult
 from gaitopt.sim.sinusoid import arm_state
@@ -211,8 +212,9 @@ class ClimbAnimation:
             self.states = frame_states(result, self.times)
             self.footholds, self.trace_t, self.trace_com = result.footholds, result.t, result.com
             gd = result.gait.degrees()
-            self.title_text = (f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, "
-                               f"tp {gd['tp']:g} s, {result.steps} steps\n"
+            what = (result.gait.label() if isinstance(result.gait, FreeFormGait) else
+                    f"Am {gd['Am']:g}°, Om {gd['Om']:g}°, φm {gd['phim']:g}°, tp {gd['tp']:g} s")
+            self.title_text = (f"{what}, {result.steps} steps\n"
                                f"v = {signed_pair(result.velocity)} m/s, heading "
                                f"{result.heading_deg:.0f}°\n")
             rob = result.robot
