@@ -158,6 +158,17 @@ def test_known_offset_and_origin_are_kept(vertical_run):
         assert abs(res.params[name] - true) < 3 * res.stderr[name]
 
 
+def test_only_the_offset_and_origin_with_no_physical_parameter(vertical_run):
+    """params=() fits the nuisances alone (the calibration notebook's "paper's F, C" fit):
+    with the robot at the data's true F, C it finds the true offset and origin."""
+    res = fit([vertical_run], load_robot().replace(F=fd.TRUE_F, C=fd.TRUE_C), params=())
+    assert res.success, res.message
+    assert res.params == {} and res.stderr == {}
+    assert abs(res.runs[0].time_offset_s - fd.OFFSET) < 1 / fd.RATE
+    assert math.dist(res.runs[0].origin_m, fd.ORIGIN) < 0.005
+    assert 0.9 * fd.NOISE < res.rms_residual_m < 1.1 * fd.NOISE
+
+
 def test_lateral_method_fits_x_only(vertical_run, vertical_fit):
     res = fit([vertical_run], load_robot(), method="lateral")
     assert res.success

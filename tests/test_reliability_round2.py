@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import platform
 import re
 import stat
 import subprocess
@@ -456,7 +457,10 @@ def test_decimate_is_block_means():
 
 @pytest.mark.slow
 def test_a_200000_row_recording_fits_within_a_few_hundred_mb(tmp_path):
-    """Peak memory of the whole command (a child process), measured by getrusage."""
+    """Peak memory of the whole command (a child process), measured by getrusage, beside
+    that of the same fit on a tenth of the rows: what the process holds whatever the data
+    (Python, CasADi, the BLAS library's per-thread buffers, which grow with the machine's
+    core count) is the short fit's; what the long one adds is what the data costs."""
     from gaitopt.fit import synthetic_recording, write_recording
 
     t, xy = synthetic_recording(g.Gait.from_degrees(0, -5, 180, 2.0),
@@ -468,16 +472,21 @@ def test_a_200000_row_recording_fits_within_a_few_hundred_mb(tmp_path):
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); "
             "sys.exit(rc)")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+
+    def peak_mb(rec: Path) -> tuple[float, dict]:
+        proc = subprocess.run([sys.executable, "-c", code, "fit", str(rec), *GAIT_ARGS,
+                               "--json"], env=env, capture_output=True, text=True, timeout=900)
+        assert proc.returncode == 0, proc.stderr
+        # ru_maxrss is in kB on Linux
+        return int(proc.stderr.strip().splitlines()[-1]) / 1024, json.loads(proc.stdout)
+
     # a first fit compiles the fit's model into the (session's) cache, generating its C code
-    # in the process: measure the long recording's fit, not a one-off compile
-    subprocess.run([sys.executable, "-c", code, "fit", str(short), *GAIT_ARGS, "--json"],
-                   env=env, capture_output=True, text=True, timeout=900)
-    proc = subprocess.run([sys.executable, "-c", code, "fit", str(path), *GAIT_ARGS, "--json"],
-                          env=env, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr
-    peak_mb = int(proc.stderr.strip().splitlines()[-1]) / 1024  # ru_maxrss is in kB on Linux
-    assert peak_mb < 400, peak_mb
-    obj = json.loads(proc.stdout)
+    # in the process: measure the fits after it, not a one-off compile
+    peak_mb(short)
+    base, _ = peak_mb(short)
+    peak, obj = peak_mb(path)
+    where = f"{platform.machine()}, {os.cpu_count()} CPUs: short fit {base:.0f} MB"
+    assert peak - base < 300, (peak, where)  # 10.6 GB before the bound (issue 18)
     assert obj["runs"][0]["samples"] == 200001 and obj["status"] == "success"
 
 

@@ -87,7 +87,7 @@ def test_unreachable_tolerance_is_infeasible_with_the_smallest_one(capsys):
     rb = obj["robust"]
     assert rb["smallest_tol_deg"] > 0.5 and "smallest tolerance" in obj["message"]
     assert rb["worst_heading_error_deg"] == pytest.approx(rb["smallest_tol_deg"], abs=1e-3)
-    gait = g.Gait.from_degrees(**obj["gait"])
+    gait = g.Gait.from_degrees(*(obj["gait"][k] for k in ("Am", "Om", "phim", "tp")))
     errs = [heading_error(scipy_velocity(gait, scenario_robot(ROBOT, sc)), 0)
             for sc in parse_robust("C=0.7:1.3")]
     assert max(errs) == pytest.approx(rb["smallest_tol_deg"], abs=0.05)

@@ -444,8 +444,9 @@ class Prediction:
     def _sensitivity_rows(self) -> np.ndarray:
         """dY as one (4, k) block per node of every step (made once)."""
         if self._dY_rows is None:
-            k = self.dY.shape[3]
-            self._dY_rows = np.ascontiguousarray(self.dY.transpose(0, 2, 1, 3)).reshape(-1, 4, k)
+            steps, _, n1, k = self.dY.shape  # explicit sizes: k may be 0 (no physical params)
+            self._dY_rows = np.ascontiguousarray(
+                self.dY.transpose(0, 2, 1, 3)).reshape(steps * n1, 4, k)
         return self._dY_rows
 
 
