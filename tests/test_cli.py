@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -189,3 +190,16 @@ def test_output_into_a_closed_pipe_is_not_a_traceback():
     proc.wait(timeout=120)
     assert "Traceback" not in err.decode(), err.decode()
     assert proc.returncode == 141
+
+
+def test_console_script_runs_blas_on_one_thread_unless_told(monkeypatch):
+    """The console script sets the BLAS thread counts to 1 before numpy loads, keeping a
+    value the user set (OpenBLAS commits ~32 MB per thread at import, one per core)."""
+    import gaitopt.cli as cli
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "4")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    cli.single_threaded_blas()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "1"
+    assert os.environ["MKL_NUM_THREADS"] == "4"

@@ -8,6 +8,7 @@ Ctrl-C during those imports is exit 130 with one line, like a Ctrl-C during the 
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,8 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no
     once the command is done (:func:`exit_now`); with ``argv`` (a caller in Python) it
     returns.
     """
+    if argv is None:
+        single_threaded_blas()
     try:
         from .app import main as app_main
     except KeyboardInterrupt:
@@ -35,6 +38,22 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: F821 - a string: no
     if argv is None:
         exit_now(code)
     return code
+
+
+#: BLAS thread-count variables set to 1 for the console script unless the user set them.
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def single_threaded_blas() -> None:
+    """Run BLAS on one thread unless the environment says otherwise, before numpy loads.
+
+    gaitopt's matrices are small (tens of columns: a fit's normal equations, a stride's
+    Jacobians), where a second BLAS thread costs more than it gives; and numpy's OpenBLAS
+    commits a buffer of about 32 MB per thread at import, one thread per core, so a
+    command on a 48-core machine held 1.4 GB for nothing. A value the user set is kept.
+    """
+    for var in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(var, "1")
 
 
 def exit_now(code: int) -> None:
