@@ -133,6 +133,8 @@ class FreeFormGait:
         c_k, d_k (rad): the left crank's rotation relative to the body, 2 pi sigma +
         sum_k c_k cos(2 pi k sigma) + d_k sin(2 pi k sigma).
 
+    Notes
+    -----
     The four tuples have the same length K, 1 <= K <= :data:`K_MAX`; the crank must turn
     forward at every phase (rate > 0: it makes exactly one turn per stride and never
     reverses). Raises InputError otherwise.
@@ -235,7 +237,7 @@ class FreeFormGait:
         return all(abs(v) <= tol for v in rest)
 
     def to_sinusoid(self, tol: float = SINUSOID_TOL) -> Gait:
-        """The sinusoidal gait this one is (Am = |a_1 - i b_1|, phim = arg(a_1 - i b_1)).
+        """The sinusoidal gait this one is (Am = ``|a_1 - i b_1|``, phim = ``arg(a_1 - i b_1)``).
 
         Raises
         ------
@@ -295,7 +297,7 @@ class FreeFormGait:
         return lo, hi
 
     def sprawl_rate_peak(self) -> float:
-        """Largest |d theta_m / d sigma| over a stride, rad per stride."""
+        """Largest ``|d theta_m / d sigma|`` over a stride, rad per stride."""
         hi = _extreme(lambda s: self.sprawl(s, 1), lambda s: self.sprawl(s, 2),
                       lambda s: self.sprawl(s, 3), lowest=False)[0]
         lo = _extreme(lambda s: self.sprawl(s, 1), lambda s: self.sprawl(s, 2),

@@ -136,10 +136,6 @@ def setpoints(gait: Gait | FreeFormGait, robot: RobotParams, strides: int = 4,
         The gait file the gait was read from (``file``, ``sha256``), for the sidecar's
         ``gait_file``.
 
-    A free-form gait (:class:`gaitopt.core.freeform.FreeFormGait`) is sampled the same way
-    (:func:`freeform_setpoints`): the motor angles of its profiles, so the table's motor
-    angles, arm lengths, sprawl and claw columns are the free-form motion.
-
     Raises
     ------
     InputError
@@ -147,6 +143,12 @@ def setpoints(gait: Gait | FreeFormGait, robot: RobotParams, strides: int = 4,
         speeds; :func:`check_limits`), whose (with ``check_hardware``) effort or claw
         engagement exceed the robot's limits (the message names the limits), or a table of
         more than :data:`MAX_ROWS` rows.
+
+    Notes
+    -----
+    A free-form gait (:class:`gaitopt.core.freeform.FreeFormGait`) is sampled the same way
+    (:func:`freeform_setpoints`): the motor angles of its profiles, so the table's motor
+    angles, arm lengths, sprawl and claw columns are the free-form motion.
     """
     if (isinstance(strides, bool) or not isinstance(strides, (int, np.integer))
             or not 1 <= strides <= MAX_STRIDES):

@@ -2,7 +2,7 @@
 O(L log L) for a recording of L samples.
 
 The cost of offset g, with the origin solved in closed form (its least-squares value, the
-mean difference) or held, is
+mean difference) or held, is::
 
     c(g) = sum_i |xy_i - COM(t_i - g) - o(g)|^2,   o(g) = mean_i (xy_i - COM(t_i - g)).
 

@@ -153,7 +153,7 @@ class ProfileContext(terms.Context):
                          - (total[:, k * n] + total[:, (k + 1) * n - 1]) / 2) for k in (0, 1))
 
     def wall_force_sq(self) -> Any:
-        """|F|^2 / F_REF^2 of the wall's force on the attached hand at every sample."""
+        """``|F|^2 / F_REF^2`` of the wall's force on the attached hand at every sample."""
         F = self.effort()["F"]
         return (F[0, :] ** 2 + F[1, :] ** 2) / F_REF**2
 

@@ -53,7 +53,7 @@ class Energetics:
     cost_of_transport : float or None
         E / (m g dh), dimensionless (None unless the climb gains height).
     peak_wall_force_N : float
-        Largest |wall force on the attached hand| over the stride, N.
+        Largest magnitude of the wall's force on the attached hand over the stride, N.
     mean_power_W : float
         E / tp, W.
     motor_energy_J : dict
