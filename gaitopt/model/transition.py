@@ -28,7 +28,12 @@ with b(u), u = (j + sigma) / m (:attr:`gaitopt.core.schedule.Stride.window`), an
 The stance ODE (eqs. 2-8) is integrated in sigma: d theta / d sigma = tp(sigma) theta_dot,
 d theta_dot / d sigma = tp(sigma) theta_ddot, with the time derivatives of r, psi and theta_m
 by AD through d/dt = (1 / tp(sigma)) d/d sigma, by the same fixed-step RK4 as the ordinary
-stride (:mod:`gaitopt.model.stance`) on the same sample grid.
+stride (:mod:`gaitopt.model.stance`) on the same sample grid (:mod:`gaitopt.model.phase`).
+
+When either gait of a transition is free-form, the stride, its motor speeds and angles are
+the free-form family's blend (:mod:`gaitopt.model.freeform_transition`, of which two
+sinusoids are a member pair: the same motion); :func:`resolve_schedule` and
+:func:`schedule_motor_angles` take legs of both families.
 """
 
 from __future__ import annotations
@@ -42,23 +47,21 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.freeform import FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_TRANSITION_STRIDES, Leg, Schedule, Stride, blend
 
+from . import freeform_transition as fft
 from .drive import peak_motor_speeds
 from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
 from .params import GAIT_NAMES, N_PARAM, param_vector, unpack
+from .phase import phase_rk4, stride_time
 from .reset import switch_state
-from .stance import rk4_tabulated, stance_rhs
 
 _CA = SimpleNamespace(cos=ca.cos, sin=ca.sin, atan2=ca.atan2)
 _NP = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2)
 _RPM = 60 / (2 * math.pi)
-
-
-#: Gauss-Legendre nodes and weights on [0, 1], exact for the quintic tp(sigma).
-_GAUSS = ((0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15) / 10, 5 / 18))
 
 
 def blended_gait(u: Any, wA: Any, wB: Any, f: Any = _CA) -> dict[str, Any]:
@@ -88,15 +91,6 @@ def phase_sprawl(sigma: Any, q: dict[str, Any], f: Any = _CA) -> Any:
     """
     ph = 2 * math.pi * sigma
     return q["zx"] * f.cos(ph) - q["zy"] * f.sin(ph) + q["Om"]  # (13)
-
-
-def stride_time(sigma: Any, tpA: Any, tpB: Any, u0: Any, du: Any) -> Any:
-    """Time since a stride's start at its phase sigma, s: the integral of tp over [0, sigma].
-
-    tp(sigma) = tpA + b(u0 + du sigma) (tpB - tpA) is a quintic in sigma, so the 3-point
-    Gauss-Legendre rule is exact; an ordinary stride (du = 0, tpA = tpB) gives tp sigma.
-    """
-    return sigma * sum(w * (tpA + blend(u0 + du * sigma * x) * (tpB - tpA)) for x, w in _GAUSS)
 
 
 def phase_of_time(tau: np.ndarray, stride: Stride) -> np.ndarray:
@@ -211,19 +205,6 @@ def _phase_tables(side: int, samples: int, substeps: int) -> ca.Function:
 
 
 @cache
-def _phase_rk4(samples: int, substeps: int) -> ca.Function:
-    """Fixed-step RK4 in sigma over one step (half a stride) with tabulated coefficients
-    (:func:`gaitopt.model.stance.rk4_tabulated`; the table's 4th row is tp(sigma))."""
-    def f(x: ca.SX, c: ca.SX, p: ca.SX) -> ca.SX:  # d/dsigma = tp(sigma) d/dt
-        return c[3] * stance_rhs(x, c[:3], p)
-
-    rk4 = rk4_tabulated("phase_rk4_core", f, 4, samples, substeps)
-    x0, coefs, p = ca.MX.sym("x0", 2), ca.MX.sym("coefs", 4, 2 * samples * substeps + 1), \
-        ca.MX.sym("p", N_PARAM)
-    return ca.Function("phase_rk4", [x0, coefs, p], [rk4(x0, coefs, p, 0.5)])
-
-
-@cache
 def transition_stride(samples: int = 20, substeps: int = 2) -> ca.Function:
     """One transition stride from gait A to gait B (two steps, two hand switches).
 
@@ -247,7 +228,7 @@ def transition_stride(samples: int = 20, substeps: int = 2) -> ca.Function:
     """
     x_in, hand_in = ca.MX.sym("x", 2), ca.MX.sym("hand", 2)
     pA, pB, win = ca.MX.sym("pA", N_PARAM), ca.MX.sym("pB", N_PARAM), ca.MX.sym("win", 2)
-    rk4 = _phase_rk4(samples, substeps)
+    rk4 = phase_rk4(samples, substeps)
     x, hand = x_in, hand_in
     xs, coms, thbs, feet, ts = [], [], [], [], []
     for side, s_end in ((LEFT, 0.5), (RIGHT, 1.0)):
@@ -282,14 +263,19 @@ def _motor_speed_function() -> ca.Function:
                        [ca.jacobian(phi, sigma) / tp])
 
 
-def transition_motor_speeds(gA: Gait, gB: Gait, robot: RobotParams, strides: int = 1,
+def transition_motor_speeds(gA: Gait | FreeFormGait, gB: Gait | FreeFormGait,
+                            robot: RobotParams, strides: int = 1,
                             n: int = 201) -> dict[str, float]:
     """Peak motor-shaft speeds (rad/s) over a transition of ``strides`` strides from gA to gB.
 
     The speeds (d phi / dt by AD) are sampled at n phases per stride; returns the largest
     magnitude of the arm motors (``"arm"``) and of the sprawl motor (``"sprawl"``). Cached
     per (gaits, drive, strides, n): the steering asks for the same ones again and again.
+    When either gait is free-form the transition is the free-form family's blend
+    (:func:`gaitopt.model.freeform_transition.transition_motor_speeds`).
     """
+    if is_freeform_pair(gA, gB):
+        return fft.transition_motor_speeds(gA, gB, robot, strides, n)
     return dict(_peak_speeds(gA, gB, robot.home_sprawl, robot.N, robot.Ns, int(strides), int(n)))
 
 
@@ -311,7 +297,21 @@ def _mapped_speeds(k: int) -> ca.Function:
 _LIMITS = (("arm", "arm_motor_speed_max"), ("sprawl", "sprawl_motor_speed_max"))
 
 
-def transition_length(gA: Gait, gB: Gait, robot: RobotParams) -> int | None:
+def is_freeform_pair(gA: Gait | FreeFormGait, gB: Gait | FreeFormGait) -> bool:
+    """True when a transition from gA to gB goes through the free-form family (either gait
+    is free-form); two sinusoids keep the sinusoidal transition of this module."""
+    return isinstance(gA, FreeFormGait) or isinstance(gB, FreeFormGait)
+
+
+def gait_peak_speeds(gait: Gait | FreeFormGait, robot: RobotParams) -> dict[str, float]:
+    """Peak motor-shaft speeds (rad/s, ``"arm"``, ``"sprawl"``) of one gait's strides (eq. 15)."""
+    if isinstance(gait, FreeFormGait):
+        return gait.peak_motor_speeds(robot.N, robot.Ns)
+    return peak_motor_speeds(gait.Am, gait.tp, robot.N, robot.Ns)
+
+
+def transition_length(gA: Gait | FreeFormGait, gB: Gait | FreeFormGait,
+                      robot: RobotParams) -> int | None:
     """The fewest strides (1..MAX_TRANSITION_STRIDES) of a transition from gA to gB within
     the robot's motor speed limits, or None when even the longest exceeds them."""
     for m in range(1, MAX_TRANSITION_STRIDES + 1):
@@ -346,7 +346,7 @@ def resolve_schedule(schedule: Schedule, robot: RobotParams) -> Schedule:
             leg.gait.check_geometry(robot)
         except InputError as exc:
             raise InputError(f"{which}{exc}") from None
-        peaks = peak_motor_speeds(leg.gait.Am, leg.gait.tp, robot.N, robot.Ns)
+        peaks = gait_peak_speeds(leg.gait, robot)  # (15)
         over = _over_limits(peaks, robot)
         if over:
             raise InputError(f"{which}the gait {over}")
@@ -404,6 +404,10 @@ def schedule_motor_angles(schedule: Schedule, robot: RobotParams, s: np.ndarray)
         sigma = phase_of_time(s[sel] - starts[j], st)
         u0, du = st.window
         u = np.clip(u0 + du * sigma, 0.0, 1.0)
+        if is_freeform_pair(st.start, st.end):  # the free-form family's profiles (eq. 15)
+            out[:, sel] = fft.numeric_blended_motor_angles(
+                j + sigma, u, fft.profile_vector(st.start), fft.profile_vector(st.end), *drive)
+            continue
         out[:, sel] = np.vstack(phase_motor_angles(j + sigma, u, _gait_vector(st.start),
                                                    _gait_vector(st.end), *drive, f=_NP))
     return out
@@ -427,12 +431,16 @@ def switch_times(schedule: Schedule) -> np.ndarray:
 
 def stride_parameters(stride: Stride, robot: RobotParams) -> tuple[np.ndarray, np.ndarray,
                                                                      np.ndarray]:
-    """(pA, pB, win) of a stride: its gaits' parameter vectors and its blend window."""
+    """(pA, pB, win) of a stride between sinusoidal gaits: their parameter vectors and its
+    blend window (a free-form stride: :func:`gaitopt.sim.freeform.freeform_params`)."""
+    if not (isinstance(stride.start, Gait) and isinstance(stride.end, Gait)):
+        raise TypeError("stride_parameters takes a stride of sinusoidal gaits")
     return (param_vector(stride.start, robot), param_vector(stride.end, robot),
             np.array(stride.window))
 
 
-__all__ = ["blended_gait", "phase_motion", "phase_motor_angles", "phase_of_time", "phase_sprawl",
+__all__ = ["blended_gait", "gait_peak_speeds", "is_freeform_pair", "phase_motion",
+           "phase_motor_angles", "phase_of_time", "phase_rk4", "phase_sprawl",
            "resolve_schedule", "schedule_motor_angles", "stride_parameters", "stride_starts",
            "stride_time", "switch_times", "transition_length", "transition_motor_speeds",
            "transition_stride"]
