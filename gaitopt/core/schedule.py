@@ -1,13 +1,17 @@
 """Schedules: a climb made of several gaits in sequence (legs), as plain data.
 
-A schedule is a list of **legs**, each a gait (Am, Om, phim, tp) played for a whole number of
-strides. Between two legs with different gaits a **transition** of one or more strides blends
-the first leg's gait into the next one's (:mod:`gaitopt.model.transition`), so every motor's
+A schedule is a list of **legs**, each a gait played for a whole number of strides: a
+sinusoidal gait (Am, Om, phim, tp) or a free-form one (:mod:`gaitopt.core.freeform`).
+Between two legs with different gaits a **transition** of one or more strides blends the
+first leg's gait into the next one's (:mod:`gaitopt.model.transition`), so every motor's
 angle, speed and acceleration stays continuous; the transition strides are extra strides
-between the legs, not strides of either leg. Two consecutive legs with the same gait need no
-transition. A leg's ``transition_strides`` is the length of the transition into it: left
-out, it is the fewest strides (1..:data:`MAX_TRANSITION_STRIDES`) that keep every motor within
-the robot's speed limits (:func:`gaitopt.model.transition.resolve_schedule` fills it in).
+between the legs, not strides of either leg. When either gait is free-form, the transition
+blends the two gaits' whole profiles in the free-form family, of which the sinusoid is one
+member (:mod:`gaitopt.model.freeform_transition`). Two consecutive legs with the same gait
+need no transition. A leg's ``transition_strides`` is the length of the transition into it:
+left out, it is the fewest strides (1..:data:`MAX_TRANSITION_STRIDES`) that keep every motor
+within the robot's speed limits (:func:`gaitopt.model.transition.resolve_schedule` fills it
+in).
 
 Readable from TOML (angles in deg, tp in s)::
 
@@ -27,8 +31,13 @@ Readable from TOML (angles in deg, tp in s)::
     transition_strides = 2   # optional: strides of the transition into this leg
 
     [[leg]]
-    gait = "fast.toml"       # or a sinusoidal gait file (gaitopt optimize -o), relative to
-    strides = 2              # this file, instead of Am, Om, phim, tp
+    gait = "fast.toml"       # or a gait file of either family (gaitopt optimize -o, with or
+    strides = 2              # without --free-form), relative to this file, instead of
+                             # Am, Om, phim, tp
+
+A leg given as a dict (:meth:`Schedule.from_dicts`, a table's sidecar) with
+``kind = "free-form"`` carries the free-form gait's keys of
+:func:`gaitopt.core.freeform.gait_dict` (tp s, Om deg, the coefficient lists in deg) instead.
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ from typing import Any
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import check_keys, fmt, read_toml
+from gaitopt.core.freeform import FreeFormGait, gait_from_dict
 from gaitopt.core.gait import Gait
 
 #: Most strides of one leg, of all the legs of a schedule together (transitions aside), and
@@ -55,6 +65,12 @@ MAX_TRANSITION_STRIDES = 8
 LEG_KEYS = ("Am", "Om", "phim", "tp", "strides")
 #: Optional key of a ``[[leg]]`` table.
 LEG_OPTIONAL = ("transition_strides",)
+#: Keys of a free-form leg's dict (``kind = "free-form"``): required, then optional (the
+#: derived ranges :meth:`FreeFormGait.degrees` writes are read and ignored).
+FREEFORM_LEG_KEYS = ("kind", "tp", "Om", "sprawl_cos_deg", "sprawl_sin_deg", "crank_cos_deg",
+                     "crank_sin_deg", "strides")
+FREEFORM_LEG_OPTIONAL = ("harmonics", "sprawl_range_deg", "crank_rate_range",
+                         "transition_strides")
 
 
 def blend(s: Any) -> Any:
@@ -76,8 +92,8 @@ class Leg:
 
     Attributes
     ----------
-    gait : Gait
-        The gait (SI units).
+    gait : Gait or FreeFormGait
+        The gait (SI units), of either family.
     strides : int
         Whole strides of it (1..:data:`MAX_STRIDES`); 0 only for a leg that is just the
         transition into its gait (how the steering ends the strides already played at a
@@ -87,13 +103,14 @@ class Leg:
         (1..:data:`MAX_TRANSITION_STRIDES`); None: the fewest within the motor limits.
     """
 
-    gait: Gait
+    gait: Gait | FreeFormGait
     strides: int
     transition_strides: int | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.gait, Gait):
-            raise InputError(f"leg gait must be a gaitopt.Gait, got {type(self.gait).__name__}")
+        if not isinstance(self.gait, (Gait, FreeFormGait)):
+            raise InputError("leg gait must be a gaitopt.Gait or FreeFormGait, got "
+                             f"{type(self.gait).__name__}")
         s = self.strides
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_STRIDES:
             raise InputError(f"strides = {fmt(s)} must be an integer in 1..{MAX_STRIDES}")
@@ -103,8 +120,9 @@ class Leg:
             raise InputError(f"transition_strides = {fmt(m)} must be an integer in "
                              f"1..{MAX_TRANSITION_STRIDES}")
 
-    def to_dict(self) -> dict[str, float | int | None]:
-        """The leg as a dict: Am, Om, phim in deg, tp in s, strides, transition_strides."""
+    def to_dict(self) -> dict[str, Any]:
+        """The leg as a dict: Am, Om, phim in deg, tp in s, strides, transition_strides (a
+        free-form leg: ``kind`` and its gait's :meth:`FreeFormGait.degrees` instead)."""
         return {**self.gait.degrees(), "strides": self.strides,
                 "transition_strides": self.transition_strides}
 
@@ -120,8 +138,8 @@ class Stride:
     into).
     """
 
-    start: Gait
-    end: Gait
+    start: Gait | FreeFormGait
+    end: Gait | FreeFormGait
     leg: int
     part: int = 0
     parts: int = 1
@@ -185,13 +203,14 @@ class Schedule:
         object.__setattr__(self, "legs", legs)
 
     @classmethod
-    def single(cls, gait: Gait, strides: int) -> Schedule:
+    def single(cls, gait: Gait | FreeFormGait, strides: int) -> Schedule:
         """The schedule of one gait for ``strides`` strides."""
         return cls((Leg(gait, strides),))
 
     @classmethod
     def from_dicts(cls, legs: Iterable[Mapping[str, Any]], where: str = "schedule") -> Schedule:
-        """Build from dicts with :data:`LEG_KEYS` (angles in deg, tp in s).
+        """Build from dicts with :data:`LEG_KEYS` (angles in deg, tp in s), or for a free-form
+        leg ``kind = "free-form"`` and :data:`FREEFORM_LEG_KEYS`.
 
         Raises
         ------
@@ -204,11 +223,19 @@ class Schedule:
             label = f"{where}: leg {i}"
             if not isinstance(d, Mapping):
                 raise InputError(f"{label} must be a table of {', '.join(LEG_KEYS)}")
-            check_keys(d, LEG_KEYS + LEG_OPTIONAL, label)
-            missing = [k for k in LEG_KEYS if k not in d]
+            free = d.get("kind", "sinusoid") == "free-form"
+            keys = FREEFORM_LEG_KEYS if free else LEG_KEYS
+            check_keys(d, keys + (FREEFORM_LEG_OPTIONAL if free else ("kind",) + LEG_OPTIONAL),
+                       label)
+            if d.get("kind", "sinusoid") not in ("sinusoid", "free-form"):
+                raise InputError(f"{label}: kind must be 'sinusoid' or 'free-form', got "
+                                 f"{fmt(d['kind'])}")
+            missing = [k for k in keys if k not in d]
             if missing:
                 raise InputError(f"{label}: missing key(s) {', '.join(missing)} "
-                                 "(Am, Om, phim in deg, tp in s, strides)")
+                                 + ("(a free-form gait: tp in s, Om and the coefficients in "
+                                    "deg, strides)" if free else
+                                    "(Am, Om, phim in deg, tp in s, strides)"))
             try:
                 strides = d["strides"]
                 if isinstance(strides, float) and strides.is_integer():
@@ -218,13 +245,14 @@ class Schedule:
                     m = int(m)
                 if strides == 0:
                     raise InputError(f"strides = 0 must be an integer in 1..{MAX_STRIDES}")
-                out.append(Leg(Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]),
-                               strides, m))
+                gait = (gait_from_dict({k: d[k] for k in FREEFORM_LEG_KEYS[:7]}, "gait")
+                        if free else Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]))
+                out.append(Leg(gait, strides, m))
             except InputError as exc:
                 raise InputError(f"{label}: {exc}") from None
         return cls(tuple(out))
 
-    def to_dicts(self) -> list[dict[str, float | int | None]]:
+    def to_dicts(self) -> list[dict[str, Any]]:
         """The legs as dicts (Am, Om, phim in deg, tp in s, strides, transition_strides)."""
         return [leg.to_dict() for leg in self.legs]
 
@@ -298,21 +326,34 @@ def load_schedule(path: str | Path) -> Schedule:
 
 def _leg_gait_file(d: Any, path: Path, i: int) -> Any:
     """A ``[[leg]]`` table with ``gait = "FILE.toml"`` (relative to the schedule file) as one
-    with the file's Am, Om, phim, tp: a sinusoidal gait file; a free-form one is refused
-    (transitions blend sinusoidal gaits)."""
+    with the file's gait: Am, Om, phim, tp of a sinusoidal gait file, or ``kind =
+    "free-form"`` and the coefficients (:func:`gaitopt.core.freeform.gait_dict`) of a
+    free-form one (its strides run the free-form stride, and the transitions into and out of
+    it blend the profiles in the free-form family, :mod:`gaitopt.model.freeform_transition`).
+
+    Raises
+    ------
+    InputError
+        The gait file is missing or bad, or the table also gives gait keys; one line naming
+        the schedule file and the leg.
+    """
     if not isinstance(d, Mapping) or "gait" not in d:
         return d
+    from gaitopt.core.freeform import gait_dict
     from gaitopt.core.gaitfile import load_gait
 
     where = f"schedule file {path}: leg {i}"
-    clash = [k for k in ("Am", "Om", "phim", "tp") if k in d]
+    clash = [k for k in ("Am", "Om", "phim", "tp", "kind") if k in d]
     if clash:
         raise InputError(f"{where}: gait = FILE gives the whole gait: drop {', '.join(clash)}")
     if not isinstance(d["gait"], str):
         raise InputError(f"{where}: gait must be the name of a gait file, got {fmt(d['gait'])}")
     gfile = path.parent / d["gait"]
-    gait, _ = load_gait(gfile)
-    if gait.kind != "sinusoid":
-        raise InputError(f"{where}: gait file {gfile} is kind = \"{gait.kind}\"; a schedule's "
-                         "legs (and the transitions between them) are sinusoidal gaits")
-    return {**{k: v for k, v in d.items() if k != "gait"}, **gait.degrees()}
+    try:
+        gait, _ = load_gait(gfile)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    rest = {k: v for k, v in d.items() if k != "gait"}
+    if isinstance(gait, FreeFormGait):
+        return {**rest, **gait_dict(gait)}
+    return {**rest, **gait.degrees()}
