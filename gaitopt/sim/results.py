@@ -18,8 +18,9 @@ from gaitopt.core.gait import Gait
 from gaitopt.core.results import Climb, Result, Status, Trajectory
 from gaitopt.core.robot import MOTORS, RobotParams
 from gaitopt.core.schedule import Schedule, Stride
+from gaitopt.model import freeform_transition as fft
 from gaitopt.model import stance
-from gaitopt.model.transition import phase_motion, stride_parameters
+from gaitopt.model.transition import is_freeform_pair, phase_motion, stride_parameters
 
 
 @dataclass
@@ -171,8 +172,11 @@ class ScheduleResult(Trajectory, Result):
         out = {k: np.empty(len(self.t)) for k in ("uL", "uR", "thm")}
         sig = np.concatenate([np.linspace(0, 0.5, S + 1), np.linspace(0.5, 1, S + 1)])
         for j, st in enumerate(self.stride_list):
-            pA, pB, win = stride_parameters(st, robot)
-            k = phase_motion().map(per)(sig[None, :], pA, pB, win)
+            if is_freeform_pair(st.start, st.end):  # a free-form leg or transition
+                k = fft.phase_motion().map(per)(sig[None, :], *fft.stride_inputs(st, robot))
+            else:
+                pA, pB, win = stride_parameters(st, robot)
+                k = phase_motion().map(per)(sig[None, :], pA, pB, win)
             sl = slice(j * per, (j + 1) * per)
             for i, name in enumerate(("uL", "uR", "thm")):
                 out[name][sl] = np.array(k[i]).ravel()
@@ -185,7 +189,8 @@ class ScheduleResult(Trajectory, Result):
                 "footholds": self.footholds.tolist(),
                 "final_foothold_m": self.final_foothold.tolist(), "time_s": self.time_s,
                 "units": {"footholds": "m", "time_s": "s",
-                          "schedule": "Am, Om, phim in deg; tp in s"}}
+                          "schedule": "Am, Om, phim in deg; tp in s (a free-form leg: Om "
+                                      "and its coefficients in deg)"}}
 
 
 @dataclass

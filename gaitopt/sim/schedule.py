@@ -2,10 +2,13 @@
 
 A schedule (:class:`gaitopt.core.schedule.Schedule`) is a :class:`ScheduleProfile` for the
 stride core (:func:`gaitopt.sim.core.run_strides`): each ordinary stride is the compiled
-stride unit of the one-gait simulation (:func:`gaitopt.sim.sinusoid.simulation_unit`), which
-takes any starting state and foothold; each stride of a transition is the compiled
-transition stride (:func:`gaitopt.model.transition.transition_stride`). The state and the
-foothold after a stride start the next one: nothing is reset to upright between legs.
+stride unit of the one-gait simulation (:func:`gaitopt.sim.sinusoid.simulation_unit`, or
+for a free-form leg :func:`gaitopt.sim.freeform.freeform_unit`), which takes any starting
+state and foothold; each stride of a transition is the compiled transition stride
+(:func:`gaitopt.model.transition.transition_stride` between two sinusoids,
+:func:`gaitopt.model.freeform_transition.freeform_transition_stride` when either gait is
+free-form). The state and the foothold after a stride start the next one: nothing is reset
+to upright between legs.
 """
 
 from __future__ import annotations
@@ -18,15 +21,19 @@ from typing import Any
 import numpy as np
 
 from gaitopt.core.errors import InputError
+from gaitopt.core.freeform import K_MAX, FreeFormGait
 from gaitopt.core.gait import Gait
 from gaitopt.core.results import Status
 from gaitopt.core.robot import RobotParams, load_robot
 from gaitopt.core.schedule import Leg, Schedule, Stride
 from gaitopt.model import LEFT, RIGHT, stance
+from gaitopt.model import freeform as ff
 from gaitopt.model.codegen import NumpyCaller, compiled_library
+from gaitopt.model.freeform_transition import freeform_transition_stride, stride_inputs
 from gaitopt.model.kinematics import initial_stance_angle
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (
+    is_freeform_pair,
     resolve_schedule,
     stride_parameters,
     stride_starts,
@@ -34,10 +41,12 @@ from gaitopt.model.transition import (
     transition_stride,
 )
 from gaitopt.sim.core import Piece, run_strides
+from gaitopt.sim.freeform import freeform_params, freeform_unit
 from gaitopt.sim.results import ScheduleResult
 from gaitopt.sim.sinusoid import simulation_unit
 
-__all__ = ["ScheduleProfile", "initial_state", "simulate_schedule", "transition_unit"]
+__all__ = ["ScheduleProfile", "freeform_transition_unit", "initial_state", "simulate_schedule",
+           "transition_unit"]
 
 SAMPLES = stance.DEFAULT_SAMPLES
 SUBSTEPS = stance.DEFAULT_SUBSTEPS
@@ -54,6 +63,33 @@ def transition_unit(samples: int = SAMPLES, substeps: int = SUBSTEPS,
     if use_compiled:
         fun = compiled_library(f"transition_rk4_{samples}x{substeps}", [fun])[0]
     return fun
+
+
+@cache
+def freeform_transition_unit(samples: int = SAMPLES, substeps: int = SUBSTEPS,
+                             use_compiled: bool = True) -> Any:
+    """The free-form transition stride Function (K_MAX harmonics), compiled to C and cached
+    on disk."""
+    fun = freeform_transition_stride(samples, substeps, K_MAX)
+    if use_compiled:
+        fun = compiled_library(f"freeform_transition_rk4_{samples}x{substeps}_{K_MAX}",
+                               [fun])[0]
+    return fun
+
+
+def _freeform_callers(use_compiled: bool) -> dict[str, NumpyCaller]:
+    """The free-form stride and transition units, built on first use (a schedule of
+    sinusoids never compiles them)."""
+    cache_ = getattr(_local, "ff_callers", None)
+    if cache_ is None:
+        cache_ = _local.ff_callers = {}
+    if use_compiled not in cache_:
+        with _lock:  # building CasADi Functions is not thread-safe
+            start, stride = freeform_unit(SAMPLES, SUBSTEPS, use_compiled)
+            cache_[use_compiled] = {"start": NumpyCaller(start), "stride": NumpyCaller(stride),
+                                    "transition": NumpyCaller(freeform_transition_unit(
+                                        SAMPLES, SUBSTEPS, use_compiled))}
+    return cache_[use_compiled]
 
 
 def _callers(use_compiled: bool) -> dict[str, NumpyCaller]:
@@ -73,11 +109,12 @@ class ScheduleProfile:
     """The strides of a resolved schedule as an actuation profile of one climb
     (a :class:`gaitopt.sim.core.StrideProfile`).
 
-    An ordinary stride is the one-gait simulation's compiled stride with its gait's
-    time-only tables (computed once per change of gait); a transition stride is the compiled
-    transition stride (:func:`gaitopt.model.transition.transition_stride`), integrated in
-    the stride phase. Besides the stance state, COM and body orientation, every stride gives
-    its sample times since the stride's start (``t``).
+    An ordinary stride is the one-gait simulation's compiled stride of its gait's family
+    with its time-only tables (computed once per change of gait); a transition stride is the
+    compiled transition stride (:func:`gaitopt.model.transition.transition_stride`, or
+    :func:`gaitopt.model.freeform_transition.freeform_transition_stride` when either gait
+    is free-form), integrated in the stride phase. Besides the stance state, COM and body
+    orientation, every stride gives its sample times since the stride's start (``t``).
 
     Parameters
     ----------
@@ -96,9 +133,12 @@ class ScheduleProfile:
                  use_compiled: bool = True) -> None:
         self.strides, self.robot = strides, robot
         self._calls = _callers(use_compiled)
+        self._ff = (_freeform_callers(use_compiled)
+                    if any(is_freeform_pair(st.start, st.end) for st in strides) else {})
         self._tables: tuple[np.ndarray, ...] = ()
-        self._tables_of: Gait | None = None  # the gait whose parameters p and tables are set
-        self._p = np.zeros(0)
+        # the gait whose parameters p (and shape h) and tables are set
+        self._tables_of: Gait | FreeFormGait | None = None
+        self._p, self._h = np.zeros(0), np.zeros(0)
         per = SAMPLES + 1
         self._grid = np.linspace(0.0, 1.0, per)
 
@@ -112,15 +152,28 @@ class ScheduleProfile:
     def stride(self, j: int, x: np.ndarray, hand: np.ndarray, steps: int = 2) -> Piece:
         """Stride j from the left-stance state x (1, 2) and foothold hand (1, 2)."""
         st = self.strides[j]
-        if st.is_transition:
+        if st.is_transition and is_freeform_pair(st.start, st.end):
+            X, com, thb, x2, ft, t = self._ff["transition"](x[0], hand[0],
+                                                            *stride_inputs(st, self.robot))
+        elif st.is_transition:
             pA, pB, win = stride_parameters(st, self.robot)
             X, com, thb, x2, ft, t = self._calls["transition"](x[0], hand[0], pA, pB, win)
         else:
+            free = isinstance(st.start, FreeFormGait)
             if self._tables_of != st.start:  # a new gait: its parameters and tables once
-                self._p = param_vector(st.start, self.robot)
-                self._tables = tuple(self._calls["start"](self._p, 0.0)[1:])
+                if isinstance(st.start, FreeFormGait):
+                    self._p, self._h = freeform_params(st.start, self.robot)
+                    self._tables = tuple(self._ff["start"](self._p, self._h, 0.0)[1:])
+                else:
+                    self._p = param_vector(st.start, self.robot)
+                    self._tables = tuple(self._calls["start"](self._p, 0.0)[1:])
                 self._tables_of = st.start
-            X, com, thb, x2, ft = self._calls["stride"](x[0], hand[0], self._p, *self._tables)
+            if free:
+                X, com, thb, x2, ft = self._ff["stride"](x[0], hand[0], self._p, self._h,
+                                                         *self._tables)
+            else:
+                X, com, thb, x2, ft = self._calls["stride"](x[0], hand[0], self._p,
+                                                            *self._tables)
             half = st.start.tp / 2
             t = np.concatenate([self._grid * half, half + self._grid * half])
         per = SAMPLES + 1
@@ -131,7 +184,11 @@ class ScheduleProfile:
 
 
 def initial_state(gait: Any, robot: RobotParams, theta_b0: float = 0.0) -> np.ndarray:
-    """Left-stance state at rest with body orientation theta_b0 (rad) at phase 0 (section 7)."""
+    """Left-stance state at rest with body orientation theta_b0 (rad) at phase 0 (section 7),
+    for a gait of either family."""
+    if isinstance(gait, FreeFormGait):
+        p, h = freeform_params(gait, robot)
+        return np.array([float(ff.initial_stance_angle(K_MAX)(0, theta_b0, p, h)), 0.0])
     p = param_vector(gait, robot)
     return np.array([float(initial_stance_angle()(0, theta_b0, p)), 0.0])
 
@@ -139,7 +196,8 @@ def initial_state(gait: Any, robot: RobotParams, theta_b0: float = 0.0) -> np.nd
 def simulate_schedule(schedule: Schedule, robot: RobotParams | None = None,
                       theta_b0: float = 0.0, x0: np.ndarray | None = None,
                       hand0: np.ndarray | tuple[float, float] = (0.0, 0.0),
-                      after: Gait | None = None, use_compiled: bool = True) -> ScheduleResult:
+                      after: Gait | FreeFormGait | None = None,
+                      use_compiled: bool = True) -> ScheduleResult:
     """Simulate a schedule stride by stride (transitions included).
 
     Parameters

@@ -12,7 +12,8 @@ from .report import result_robot, signed_pair, trajectory_csv
 
 def legs_table(legs: list[dict], final_footholds: list | None = None) -> list[str]:
     """Lines of a table of legs (dicts of :meth:`gaitopt.core.schedule.Leg.to_dict`, deg, s),
-    with the foothold (m) at the end of each leg when ``final_footholds`` is given."""
+    with the foothold (m) at the end of each leg when ``final_footholds`` is given; a
+    free-form leg shows its Om and tp, ``-`` for Am and ``free-form`` for phim."""
     head = (f"{'leg':>3} {'Am (deg)':>9} {'Om (deg)':>9} {'phim (deg)':>10} {'tp (s)':>7} "
             f"{'strides':>7} {'transition':>10}")
     if final_footholds is not None:
@@ -20,7 +21,9 @@ def legs_table(legs: list[dict], final_footholds: list | None = None) -> list[st
     lines = [head]
     for i, leg in enumerate(legs):
         m = leg.get("transition_strides")
-        row = (f"{i + 1:>3} {leg['Am']:>9.3f} {leg['Om']:>9.3f} {leg['phim']:>10.2f} "
+        am, phim = ((f"{'-':>9}", f"{'free-form':>10}") if leg.get("kind") == "free-form"
+                    else (f"{leg['Am']:>9.3f}", f"{leg['phim']:>10.2f}"))
+        row = (f"{i + 1:>3} {am} {leg['Om']:>9.3f} {phim} "
                f"{leg['tp']:>7.4f} {leg['strides']:>7d} {(str(m) if m else '-'):>10}")
         if final_footholds is not None:
             row += f" {signed_pair(final_footholds[i], 3):>18}"
