@@ -158,6 +158,7 @@ def test_final_approach_takes_no_new_gait_within_the_tolerance(plan_csv, gait_li
     steering = steering_for(load_table(plan_csv, ROBOT).sidecar, ROBOT, gait_library)
     gait, stride = gait_library.interpolate(90.0, 0.4)
     cur = steering.strides[0].end
+    assert isinstance(cur, Gait)
     for dist, kept in ((0.6 * TOL, True), (2 * TOL, False)):
         steering._final = (gait, stride)
         nxt = GOAL - np.array([dist, dist])  # the goal up-right, off the final gait's line up

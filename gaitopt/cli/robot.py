@@ -74,6 +74,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
         if failures is not None and any(n > grabs for n in failures.nth):
             raise InputError(f"--fail-grab {max(failures.nth)}: the table has {grabs} grabs "
                              f"({side.strides} strides); give 1..{grabs}")
+        if (args.recover or args.steer) and any(leg.get("kind") == "free-form"
+                                                for leg in side.schedule or []):
+            raise InputError("this table's schedule has free-form legs; steering and grab "
+                             "recovery take sinusoidal gaits")
     if args.steer:
         from gaitopt.plan.steer import steering_for
         from gaitopt.sim.schedule import simulate_schedule

@@ -19,6 +19,7 @@ import numpy as np
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import read_input
 from gaitopt.core.freeform import FreeFormGait
+from gaitopt.core.gait import Gait
 from gaitopt.core.robot import HANDS, MOTORS, RobotParams
 
 from .sidecar import MAX_ROWS, Sidecar, read_sidecar
@@ -214,8 +215,8 @@ def check_table_end(sidecar: Sidecar, t_end: float, where: str) -> None:
     InputError
         Naming the table, its last tick and the declared end.
     """
-    if sidecar.free_form:
-        # A free-form gait plays one leg: strides x tp (schedules take sinusoidal gaits).
+    if sidecar.free_form and not sidecar.schedule:
+        # A free-form gait's own table (not a schedule's): strides x tp.
         duration = sidecar.strides * sidecar.gait_params.tp
     else:
         schedule = sidecar.schedule_obj()
@@ -260,7 +261,7 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     dict
         Column -> (lowest, highest, what sets them).
     """
-    if meta.free_form:
+    if meta.free_form and not (meta.schedule and len(meta.schedule) > 1):
         return _free_form_ranges(meta, robot)
     g = meta.gait
     am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
@@ -272,14 +273,18 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
         # Several legs: the crank turns one revolution per stride (phase 2 pi sigma, eq. 15)
         # and the offset and swing blend between the legs' (convex combinations), so the
         # sprawl stays within the widest offset +- the largest swing.
+        # A free-form leg (and a transition into or out of one) blends whole profiles, so
+        # the sprawl stays within the legs' widest range and a crank's rotation within
+        # 2 pi sigma +- the largest bound of the legs' crank series.
         schedule = meta.schedule_obj()
         oms = [leg.gait.Om for leg in schedule.legs]
-        ams = [leg.gait.Am for leg in schedule.legs]
+        ranges = [_sprawl_bounds(leg.gait) for leg in schedule.legs]
+        dev = max(_crank_bound(leg.gait) for leg in schedule.legs)
         n_strides = len(schedule.strides())
         tick = 2 * math.pi / meta.rate_hz / min(leg.gait.tp for leg in schedule.legs)
-        arm = [0.0, start, robot.N * (2 * math.pi * n_strides + tick + max(oms) - home),
-               robot.N * (min(oms) - home)]
-        lo, hi = min(oms) - max(ams), max(oms) + max(ams)
+        arm = [0.0, start, robot.N * (2 * math.pi * n_strides + tick + max(oms) + dev - home),
+               robot.N * (min(oms) - dev - home)]
+        lo, hi = min(r[0] for r in ranges), max(r[1] for r in ranges)
     else:
         arm = [0.0, start, robot.N * (w * s_end + om - home)]
         lo, hi = om - am, om + am
@@ -288,6 +293,23 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
     return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
             "phi_S": (*spr, spr_why)}
+
+
+def _sprawl_bounds(gait: Gait | FreeFormGait) -> tuple[float, float]:
+    """(lowest, highest) sprawl of a gait's strides, rad: Om -+ Am (eq. 13), or a free-form
+    profile's true range."""
+    if isinstance(gait, FreeFormGait):
+        return gait.sprawl_range()
+    return gait.Om - gait.Am, gait.Om + gait.Am
+
+
+def _crank_bound(gait: Gait | FreeFormGait) -> float:
+    """A bound (rad) on |rho - 2 pi sigma| of a gait's cranks: 0 for a sinusoid, the sum of
+    the crank harmonics' amplitudes for a free-form gait."""
+    if isinstance(gait, FreeFormGait):
+        return float(sum(math.hypot(c, d) for c, d in zip(gait.crank_cos, gait.crank_sin,
+                                                         strict=True)))
+    return 0.0
 
 
 def _free_form_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, float, str]]:

@@ -48,6 +48,7 @@ from gaitopt.core.version import __version__
 from gaitopt.model.freeform import numeric_motor_angles
 from gaitopt.model.params import param_vector
 from gaitopt.model.transition import (
+    gait_peak_speeds,
     resolve_schedule,
     schedule_motor_angles,
     stride_starts,
@@ -248,7 +249,9 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
 
     The ramp leads into the first leg's gait as for a single gait; then every stride of the
     schedule (:func:`gaitopt.model.transition.schedule_motor_angles`, transition strides
-    included) is played in turn, and the claws switch at every stride's two switches.
+    included; a free-form leg or a transition into or out of one plays the free-form
+    family's profiles) is played in turn, and the claws switch at every stride's two
+    switches.
 
     Parameters
     ----------
@@ -287,12 +290,14 @@ def schedule_setpoints(schedule: Schedule, robot: RobotParams, rate: float | Non
     phi = rows["phi"]
     q = np.vstack([phi[0], phi[1], robot.home_sprawl + phi[2] / robot.Ns])
     gait = schedule.legs[0].gait
-    u = _model_columns(q, param_vector(gait, robot), robot)
+    p = freeform_params(gait, robot)[0] if isinstance(gait, FreeFormGait) else \
+        param_vector(gait, robot)  # the physical entries: u does not depend on the gait
+    u = _model_columns(q, p, robot)
     t0 = rows["ramp"]["total_s"]
     peaks = {"arm": 0.0, "sprawl": 0.0}
     for st in schedule.strides():
         pk = (transition_motor_speeds(st.start, st.end, robot, st.parts) if st.is_transition
-              else model.peak_motor_speeds(st.start.Am, st.start.tp, robot.N, robot.Ns))
+              else gait_peak_speeds(st.start, robot))
         peaks = {k: max(peaks[k], float(pk[k])) for k in peaks}
     starts = stride_starts(schedule.strides())
     hw = None if not checks else checks[0] if len(checks) == 1 else checks

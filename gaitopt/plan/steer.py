@@ -259,6 +259,8 @@ class Steering:
         step = self.pred[k + 1] - self.pred[k]
         nxt = self.stride_pos[k] + _vec(c * complex(*step))
         cur = self.strides[k].end  # the gait of the committed stride (ordinary)
+        if not isinstance(cur, Gait):  # a plan's schedule is of its library's sinusoids
+            raise TypeError("steering takes a schedule of sinusoidal gaits")
         self._advance(np.array(self.stride_pos + [nxt]))
         # the current plan as the robot will climb it: the model's rest mapped by c
         rest = self.pred[k + 1:] - self.pred[k + 1]
