@@ -426,15 +426,20 @@ def test_grab_recovery_refuses_a_free_form_table(tmp_path, capsys):
     assert code == 2 and "sinusoidal gaits" in err and err.count("\n") == 1, err
 
 
-def test_a_schedule_leg_takes_a_sinusoidal_gait_file(tmp_path, capsys):
+def test_a_schedule_leg_takes_a_gait_file_of_either_family(tmp_path, capsys):
+    """(Free-form legs simulated and exported: tests/test_schedule_freeform.py.)"""
     from gaitopt.core.schedule import load_schedule
 
     write_gait(tmp_path / "a.toml", Gait.from_degrees(0, -5, 180, 1.0))
     write_gait(tmp_path / "ff.toml", hand_made())
     (tmp_path / "s.toml").write_text('[[leg]]\ngait = "a.toml"\nstrides = 2\n[[leg]]\nAm = 5\n'
-                                     'Om = 0\nphim = 180\ntp = 1.2\nstrides = 1\n')
+                                     'Om = 0\nphim = 180\ntp = 1.2\nstrides = 1\n'
+                                     '[[leg]]\ngait = "ff.toml"\nstrides = 2\n')
     sched = load_schedule(tmp_path / "s.toml")
     assert sched.legs[0].gait == load_gait(tmp_path / "a.toml")[0] and sched.legs[0].strides == 2
-    (tmp_path / "bad.toml").write_text('[[leg]]\ngait = "ff.toml"\nstrides = 2\n')
+    free = sched.legs[2].gait
+    assert isinstance(free, FreeFormGait) and free.tp == hand_made().tp
+    np.testing.assert_allclose(free.shape(), hand_made().shape(), rtol=0, atol=1e-15)
+    (tmp_path / "bad.toml").write_text('[[leg]]\ngait = "ff.toml"\nstrides = 2\nkind = "x"\n')
     code, out, err = run(capsys, "simulate", "--schedule", str(tmp_path / "bad.toml"))
-    assert code == 2 and "sinusoidal gaits" in err and err.count("\n") == 1, err
+    assert code == 2 and "drop kind" in err and err.count("\n") == 1, err
