@@ -204,8 +204,9 @@ def test_export_of_a_schedule_with_a_free_form_leg(ff_schedule, tmp_path, capsys
     assert code == 0, err
     meta = json.loads(out.with_suffix(".json").read_text())
     data = np.genfromtxt(out, delimiter=",", names=True)
-    assert list(data.dtype.names or ()) == ["t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R", "enc_S",
-                                      "claw_L", "claw_R", "u_L", "u_R", "theta_m", "s"]
+    assert list(data.dtype.names or ()) == ["t", "phi_L", "phi_R", "phi_S", "enc_L", "enc_R",
+                                            "enc_S", "claw_L", "claw_R", "u_L", "u_R",
+                                            "theta_m", "s"]
     sch = resolve_schedule(load_schedule(ff_schedule), ROBOT)
     assert meta["schedule"][1]["kind"] == "free-form" and meta["strides"] == sch.total_strides
     dt = 1 / meta["rate_hz"]
@@ -234,3 +235,20 @@ def test_export_of_a_schedule_with_a_free_form_leg(ff_schedule, tmp_path, capsys
     ref_sim = simulate_schedule(sch, ROBOT)
     d = json.loads(stdout)
     assert np.hypot(*(np.array(d["final_foothold_m"]) - ref_sim.final_foothold)) < 0.01
+
+
+def test_a_transition_that_would_reverse_a_crank_takes_more_strides():
+    """Each gait's crank turns forward, but blending very different crank profiles in one
+    stride adds b' du (c_B - c_A) to the rate: the transition is spread until it stays
+    forward, and a forced short one is refused naming the leg."""
+    zero = (0.0, 0.0)
+    fast_slow = FreeFormGait(1.2, -2 * DEG, zero, zero, (-0.32, -0.17), (0.85, 0.02))
+    slow_fast = FreeFormGait(1.2, -2 * DEG, zero, zero, (0.34, -0.21), (0.09, -0.27))
+    one = transition_motor_speeds(fast_slow, slow_fast, ROBOT, 1)
+    assert one["arm_min"] < 0
+    sch = resolve_schedule(Schedule((Leg(fast_slow, 1), Leg(slow_fast, 1))), ROBOT)
+    m = sch.legs[1].transition_strides
+    assert m is not None and m > 1
+    assert transition_motor_speeds(fast_slow, slow_fast, ROBOT, m)["arm_min"] > 0
+    with pytest.raises(InputError, match="leg 2: the transition of 1 stride.*reverses an arm"):
+        resolve_schedule(Schedule((Leg(fast_slow, 1), Leg(slow_fast, 1, 1))), ROBOT)

@@ -260,7 +260,10 @@ def transition_motor_speeds(gA: Gait | FreeFormGait, gB: Gait | FreeFormGait,
                             n: int = 201) -> dict[str, float]:
     """Peak motor-shaft speeds (rad/s) over a transition of ``strides`` strides from gA to gB
     through the free-form path, sampled at n phases per stride: ``"arm"`` (the larger of the
-    two arm motors) and ``"sprawl"``. Cached per (gaits, drive, strides, n)."""
+    two arm motors) and ``"sprawl"``, and ``"arm_min"``, the smallest signed arm motor speed
+    (a crank turns forward only: the blend's rate b' (c_B - c_A) du can reverse it in a short
+    transition between very different crank profiles). Cached per (gaits, drive, strides,
+    n)."""
     if not 1 <= int(strides) <= MAX_TRANSITION_STRIDES:
         raise ValueError(f"strides = {strides} must be in 1..{MAX_TRANSITION_STRIDES}")
     return dict(_peak_speeds(as_freeform(gA), as_freeform(gB), robot.home_sprawl, robot.N,
@@ -272,9 +275,10 @@ def _peak_speeds(gA: FreeFormGait, gB: FreeFormGait, home: float, N: float, Ns: 
                  strides: int, n: int) -> tuple[tuple[str, float], ...]:
     k = n * strides
     sig = np.linspace(0.0, float(strides), k)
-    w = np.abs(np.array(_mapped_speeds(k)(sig[None, :], profile_vector(gA), profile_vector(gB),
-                                          strides, [home, N, Ns])))
-    return (("arm", float(w[:2].max())), ("sprawl", float(w[2].max())))
+    w = np.array(_mapped_speeds(k)(sig[None, :], profile_vector(gA), profile_vector(gB),
+                                   strides, [home, N, Ns]))
+    return (("arm", float(np.abs(w[:2]).max())), ("sprawl", float(np.abs(w[2]).max())),
+            ("arm_min", float(w[:2].min())))
 
 
 def freeform_parameters(gait: Gait | FreeFormGait,

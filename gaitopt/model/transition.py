@@ -371,7 +371,11 @@ def resolve_schedule(schedule: Schedule, robot: RobotParams) -> Schedule:
 
 
 def _over_limits(peaks: dict[str, float], robot: RobotParams) -> str:
-    """'' within the limits, else what is exceeded ('needs N rpm at the ... motor, above ...')."""
+    """'' within the limits, else what is exceeded ('needs N rpm at the ... motor, above ...',
+    or for a free-form transition whose crank would turn backwards 'reverses an arm motor')."""
+    if peaks.get("arm_min", 1.0) <= 0:
+        return (f"reverses an arm motor (its speed falls to {peaks['arm_min'] * _RPM:.0f} rpm; "
+                "a crank turns forward only)")
     for name, key in _LIMITS:
         lim = getattr(robot, key)
         if peaks[name] > lim * (1 + 1e-9):
