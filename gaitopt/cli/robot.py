@@ -153,8 +153,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "ramp into the gait; plus a JSON sidecar with the metadata.")
     add_gait_options(ex)
     ex.add_argument("--schedule", metavar="FILE.toml", help="export a schedule instead of one "
-                    "gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, one table "
-                    "for all of it with transition strides between the legs (the gait options "
+                    "gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides (or gait = "
+                    "a gait file of either family, free-form included), one table for all of "
+                    "it with transition strides between the legs (the gait options "
                     "and --strides do not apply); at most 1000 legs and 10000 strides in all")
     add_export_options(ex)
     ex.add_argument("-o", "--output", required=True, metavar="FILE.csv",

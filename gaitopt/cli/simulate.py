@@ -39,8 +39,9 @@ def register(sub: Any) -> None:
                          "velocity.")
     add_gait_options(sim)
     sim.add_argument("--schedule", metavar="FILE.toml", help="simulate a schedule instead of "
-                     "one gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides, run "
-                     "in sequence with transition strides between them (the gait options and "
+                     "one gait: [[leg]] tables of Am, Om, phim (deg), tp (s) and strides (or "
+                     "gait = a gait file of either family, free-form included), run in "
+                     "sequence with transition strides between them (the gait options and "
                      "--steps do not apply); at most 1000 legs and 10000 strides in all")
     sim.add_argument("--steps", type=int, default=None, help=f"stance phases to simulate, "
                      f"1..{MAX_STEPS} (default 8; the steady velocity leaves the first stride "

@@ -143,7 +143,8 @@ class Sidecar:
         Raises
         ------
         InputError
-            For a free-form gait's table (schedules are of sinusoidal gaits).
+            For a free-form gait's own table (not a schedule's: a schedule's legs may be
+            free-form, its sidecar lists them).
         """
         if self.schedule:
             return Schedule.from_dicts(self.schedule, "sidecar schedule")
