@@ -235,6 +235,9 @@ def test_export_of_a_schedule_with_a_free_form_leg(ff_schedule, tmp_path, capsys
     ref_sim = simulate_schedule(sch, ROBOT)
     d = json.loads(stdout)
     assert np.hypot(*(np.array(d["final_foothold_m"]) - ref_sim.final_foothold)) < 0.01
+    # grab recovery re-plans with sinusoidal gaits: refused in one line
+    code, stdout, err = run(capsys, "controller", str(out), "--fail-grab", "2", "--recover")
+    assert code == 2 and "free-form legs" in err and err.count("\n") == 1, err
 
 
 def test_a_transition_that_would_reverse_a_crank_takes_more_strides():
@@ -252,3 +255,24 @@ def test_a_transition_that_would_reverse_a_crank_takes_more_strides():
     assert transition_motor_speeds(fast_slow, slow_fast, ROBOT, m)["arm_min"] > 0
     with pytest.raises(InputError, match="leg 2: the transition of 1 stride.*reverses an arm"):
         resolve_schedule(Schedule((Leg(fast_slow, 1), Leg(slow_fast, 1, 1))), ROBOT)
+
+
+def test_a_free_form_leg_dict_reads_back_and_bad_values_are_one_line():
+    """The sidecar's schedule (Leg.to_dict of a free-form leg) reads back as the same gait;
+    a bad value of such a dict names the leg and the key."""
+    sch = Schedule((Leg(A, 2), Leg(hand_made(), 3, 2)))
+    back = Schedule.from_dicts(sch.to_dicts())
+    g = back.legs[1].gait
+    assert isinstance(g, FreeFormGait) and back.legs[1].transition_strides == 2
+    np.testing.assert_allclose(g.vector(), hand_made().vector(), rtol=1e-15, atol=1e-17)
+    good = sch.to_dicts()[1]
+    for key, value, needle in (("Om", 10**400, "leg 1: Om must be a finite number"),
+                               ("tp", "1", "leg 1: tp must be a number"),
+                               ("crank_cos_deg", [float("nan"), 0.0], "crank_cos_deg[0]"),
+                               ("sprawl_sin_deg", 3.0, "sprawl_sin_deg must be a list"),
+                               ("speed", 1.0, "unknown key 'speed'")):
+        with pytest.raises(InputError) as exc:
+            Schedule.from_dicts([{**good, key: value}])
+        assert needle in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+    with pytest.raises(InputError, match="leg 1: missing key.*crank_sin_deg"):
+        Schedule.from_dicts([{k: v for k, v in good.items() if k != "crank_sin_deg"}])

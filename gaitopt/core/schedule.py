@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitopt.core.errors import InputError
-from gaitopt.core.fileio import check_keys, fmt, read_toml
+from gaitopt.core.fileio import check_keys, fmt, is_finite_number, read_toml
 from gaitopt.core.freeform import FreeFormGait, gait_from_dict
 from gaitopt.core.gait import Gait
 
@@ -245,8 +245,8 @@ class Schedule:
                     m = int(m)
                 if strides == 0:
                     raise InputError(f"strides = 0 must be an integer in 1..{MAX_STRIDES}")
-                gait = (gait_from_dict({k: d[k] for k in FREEFORM_LEG_KEYS[:7]}, "gait")
-                        if free else Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]))
+                gait = (_freeform_leg_gait(d) if free
+                        else Gait.from_degrees(d["Am"], d["Om"], d["phim"], d["tp"]))
                 out.append(Leg(gait, strides, m))
             except InputError as exc:
                 raise InputError(f"{label}: {exc}") from None
@@ -302,6 +302,29 @@ class Schedule:
         """Duration of the whole schedule, s (transitions included)."""
         return math.fsum(s.duration for s in self.strides())
 
+
+
+def _freeform_leg_gait(d: Mapping[str, Any]) -> FreeFormGait:
+    """The free-form gait of a leg dict (tp s, Om and the coefficient lists in deg), every
+    value checked to be a finite number first (a huge integer, a string, a NaN: one line)."""
+    for key in ("tp", "Om"):
+        _check_number(d[key], key)
+    for key in FREEFORM_LEG_KEYS[3:7]:
+        if not isinstance(d[key], list):
+            raise InputError(f"{key} must be a list of numbers (deg), got {fmt(d[key])}")
+        for j, v in enumerate(d[key]):
+            _check_number(v, f"{key}[{j}]")
+    gait = gait_from_dict({k: d[k] for k in FREEFORM_LEG_KEYS[:7]}, "gait")
+    if not isinstance(gait, FreeFormGait):  # kind = "free-form" was checked: cannot happen
+        raise InputError("a free-form leg must have kind = \"free-form\"")
+    return gait
+
+
+def _check_number(v: Any, key: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{key} must be a number, got {fmt(v)}")
+    if not is_finite_number(v):
+        raise InputError(f"{key} must be a finite number, got {fmt(v)}")
 
 
 def load_schedule(path: str | Path) -> Schedule:
