@@ -276,3 +276,21 @@ def test_a_free_form_leg_dict_reads_back_and_bad_values_are_one_line():
         assert needle in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
     with pytest.raises(InputError, match="leg 1: missing key.*crank_sin_deg"):
         Schedule.from_dicts([{k: v for k, v in good.items() if k != "crank_sin_deg"}])
+
+
+def test_ideal_closed_loop_on_a_table_that_starts_with_a_free_form_leg(tmp_path):
+    """The table's checks read the free-form first leg (its ramp start, its sprawl range):
+    they raised KeyError 'Am' on such a sidecar."""
+    from gaitopt.export import schedule_setpoints, write_setpoints
+    from gaitopt.sim.closedloop import run_closed_loop
+
+    sch = Schedule((Leg(hand_made(), 2), Leg(B, 2)))
+    path = write_setpoints(schedule_setpoints(sch, ROBOT, check_hardware=False),
+                           tmp_path / "t.csv")
+    ref = simulate_schedule(sch, ROBOT)
+    res = run_closed_loop(path, ROBOT, ideal=True, reference=ref)
+    assert res.success, res.message
+    assert len(res.footholds) == len(ref.footholds)
+    # ~1 cm: the spin-up into a free-form gait leaves the body swinging unlike the
+    # simulation's start at rest (a free-form gait's own table does the same: 9 mm)
+    assert np.max(np.hypot(*(res.footholds - ref.footholds).T)) < 0.02

@@ -263,29 +263,29 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     """
     if meta.free_form and not (meta.schedule and len(meta.schedule) > 1):
         return _free_form_ranges(meta, robot)
-    g = meta.gait
-    am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
     home = robot.home_sprawl
-    w = 2 * math.pi / tp
     s_end = (meta.rows - 1) / meta.rate_hz - meta.gait_start_s
-    start = robot.N * (-w * meta.ramp["spin_up_s"] / 2 + om - home)
     if meta.schedule and len(meta.schedule) > 1:
         # Several legs: the crank turns one revolution per stride (phase 2 pi sigma, eq. 15)
-        # and the offset and swing blend between the legs' (convex combinations), so the
-        # sprawl stays within the widest offset +- the largest swing.
-        # A free-form leg (and a transition into or out of one) blends whole profiles, so
-        # the sprawl stays within the legs' widest range and a crank's rotation within
-        # 2 pi sigma +- the largest bound of the legs' crank series.
+        # and the legs' profiles blend (convex combinations: offset and swing, or a
+        # free-form leg's whole profiles), so the sprawl stays within the legs' widest range
+        # and a crank's rotation within 2 pi sigma +- the largest bound of their crank
+        # series (0 for sinusoids).
         schedule = meta.schedule_obj()
+        start = _ramp_start(schedule.legs[0].gait, meta, robot)
         oms = [leg.gait.Om for leg in schedule.legs]
         ranges = [_sprawl_bounds(leg.gait) for leg in schedule.legs]
         dev = max(_crank_bound(leg.gait) for leg in schedule.legs)
         n_strides = len(schedule.strides())
         tick = 2 * math.pi / meta.rate_hz / min(leg.gait.tp for leg in schedule.legs)
-        arm = [0.0, start, robot.N * (2 * math.pi * n_strides + tick + max(oms) + dev - home),
+        arm = [0.0, *start, robot.N * (2 * math.pi * n_strides + tick + max(oms) + dev - home),
                robot.N * (min(oms) - dev - home)]
         lo, hi = min(r[0] for r in ranges), max(r[1] for r in ranges)
     else:
+        g = meta.gait
+        am, om, tp = math.radians(g["Am"]), math.radians(g["Om"]), g["tp"]
+        w = 2 * math.pi / tp
+        start = robot.N * (-w * meta.ramp["spin_up_s"] / 2 + om - home)
         arm = [0.0, start, robot.N * (w * s_end + om - home)]
         lo, hi = om - am, om + am
     spr = (robot.Ns * (min(lo, home) - home), robot.Ns * (max(hi, home) - home))
@@ -293,6 +293,17 @@ def allowed_ranges(meta: Sidecar, robot: RobotParams) -> dict[str, tuple[float, 
     spr_why = "home and the sidecar's sprawl range Om-Am..Om+Am, times Ns"
     return {"phi_L": (min(arm), max(arm), arm_why), "phi_R": (min(arm), max(arm), arm_why),
             "phi_S": (*spr, spr_why)}
+
+
+def _ramp_start(gait: Gait | FreeFormGait, meta: Sidecar, robot: RobotParams) -> list[float]:
+    """The arm motor angles (rad) where the first gait's play starts, at gait time -spin_up / 2
+    (eq. 15): N (omega s + Om - home), or a free-form crank's N (rho + Om - home) (both)."""
+    s0 = -meta.ramp["spin_up_s"] / 2
+    if isinstance(gait, FreeFormGait):
+        return [float(robot.N * (gait.crank(s0 / gait.tp, 0, side) - shift + gait.Om
+                                 - robot.home_sprawl))
+                for side, shift in ((1, 0.0), (-1, math.pi))]
+    return [robot.N * (2 * math.pi * s0 / gait.tp + gait.Om - robot.home_sprawl)]
 
 
 def _sprawl_bounds(gait: Gait | FreeFormGait) -> tuple[float, float]:
