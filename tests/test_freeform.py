@@ -419,6 +419,36 @@ def test_fit_takes_a_free_form_gait_file(tmp_path, capsys):
     assert code == 2 and "drop --Am" in err
 
 
+def test_a_runs_file_takes_gait_files_beside_numbers(tmp_path, capsys):
+    """A runs file's [[run]] may give its gait as a file (here free-form) or as numbers
+    (here sinusoidal): the fit of both runs recovers the F, C they were recorded with."""
+    from gaitopt.fit.synthetic import synthetic_recording, write_recording
+
+    true = ROBOT.replace(F=3.0, C=21.0)
+    g = hand_made(0.9)
+    t, xy = synthetic_recording(g, true, duration=5.0, rate=60, noise=0.002,
+                                time_offset=0.7, seed=1)
+    write_recording(tmp_path / "ff.csv", t, xy)
+    t, xy = synthetic_recording(Gait.from_degrees(0, -5, 180, 1.2), true, duration=5.0,
+                                rate=60, noise=0.002, time_offset=0.4, seed=2)
+    write_recording(tmp_path / "sin.csv", t, xy)
+    write_gait(tmp_path / "g.toml", g)
+    runs = tmp_path / "runs.toml"
+    runs.write_text('[[run]]\nfile = "ff.csv"\ngait = "g.toml"\n'
+                    '[[run]]\nfile = "sin.csv"\nAm = 0\nOm = -5\nphim = 180\ntp = 1.2\n')
+    code, out, err = run(capsys, "fit", "--runs", str(runs), "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    for name, value in (("F", 3.0), ("C", 21.0)):
+        assert abs(d["params"][name] - value) < 3 * d["stderr"][name] + 0.02 * value
+    assert [r["time_offset_s"] for r in d["runs"]] == pytest.approx([0.7, 0.4], abs=0.01)
+    for bad, needle in (('gait = "g.toml"\ntp = 1.0', "drop tp"),
+                        ('gait = "missing.toml"', "run 1"), ("gait = 3", "gait must be")):
+        runs.write_text(f'[[run]]\nfile = "ff.csv"\n{bad}\n')
+        code, out, err = run(capsys, "fit", "--runs", str(runs))
+        assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_grab_recovery_refuses_a_free_form_table(tmp_path, capsys):
     table = write_setpoints(setpoints(hand_made(0.9), ROBOT, strides=3, check_hardware=False),
                             tmp_path / "ff.csv")

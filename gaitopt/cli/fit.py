@@ -36,8 +36,8 @@ def register(sub: Any) -> None:
                     help="one recorded climb (give its gait with --Am --Om --phim --tp or "
                     "--gait)")
     fp.add_argument("--runs", metavar="RUNS.toml", help="several runs: [[run]] tables with "
-                    "file (relative to the TOML), Am, Om, phim (deg), tp (s), optional "
-                    "theta_b0 (deg), time_offset_s (s), origin_m ([x, y] m)")
+                    "file (relative to the TOML), Am, Om, phim (deg), tp (s) or gait (a gait "
+                    "file), optional theta_b0 (deg), time_offset_s (s), origin_m ([x, y] m)")
     gg = fp.add_argument_group("gait of the recording (with CLIMB.csv)")
     for name, unit, text in _GAIT:
         gg.add_argument(f"--{name}", type=float, metavar=unit.upper(),

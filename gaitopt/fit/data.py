@@ -57,7 +57,8 @@ MIN_EXTENT = {"t": 1.0, "x": 1.0, "y": 1.0}
 MAX_CELL = {"t": 1e10, "x": 1e4, "y": 1e4}
 UNITS = {"t": "s", "x": "m", "y": "m"}
 #: Keys of a ``[[run]]`` table of a runs file (angles deg, times s, lengths m).
-RUN_KEYS = ("file", "Am", "Om", "phim", "tp", "theta_b0", "time_offset_s", "origin_m")
+RUN_KEYS = ("file", "gait", "Am", "Om", "phim", "tp", "theta_b0", "time_offset_s",
+            "origin_m")
 _TOL = 1e-9
 
 
@@ -335,12 +336,32 @@ def _run_number(table: dict, key: str, where: str, unit: str, default: float | N
     return float(v)
 
 
+def _run_gait(tab: dict, path: Path, where: str) -> Gait | FreeFormGait:
+    """The gait of a ``[[run]]`` table: its Am, Om, phim, tp or its ``gait`` file."""
+    if "gait" not in tab:
+        return Gait.from_degrees(*(_run_number(tab, k, where, "s" if k == "tp" else "deg")
+                                   for k in ("Am", "Om", "phim", "tp")))
+    from gaitopt.core.gaitfile import load_gait
+
+    clash = [k for k in ("Am", "Om", "phim", "tp") if k in tab]
+    if clash:
+        raise InputError(f"{where}: gait = FILE gives the whole gait: drop {', '.join(clash)}")
+    if not isinstance(tab["gait"], str) or not tab["gait"]:
+        raise InputError(f"{where}: gait must be the name of a gait file (relative to "
+                         f"{path.parent}), got {fmt(tab['gait'])}")
+    try:
+        return load_gait(path.parent / tab["gait"])[0]
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
 def load_runs(path: str | Path, robot: RobotParams) -> list[Run]:
     """Read a runs file: ``[[run]]`` tables of a recording and its gait.
 
-    Each table has ``file`` (a CSV, relative to the TOML's folder), ``Am``, ``Om``,
-    ``phim`` (deg) and ``tp`` (s), and optionally ``theta_b0`` (deg, default 0),
-    ``time_offset_s`` (s) and ``origin_m`` ([x, y] m) when those are known.
+    Each table has ``file`` (a CSV, relative to the TOML's folder) and its gait: ``Am``,
+    ``Om``, ``phim`` (deg) and ``tp`` (s), or ``gait`` (a gait file of either kind,
+    sinusoidal or free-form, relative to the TOML's folder), and optionally ``theta_b0``
+    (deg, default 0), ``time_offset_s`` (s) and ``origin_m`` ([x, y] m) when those are known.
 
     Raises
     ------
@@ -362,8 +383,7 @@ def load_runs(path: str | Path, robot: RobotParams) -> list[Run]:
         if not isinstance(f, str) or not f:
             raise InputError(f"{where}: missing key file (the recording's CSV, relative to "
                              f"{p.parent})")
-        gait = Gait.from_degrees(*(_run_number(tab, k, where, "s" if k == "tp" else "deg")
-                                   for k in ("Am", "Om", "phim", "tp")))
+        gait = _run_gait(tab, p, where)
         off = tab.get("time_offset_s")
         if off is not None:
             off = _run_number(tab, "time_offset_s", where, "s")
