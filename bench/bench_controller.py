@@ -169,20 +169,30 @@ def main() -> None:
         times: dict[str, list[float]] = {k: [] for k in keys}
         export_path = work / "export.csv"
         for _ in range(args.repeats):
-            t0 = clock(); tab = setpoints(gait, robot, strides=STRIDES); t1 = clock()
-            write_setpoints(tab, export_path, force=True); t2 = clock()
+            t0 = clock()
+            tab = setpoints(gait, robot, strides=STRIDES)
+            t1 = clock()
+            write_setpoints(tab, export_path, force=True)
+            t2 = clock()
             times["setpoints"].append(t1 - t0)
             times["write"].append(t2 - t1)
-            t0 = clock(); tb = load_table(table_path, robot); t1 = clock()
-            PositionLoop(tb, robot); t2 = clock()
+            t0 = clock()
+            tb = load_table(table_path, robot)
+            t1 = clock()
+            PositionLoop(tb, robot)
+            t2 = clock()
             times["load"].append(t1 - t0)
             times["setup"].append(t2 - t1)
             for k, kw in runs.items():
-                t0 = clock(); r = run_closed_loop(table_path, robot, **kw); t1 = clock()
+                t0 = clock()
+                r = run_closed_loop(table_path, robot, **kw)
+                t1 = clock()
                 times[f"{k}_total"].append(t1 - t0)
                 times[f"{k}_wall"].append(r.wall_time_s)
                 if k == "default":
-                    t0 = clock(); r.to_dict(); times["to_dict"].append(clock() - t0)
+                    t0 = clock()
+                    r.to_dict()
+                    times["to_dict"].append(clock() - t0)
             t0 = clock()
             for _ in range(args.sim_calls):
                 g.simulate(gait, robot, steps=STEPS)

@@ -61,9 +61,9 @@ def main() -> None:
     for h in HEADINGS:
         kin_t, hw_t = [], []
         for _ in range(REPEATS):  # interleaved
-            t, kin = timed(lambda: opt.solve(Problem(heading_deg=h, hardware_limits=False)))
+            t, kin = timed(lambda h=h: opt.solve(Problem(heading_deg=h, hardware_limits=False)))
             kin_t.append(t)
-            t, hw = timed(lambda: opt.solve(Problem(heading_deg=h)))
+            t, hw = timed(lambda h=h: opt.solve(Problem(heading_deg=h)))
             hw_t.append(t)
         mk, mh = statistics.median(kin_t), statistics.median(hw_t)
         nominal_warm[h] = mh
@@ -80,12 +80,12 @@ def main() -> None:
     for h in ROBUST_HEADINGS:
         ts = []
         for _ in range(REPEATS):
-            t, sol = timed(lambda: opt.solve(Problem(heading_deg=h, robust=box)))
+            t, sol = timed(lambda h=h: opt.solve(Problem(heading_deg=h, robust=box)))
             ts.append(t)
         m = statistics.median(ts)
         robust_warm.append(m)
         nom = nominal_warm.get(h) or statistics.median(
-            timed(lambda: opt.solve(Problem(heading_deg=h)))[0] for _ in range(REPEATS))
+            timed(lambda h=h: opt.solve(Problem(heading_deg=h)))[0] for _ in range(REPEATS))
         print(f"| {h} | {sol.worst_speed:.4f} | {sol.worst_heading_error_deg:.2f} | "
               f"{', '.join(map(str, sol.iterations))} | {nom:.3f} | {m:.3f} | {m / nom:.1f} |")
     print(f"\nrobust warm over {len(box)} scenarios: median {statistics.median(robust_warm):.2f} s,"

@@ -103,8 +103,11 @@ def main() -> None:
     times: dict[str, list[float]] = {"default": [], "explicit": []}
     clock = time.perf_counter
     for _ in range(args.calls):
-        t0 = clock(); gaitopt.simulate(gait); t1 = clock()
-        gaitopt.simulate(gait, robot); t2 = clock()
+        t0 = clock()
+        gaitopt.simulate(gait)
+        t1 = clock()
+        gaitopt.simulate(gait, robot)
+        t2 = clock()
         times["default"].append(t1 - t0)
         times["explicit"].append(t2 - t1)
     med = {k: float(np.median(v)) * 1e3 for k, v in times.items()}

@@ -176,7 +176,9 @@ def main() -> None:
         lm = None
         for rep in range(max(args.reps_gaitopt, args.reps_scipy)):
             if rep < args.reps_gaitopt:
-                t0 = clock(); res = fit(runs, robot); t_fit.append(clock() - t0)
+                t0 = clock()
+                res = fit(runs, robot)
+                t_fit.append(clock() - t0)
                 t0 = clock()
                 lm = levenberg_marquardt(cal.residuals, z0, cal.z_lo, cal.z_hi)
                 t_lm.append(clock() - t0)

@@ -61,7 +61,7 @@ def main() -> None:
 
     # 1. warm re-solve vs cold solve (and vs the same re-solve in CasADi's evaluator), interleaved
     warm, warm_vm, cold, iters = [], [], [], []
-    for r in range(REPEATS):
+    for _ in range(REPEATS):
         fresh = GaitLibrary(robot, headings_deg=HEADINGS)
         fresh_vm = GaitLibrary(robot, headings_deg=HEADINGS, compiled=False)
         for h in (7.5, 52.5, 97.5, 142.5, -127.5):
@@ -77,12 +77,12 @@ def main() -> None:
         cold.append(clock() - t)
     # 2. plan through two waypoints: warm library vs building the library cold
     plans, builds = [], []
-    for r in range(REPEATS):
+    for _ in range(REPEATS):
         t = clock()
         fresh = GaitLibrary(robot, headings_deg=HEADINGS)
         plan = plan_path(GOAL, VIA, library=fresh)
         plans.append(clock() - t)
-    for r in range(2):
+    for _ in range(2):
         t = clock()
         GaitLibrary(robot, headings_deg=HEADINGS, cache=False)
         builds.append(clock() - t)

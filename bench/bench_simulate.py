@@ -140,12 +140,17 @@ def main() -> None:
     clock = time.perf_counter
     for _ in range(args.reps_scipy):
         for _ in range(per_round):
-            t0 = clock(); g.simulate(gait, robot, steps=STEPS); t1 = clock()
-            raw(p, 0.0); t2 = clock()
+            t0 = clock()
+            g.simulate(gait, robot, steps=STEPS)
+            t1 = clock()
+            raw(p, 0.0)
+            t2 = clock()
             times["gaitopt"].append(t1 - t0)
             times["raw"].append(t2 - t1)
         for meth in chosen:
-            t0 = clock(); run_scipy(meth); times[meth].append(clock() - t0)
+            t0 = clock()
+            run_scipy(meth)
+            times[meth].append(clock() - t0)
     med = {k: float(np.median(v)) for k, v in times.items()}
     q = {k: (float(np.percentile(v, 25)), float(np.percentile(v, 75))) for k, v in times.items()}
 

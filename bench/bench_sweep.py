@@ -81,11 +81,15 @@ def main() -> None:
                                      ("sweep", "sweep1", "csv", "simulate", "buffer", "dm")}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
-            t0 = clock(); sw.sweep(grid, robot, STEPS); times["sweep"].append(clock() - t0)
-            t0 = clock(); sw.sweep(grid, robot, STEPS, threads=1)
+            t0 = clock()
+            sw.sweep(grid, robot, STEPS)
+            times["sweep"].append(clock() - t0)
+            t0 = clock()
+            sw.sweep(grid, robot, STEPS, threads=1)
             times["sweep1"].append(clock() - t0)
             out = Path(tmp, f"s{r}.csv")
-            t0 = clock(); sw.sweep_to_csv(out, grid, robot, STEPS)
+            t0 = clock()
+            sw.sweep_to_csv(out, grid, robot, STEPS)
             times["csv"].append(clock() - t0)
             t0 = clock()
             for gt in gaits:
