@@ -48,9 +48,9 @@ from gaitopt.core.robot import RobotParams
 from gaitopt.core.schedule import MAX_TRANSITION_STRIDES, Stride, blend
 
 from .freeform import profiles
-from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
+from .kinematics import LEFT, RIGHT, body_angle
 from .params import N_PARAM, param_vector, unpack
-from .phase import phase_rk4, stride_time
+from .phase import MOTION_NAMES, phase_motion_outputs, phase_rk4, stride_time
 from .reset import switch_state
 
 __all__ = ["as_freeform", "blended_motor_angles", "blended_profiles", "freeform_parameters",
@@ -101,21 +101,10 @@ def phase_motion(harmonics: int = K_MAX) -> ca.Function:
     wB = ca.vertcat(qB["tp"], qB["Om"], hB)
     thm, rho_l, rho_r, om, tp = blended_profiles(sigma, win[0] + win[1] * sigma, wA, wB,
                                                  harmonics)
-    swing = thm - om  # the slider's rail turns with the sprawl
-    u_l = crank_slider(rho_l - swing, qA)  # (14)
-    u_r = crank_slider(rho_r - swing, qA)
-    r_l, psi_l = hand_geometry(u_l, thm, qA)  # (1), (4)
-    r_r, psi_r = hand_geometry(u_r, thm, qA)
-
-    def d(e: ca.SX) -> ca.SX:
-        return ca.jacobian(e, sigma) / tp  # d/dt = (1/tp(sigma)) d/dsigma, by AD
-
-    outs = [u_l, u_r, thm, r_l, r_r, psi_l, psi_r, d(r_l), d(r_r), d(d(psi_l)), d(d(psi_r)),
-            d(d(thm)), tp]
-    names = ["uL", "uR", "thm", "rL", "rR", "psiL", "psiR", "rdL", "rdR", "psiddL", "psiddR",
-             "thmdd", "tp"]
+    swing = thm - om  # the slider's rail turns with the sprawl (14)
+    outs = phase_motion_outputs(sigma, rho_l - swing, rho_r - swing, thm, tp, qA)
     return ca.Function(f"freeform_phase_motion_{harmonics}", [sigma, pA, hA, pB, hB, win], outs,
-                       ["sigma", "pA", "hA", "pB", "hB", "win"], names)
+                       ["sigma", "pA", "hA", "pB", "hB", "win"], MOTION_NAMES)
 
 
 def _side_terms(side: int, sigma: Any, args: list[Any], harmonics: int) -> dict[str, Any]:

@@ -54,9 +54,9 @@ from gaitopt.core.schedule import MAX_TRANSITION_STRIDES, Leg, Schedule, Stride,
 
 from . import freeform_transition as fft
 from .drive import peak_motor_speeds
-from .kinematics import LEFT, RIGHT, body_angle, crank_slider, hand_geometry
+from .kinematics import LEFT, RIGHT, body_angle
 from .params import GAIT_NAMES, N_PARAM, param_vector, unpack
-from .phase import phase_rk4, stride_time
+from .phase import MOTION_NAMES, phase_motion_outputs, phase_rk4, stride_time
 from .reset import switch_state
 
 _CA = SimpleNamespace(cos=ca.cos, sin=ca.sin, atan2=ca.atan2)
@@ -157,21 +157,10 @@ def phase_motion() -> ca.Function:
                      [qB[n] for n in GAIT_NAMES])
     thm = phase_sprawl(sigma, w)  # (13) in phase
     c_left = 2 * ca.pi * sigma - (thm - w["Om"])  # (14) left crank, in phase
-    u_l = crank_slider(c_left, qA)
-    u_r = crank_slider(c_left + ca.pi, qA)  # (14) right crank, half a turn later
-    r_l, psi_l = hand_geometry(u_l, thm, qA)  # (1), (4)
-    r_r, psi_r = hand_geometry(u_r, thm, qA)
-    tp = w["tp"]
-
-    def d(e: ca.SX) -> ca.SX:
-        return ca.jacobian(e, sigma) / tp  # d/dt = (1/tp(sigma)) d/dsigma, by AD
-
-    outs = [u_l, u_r, thm, r_l, r_r, psi_l, psi_r, d(r_l), d(r_r), d(d(psi_l)), d(d(psi_r)),
-            d(d(thm)), tp]
-    names = ["uL", "uR", "thm", "rL", "rR", "psiL", "psiR", "rdL", "rdR", "psiddL", "psiddR",
-             "thmdd", "tp"]
+    # (14) the right crank half a turn later
+    outs = phase_motion_outputs(sigma, c_left, c_left + ca.pi, thm, w["tp"], qA)
     return ca.Function("phase_motion", [sigma, pA, pB, win], outs, ["sigma", "pA", "pB", "win"],
-                       names)
+                       MOTION_NAMES)
 
 
 def _side_terms(side: int, sigma: Any, pA: Any, pB: Any, win: Any) -> dict[str, Any]:
