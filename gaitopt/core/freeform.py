@@ -37,7 +37,7 @@ import numpy as np
 
 from gaitopt.core.errors import InputError
 from gaitopt.core.fileio import fmt
-from gaitopt.core.gait import TP_MAX, TP_MIN, Gait
+from gaitopt.core.gait import TP_MAX, TP_MIN, Gait, check_sprawl_and_period
 from gaitopt.core.robot import RobotParams
 
 #: Largest number of harmonics of a free-form profile (the bound of ``--harmonics``).
@@ -352,21 +352,7 @@ class FreeFormGait:
     def check_limits(self, robot: RobotParams) -> None:
         """Raise InputError when the gait leaves the robot file's ``[limits]``: the sprawl
         range (its true extremes, 1e-6 deg tolerance), tp, and the motor speed limits."""
-        s_lo, s_hi = (math.degrees(v) for v in self.sprawl_range())
-        smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
-        src, out = robot.source, "outside the robot's limits"
-        if s_lo < smin - 1e-6:
-            raise InputError(f"the gait's sprawl reaches {fmt(s_lo)} deg, {out}: below "
-                             f"limits.sprawl_min_deg = {fmt(smin)} deg of {src}")
-        if s_hi > smax + 1e-6:
-            raise InputError(f"the gait's sprawl reaches {fmt(s_hi)} deg, {out}: above "
-                             f"limits.sprawl_max_deg = {fmt(smax)} deg of {src}")
-        if self.tp < robot.tp_min - 1e-9:
-            raise InputError(f"tp = {fmt(self.tp)} s is {out}: below limits.tp_min = "
-                             f"{fmt(robot.tp_min)} s of {src}")
-        if self.tp > robot.tp_max + 1e-9:
-            raise InputError(f"tp = {fmt(self.tp)} s is {out}: above limits.tp_max = "
-                             f"{fmt(robot.tp_max)} s of {src}")
+        check_sprawl_and_period(*self.sprawl_range(), self.tp, robot)
 
     def swing(self) -> tuple[float, float]:
         """(half the sprawl's range, its centre), rad: the free-form Am and Om equivalents."""

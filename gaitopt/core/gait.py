@@ -25,6 +25,30 @@ TP_MIN = 0.1
 TP_MAX = 20.0
 
 
+def check_sprawl_and_period(lo: float, hi: float, tp: float, robot: RobotParams,
+                            names: tuple[str, str] = ("", "")) -> None:
+    """Raise InputError when a gait's sprawl range lo..hi (rad) or period tp (s) leaves the
+    robot file's ``[limits]`` (sprawl_min_deg, sprawl_max_deg, tp_min, tp_max), with a
+    tolerance of 1e-6 deg and 1e-9 s that lets an optimised gait on a limit through; the
+    message names the limit and the robot file, ``names`` what the two ends are (e.g.
+    ``"Om - Am = "``). Both gait families check their limits here."""
+    lo, hi = math.degrees(lo), math.degrees(hi)
+    smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
+    src, out = robot.source, "outside the robot's limits"
+    if lo < smin - 1e-6:
+        raise InputError(f"the gait's sprawl reaches {names[0]}{fmt(lo)} deg, {out}: below "
+                         f"limits.sprawl_min_deg = {fmt(smin)} deg of {src}")
+    if hi > smax + 1e-6:
+        raise InputError(f"the gait's sprawl reaches {names[1]}{fmt(hi)} deg, {out}: above "
+                         f"limits.sprawl_max_deg = {fmt(smax)} deg of {src}")
+    if tp < robot.tp_min - 1e-9:
+        raise InputError(f"tp = {fmt(tp)} s is {out}: below limits.tp_min = "
+                         f"{fmt(robot.tp_min)} s of {src}")
+    if tp > robot.tp_max + 1e-9:
+        raise InputError(f"tp = {fmt(tp)} s is {out}: above limits.tp_max = "
+                         f"{fmt(robot.tp_max)} s of {src}")
+
+
 @dataclass(frozen=True)
 class Gait:
     """The four gait parameters, SI units.
@@ -100,21 +124,8 @@ class Gait:
         lets an optimised gait that sits on a limit through. The message names the limit
         (``limits.sprawl_min_deg`` ...) and the robot file.
         """
-        lo, hi = math.degrees(self.Om - self.Am), math.degrees(self.Om + self.Am)
-        smin, smax = math.degrees(robot.sprawl_min), math.degrees(robot.sprawl_max)
-        src, out = robot.source, "outside the robot's limits"
-        if lo < smin - 1e-6:
-            raise InputError(f"the gait's sprawl reaches Om - Am = {fmt(lo)} deg, {out}: below "
-                             f"limits.sprawl_min_deg = {fmt(smin)} deg of {src}")
-        if hi > smax + 1e-6:
-            raise InputError(f"the gait's sprawl reaches Om + Am = {fmt(hi)} deg, {out}: above "
-                             f"limits.sprawl_max_deg = {fmt(smax)} deg of {src}")
-        if self.tp < robot.tp_min - 1e-9:
-            raise InputError(f"tp = {fmt(self.tp)} s is {out}: below limits.tp_min = "
-                             f"{fmt(robot.tp_min)} s of {src}")
-        if self.tp > robot.tp_max + 1e-9:
-            raise InputError(f"tp = {fmt(self.tp)} s is {out}: above limits.tp_max = "
-                             f"{fmt(robot.tp_max)} s of {src}")
+        check_sprawl_and_period(self.Om - self.Am, self.Om + self.Am, self.tp, robot,
+                                ("Om - Am = ", "Om + Am = "))
 
     def check_geometry(self, robot: RobotParams) -> None:
         """Raise InputError when the sprawl swing makes the arm geometry degenerate.
