@@ -33,7 +33,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from gaitopt import model
 from gaitopt.model.codegen import (
     build_identity,
     cache_dir,
@@ -42,6 +41,7 @@ from gaitopt.model.codegen import (
     source_identity,
 )
 from gaitopt.optim.compiled_nlp import NLP_FUNCTIONS
+from gaitopt.optim.layout import join_decision, split_decision
 from gaitopt.optim.terms import Rows
 
 #: Format of the layout files (bumped when their content changes).
@@ -209,15 +209,11 @@ class StrideLayout:
     def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A numeric decision vector as (gait (4,), XL (2, M), XR (2, M)), as
         :meth:`gaitopt.optim.shooting.Transcription.split`."""
-        m, ng = self.nodes, model.N_GAIT
-        z = np.asarray(z, dtype=float).ravel()
-        return (z[:ng], z[ng:ng + 2 * m].reshape(2, m, order="F"),
-                z[ng + 2 * m:].reshape(2, m, order="F"))
+        return split_decision(z, self.nodes)
 
     def join(self, gait: np.ndarray, XL: np.ndarray, XR: np.ndarray) -> np.ndarray:
         """The decision vector of a gait (4,) and node states (2, M) each: inverse of split."""
-        return np.concatenate([np.asarray(gait, float).ravel(), np.ravel(XL, order="F"),
-                               np.ravel(XR, order="F")])
+        return join_decision(gait, XL, XR)
 
 
 def robot_values(robot: Any) -> dict[str, Any]:

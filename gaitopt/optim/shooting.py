@@ -20,6 +20,7 @@ import numpy as np
 
 from gaitopt import model
 from gaitopt.model import stance
+from gaitopt.optim.layout import join_decision, split_decision
 
 
 @dataclass(frozen=True)
@@ -75,15 +76,11 @@ class Transcription:
 
     def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A numeric decision vector as (gait (4,), XL (2, M), XR (2, M))."""
-        m, ng = self.nodes, model.N_GAIT
-        z = np.asarray(z, dtype=float).ravel()
-        return (z[:ng], z[ng:ng + 2 * m].reshape(2, m, order="F"),
-                z[ng + 2 * m:].reshape(2, m, order="F"))
+        return split_decision(z, self.nodes)
 
     def join(self, gait: np.ndarray, XL: np.ndarray, XR: np.ndarray) -> np.ndarray:
         """The decision vector of a gait (4,) and node states (2, M) each: inverse of split."""
-        return np.concatenate([np.asarray(gait, float).ravel(), np.ravel(XL, order="F"),
-                               np.ravel(XR, order="F")])
+        return join_decision(gait, XL, XR)
 
 
 def _substeps(nodes: int) -> int:
