@@ -45,11 +45,13 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from machine import cpu_name  # bench/machine.py (the script's own folder)
 
 import gaitopt as g
 from gaitopt.controller import PositionLoop, load_table
 from gaitopt.export import setpoints, write_setpoints
-from gaitopt.sim.closedloop import _callers, run_closed_loop
+from gaitopt.sim.closedloop import run_closed_loop
+from gaitopt.sim.plant import callers as plant_callers
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STRIDES = 4
@@ -91,19 +93,6 @@ def cli_timing(cache: str, table: Path) -> tuple[float, int, str]:
     return time.perf_counter() - t0, proc.returncode, err
 
 
-def cpu_name() -> str:
-    try:
-        info = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor() or "unknown CPU"
-    fields = {}
-    for line in info.splitlines():
-        if ":" in line:
-            k, v = (s.strip() for s in line.split(":", 1))
-            fields.setdefault(k, v)
-    avx = ", AVX-512" if "avx512f" in fields.get("flags", "") else ""
-    return (f"{fields.get('model name', '?')} (family {fields.get('cpu family', '?')}, model "
-            f"{fields.get('model', '?')}{avx})")
 
 
 def stats(v: list[float]) -> tuple[float, float, float]:
@@ -153,7 +142,7 @@ def main() -> None:
             if not r.success:
                 raise SystemExit(f"closed-loop run {k} failed: {r.message}")
         mi = micro_inputs(table_path, robot)
-        _, step = _callers()  # its buffers hold the state the last warm-up run left
+        _, step = plant_callers()  # its buffers hold the state the last warm-up run left
         loop = PositionLoop(mi["table"], robot)
         pieces = {
             "p_ctick": step,

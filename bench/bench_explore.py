@@ -43,6 +43,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from machine import cpu_name  # bench/machine.py (the script's own folder)
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
@@ -67,15 +69,6 @@ MOVE = """(async (v, want) => {
 })"""
 
 
-def cpu_name() -> str:
-    """The CPU's model name from /proc/cpuinfo (or what platform says)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def cpu_seconds(pid: int) -> float:

@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import cpu_name  # bench/machine.py (the script's own folder)
 from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
@@ -49,14 +50,6 @@ from gaitopt.fit import Recording, Run, fit  # noqa: E402
 GAIT = (0.0, -5.0, 180.0, 2.0)
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def make_run(strides: int, seed: int = 0) -> Run:

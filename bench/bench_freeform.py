@@ -14,21 +14,11 @@ Run from the repository root:  python3 bench/bench_freeform.py [--quick]
 
 from __future__ import annotations
 
-import platform
 import statistics
 import sys
 import time
-from pathlib import Path
 
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+from machine import cpu_name  # bench/machine.py (the script's own folder)
 
 
 def main() -> None:

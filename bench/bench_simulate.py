@@ -40,7 +40,8 @@ import scipy_model as sm  # noqa: E402
 
 import gaitopt as g  # noqa: E402
 from gaitopt.model.params import param_vector  # noqa: E402
-from gaitopt.sim.sinusoid import runner  # noqa: E402
+from gaitopt.sim.core import run_strides  # noqa: E402
+from gaitopt.sim.sinusoid import TRAJECTORY, profile  # noqa: E402
 
 GAIT_DEG = (0.0, -5.0, 180.0, 2.0)
 STEPS = 8
@@ -118,12 +119,12 @@ def main() -> None:
         print(f"  {meth:7s} chosen rtol {c['rtol']:g}: error {c['err']:.2e} m, nfev {c['nfev']}")
 
     # --- timing (interleaved) ------------------------------------------------------
-    unit = runner(20, 2, "rk4", True, 1, 1)  # the compiled start + stride, bound to buffers
+    unit = profile(20, 2, "rk4", True, 1, 1)  # the compiled start + stride, bound to buffers
     p = param_vector(gait, robot)[:, None]
     thb0 = np.zeros(1)
 
     def raw(p, _thb0):
-        unit.run(p, thb0, STEPS, True)
+        run_strides(unit, unit.begin(p, thb0), np.zeros((1, 2)), STEPS, TRAJECTORY)
     per_round = max(1, args.reps_gaitopt // args.reps_scipy)
     times: dict[str, list[float]] = {"gaitopt": [], "raw": []} | {m: [] for m in chosen}
 

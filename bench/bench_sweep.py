@@ -35,7 +35,8 @@ import numpy as np
 import gaitopt as g
 from gaitopt import sweep as sw
 from gaitopt.model.params import param_vector
-from gaitopt.sim.sinusoid import runner
+from gaitopt.sim.core import run_strides
+from gaitopt.sim.sinusoid import profile
 
 GRID = {"Am": np.linspace(0, 15, 10), "Om": np.linspace(-5, 20, 10),
         "phim": np.arange(10) * 36.0, "tp": np.linspace(0.5, 2.3, 10)}
@@ -64,12 +65,12 @@ def main() -> None:
     block = grid.block(0, args.singles)
     gaits = [g.Gait.from_degrees(*block[:4, i]) for i in range(args.singles)]
     ps = [param_vector(gt, robot) for gt in gaits]
-    unit = runner(20, 2, "rk4", True, 1, 1)  # the compiled start + stride of one gait
+    unit = profile(20, 2, "rk4", True, 1, 1)  # the compiled start + stride of one gait
     thb0 = np.zeros(1)
     ps = [p[:, None] for p in ps]
 
     def buf(p, _thb0):
-        unit.run(p, thb0, STEPS, False)
+        run_strides(unit, unit.begin(p, thb0), np.zeros((1, 2)), STEPS, ())
 
     def fun(p, _thb0):
         g.sim.simulate_batch(p, 0.0, steps=STEPS, robot=robot)
